@@ -1,0 +1,161 @@
+"""Continuous dynamics of one mode and the impact map, computed by Pinocchio.
+
+State convention inside hybridkit: ``y = [q, v]`` of the Pinocchio model (nq = nv). The
+equations are paper eqs. 2 and 4,
+
+    M(q) a + h(q, v) = B u + tau_spring(q) + J_c(q)^T lambda,    J_c a + Jdot_c v = 0,
+
+with the contact constraint solved by ``pinocchio.constraintDynamics`` (a point contact,
+Baumgarte-stabilised so the anchored foot cannot drift) or, without contact, ``pinocchio.aba``.
+Springs act on s = C q: tau_spring = -C^T K (C q - rest). The impact map (eqs. 5-13) is
+M (v+ - v-) = J^T Lambda, J v+ = 0, solved by ``pinocchio.impulseDynamics``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from .graph import HybridSystem
+from .terrain import PLANE_AXES, to_plane
+
+__all__ = ["ModeDynamics", "impact", "frame_position", "frame_velocity"]
+
+BAUMGARTE_RATE = 40.0
+"""Natural frequency (rad/s) of the critically damped contact-drift correction."""
+
+
+class ModeDynamics:
+    """Right-hand side, contact force and energy of one mode of a :class:`HybridSystem`.
+
+    Holds its own ``pin.Data`` (workspace); not thread-safe, cheap to create.
+    """
+
+    def __init__(self, system: HybridSystem, mode: str):
+        self.system = system
+        self.mode = system.modes[mode]
+        robot = system.robot
+        self.model = pin.Model(robot.model)
+        self.model.gravity.linear = np.array([0.0, 0.0, -system.gravity])
+        self.data = self.model.createData()
+        self.nq = self.model.nq
+        springs = robot.springs
+        c = np.array([s.coefficients for s in springs]).reshape(len(springs), robot.nv)
+        self.spring_matrix = c                                  # C, (n_springs, nv)
+        self.spring_stiffness = self.mode.stiffness.copy()      # K
+        self.spring_rest = np.array([s.rest for s in springs])
+        self.spring_stiffness_matrix = c.T @ (self.spring_stiffness[:, None] * c)
+        self.spring_offset = c.T @ (self.spring_stiffness * self.spring_rest)
+        self.motor_matrix = system.motor_matrix()
+        self.contact_frame = self.mode.contact
+        self.constraints = None
+        if self.contact_frame is not None:
+            frame = self.model.frames[robot.frame_id(self.contact_frame)]
+            cm = pin.RigidConstraintModel(pin.ContactType.CONTACT_3D, self.model, frame.parentJoint,
+                                          frame.placement, 0, pin.SE3.Identity(),
+                                          pin.LOCAL_WORLD_ALIGNED)
+            gains = cm.m_baumgarte_parameters
+            gains.Kp = BAUMGARTE_RATE ** 2
+            gains.Kd = 2.0 * BAUMGARTE_RATE
+            cm.setBaumgarteCorrectorParameters(gains)
+            self.constraints = pin.StdVec_RigidConstraintModel()
+            self.constraints.append(cm)
+            self.constraint_data = pin.StdVec_RigidConstraintData()
+            self.constraint_data.append(cm.createData())
+            pin.initConstraintDynamics(self.model, self.data, self.constraints, self.constraint_data)
+            self.prox = pin.ProximalSettings(1e-14, 1e-10, 20)
+        self.normal = system.terrain.normal
+
+    # -- contact ----------------------------------------------------------------------
+    def set_anchor(self, p_world: np.ndarray) -> None:
+        """Pin the contact frame at ``p_world`` (URDF world frame, 3-vector)."""
+        cm = self.constraints[0]
+        placement = pin.SE3.Identity()
+        placement.translation = np.asarray(p_world, dtype=float)
+        cm.joint2_placement = placement
+
+    @property
+    def anchor(self) -> np.ndarray:
+        return self.constraints[0].joint2_placement.translation.copy()
+
+    # -- forces -----------------------------------------------------------------------
+    def spring_torque(self, q: np.ndarray) -> np.ndarray:
+        """Generalised spring force -C^T K (C q - rest), shape (nv,)."""
+        return self.spring_offset - self.spring_stiffness_matrix @ q
+
+    def motor_torque(self, u: np.ndarray) -> np.ndarray:
+        """Generalised motor force B u, shape (nv,)."""
+        return self.motor_matrix @ u
+
+    def acceleration(self, q: np.ndarray, v: np.ndarray, tau_motor: np.ndarray) -> np.ndarray:
+        """Joint accelerations a; in a contact mode ``self.data.lambda_c`` holds the force."""
+        tau = tau_motor + self.spring_offset - self.spring_stiffness_matrix @ q
+        if self.constraints is None:
+            return pin.aba(self.model, self.data, q, v, tau)
+        return pin.constraintDynamics(self.model, self.data, q, v, tau, self.constraints,
+                                      self.constraint_data, self.prox)
+
+    def rhs(self, y: np.ndarray, tau_motor: np.ndarray) -> np.ndarray:
+        """dy/dt for y = [q, v]."""
+        q, v = y[:self.nq], y[self.nq:]
+        return np.concatenate((v, self.acceleration(q, v, tau_motor)))
+
+    def contact_force(self, q: np.ndarray, v: np.ndarray, tau_motor: np.ndarray) -> np.ndarray:
+        """Ground reaction on the contact frame, paper (X, Y) components, N."""
+        self.acceleration(q, v, tau_motor)
+        return to_plane(self.data.lambda_c)
+
+    def normal_force(self, q: np.ndarray, v: np.ndarray, tau_motor: np.ndarray) -> float:
+        """Normal component N of the ground reaction (the take-off guard, paper 2.2)."""
+        self.acceleration(q, v, tau_motor)
+        lam = self.data.lambda_c
+        return float(self.normal[0] * lam[PLANE_AXES[0]] + self.normal[1] * lam[PLANE_AXES[1]])
+
+    # -- energy and momentum ----------------------------------------------------------
+    def energy(self, q: np.ndarray, v: np.ndarray) -> float:
+        """Kinetic + gravitational + spring energy (J)."""
+        kinetic = pin.computeKineticEnergy(self.model, self.data, q, v)
+        gravity = pin.computePotentialEnergy(self.model, self.data, q)
+        stretch = self.spring_matrix @ q - self.spring_rest
+        return float(kinetic + gravity + 0.5 * np.sum(self.spring_stiffness * stretch ** 2))
+
+    def centre_of_mass(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Centre-of-mass position and velocity, paper (X, Y)."""
+        pin.centerOfMass(self.model, self.data, q, v)
+        return to_plane(self.data.com[0]).copy(), to_plane(self.data.vcom[0]).copy()
+
+    def angular_momentum(self, q: np.ndarray, v: np.ndarray, point_plane: np.ndarray) -> float:
+        """Angular momentum about a point (paper X, Y) in the plane, kg m^2/s, counter-clockwise
+        positive in the paper's frame (that is about URDF -y)."""
+        pin.computeCentroidalMomentum(self.model, self.data, q, v)
+        h = self.data.hg                                 # about the centre of mass, world axes
+        com, _ = self.centre_of_mass(q, v)
+        p = np.array([com[0] - point_plane[0], 0.0, com[1] - point_plane[1]])
+        about_point = h.angular + np.cross(p, h.linear)
+        return float(-about_point[1])
+
+
+def frame_position(model: pin.Model, data: pin.Data, frame_id: int, q: np.ndarray) -> np.ndarray:
+    """Frame origin in the URDF world frame (3-vector)."""
+    pin.forwardKinematics(model, data, q)
+    return pin.updateFramePlacement(model, data, frame_id).translation.copy()
+
+
+def frame_velocity(model: pin.Model, data: pin.Data, frame_id: int, q: np.ndarray,
+                   v: np.ndarray) -> np.ndarray:
+    """Linear velocity of the frame origin in the URDF world frame (3-vector)."""
+    pin.forwardKinematics(model, data, q, v)
+    return pin.getFrameVelocity(model, data, frame_id, pin.LOCAL_WORLD_ALIGNED).linear.copy()
+
+
+def impact(model: pin.Model, data: pin.Data, frame_id: int, q: np.ndarray,
+           v_before: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Plastic impact of a frame with the ground (paper eqs. 5-10).
+
+    Returns ``(v_after, impulse)``: the post-impact velocity, with the frame at rest, and the
+    ground's impulse on the frame (paper X, Y components, N s).
+    """
+    pin.computeJointJacobians(model, data, q)
+    jac = pin.getFrameJacobian(model, data, frame_id, pin.LOCAL_WORLD_ALIGNED)[list(PLANE_AXES)]
+    v_after = pin.impulseDynamics(model, data, q, v_before, jac, 0.0, 0.0).copy()
+    return v_after, np.asarray(data.impulse_c).copy()

@@ -1,0 +1,164 @@
+"""The hybrid system: modes, their guards and resets, the Poincare section and the controls.
+
+A :class:`HybridSystem` is immutable data built from a robot (URDF) and a mode graph (YAML, see
+:mod:`hybridkit.spec`). It knows nothing about a particular robot: names come from the files.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+from .robot import Robot
+from .terrain import Terrain
+
+__all__ = ["Guard", "Reset", "Transition", "Mode", "ControlPhase", "Section", "HybridSystem"]
+
+GUARD_KINDS = ("contact_release", "touchdown")
+RESET_KINDS = ("plastic_impact", "relabel")
+
+
+@dataclass(frozen=True)
+class Guard:
+    """Event function of a transition, crossing zero from above (direction -1).
+
+    - ``contact_release``: the normal ground reaction N of the mode's contact (paper 2.2).
+    - ``touchdown``: the height of ``frame`` above the terrain line, moving down (paper 2.4).
+      ``min_time`` (s) ignores crossings before that time in the mode (foot scuffing of
+      walkers near mid-stance).
+    """
+
+    kind: str
+    frame: str | None = None
+    min_time: float = 0.0
+
+
+@dataclass(frozen=True)
+class Reset:
+    """Jump map applied at a transition.
+
+    - ``plastic_impact``: M (v+ - v-) = J^T Lambda, J v+ = 0 at ``frame`` (paper eqs. 5-13).
+    - ``relabel``: swap coordinates (leg relabelling, eqs. 11-12); ``permutation[i]`` is the
+      old index of new coordinate i.
+    """
+
+    kind: str
+    frame: str | None = None
+    permutation: tuple[int, ...] | None = None
+
+
+@dataclass(frozen=True)
+class Transition:
+    """Edge of the mode graph: guard, resets in order, target mode.
+
+    ``require_height`` maps frames to the least height above the terrain they must have when
+    the guard fires (e.g. the swing foot at take-off), else the step fails.
+    """
+
+    guard: Guard
+    resets: tuple[Reset, ...]
+    target: str
+    require_height: tuple[tuple[str, float], ...] = ()
+
+
+@dataclass(frozen=True)
+class Mode:
+    """A continuous phase: contact set, spring stiffness schedule, failure limits, exits.
+
+    ``contact`` is the frame pinned where it is at mode entry (or None for flight);
+    ``stiffness`` has one entry per robot spring (N m/rad); ``min_height`` maps frames to the
+    least height (m) above terrain they may reach; ``max_duration`` in s.
+    """
+
+    name: str
+    contact: str | None
+    stiffness: np.ndarray
+    max_duration: float
+    min_height: tuple[tuple[str, float], ...]
+    transitions: tuple[Transition, ...]
+
+
+@dataclass(frozen=True)
+class ControlPhase:
+    """Piecewise-constant torques in one mode visit: ``intervals`` of ``dt`` seconds each.
+
+    Intervals count from the mode's start; when the mode outlasts them the last one holds.
+    ``dt`` is None when ``intervals == 1`` (constant torque over the phase).
+    """
+
+    mode: str
+    intervals: int
+    dt: float | None
+
+
+@dataclass(frozen=True)
+class Section:
+    """Poincare section: entry of ``mode`` (after the resets that lead into it).
+
+    Section coordinates are x = [q_c, v_c] for the joints ``coordinates``; the remaining
+    coordinates follow from pinning the frame ``anchor`` at the origin at rest.
+    """
+
+    mode: str
+    coordinates: tuple[str, ...]
+    anchor: str
+
+
+@dataclass(frozen=True)
+class HybridSystem:
+    """Robot + mode graph + terrain + control parametrisation (paper eq. 17 and 22)."""
+
+    path: Path
+    robot: Robot
+    terrain: Terrain
+    modes: dict[str, Mode]
+    section: Section
+    motors: tuple[str, ...]
+    phases: tuple[ControlPhase, ...]
+    gravity: float = 9.81
+    name: str = ""
+    speed: float | None = field(default=None)
+
+    @property
+    def n_controls(self) -> int:
+        """Number of controls of one step, len(u) (eq. 22)."""
+        return len(self.motors) * sum(p.intervals for p in self.phases)
+
+    @property
+    def n_state(self) -> int:
+        """Dimension of the section state x."""
+        return 2 * len(self.section.coordinates)
+
+    def phase(self, mode: str) -> tuple[ControlPhase | None, slice]:
+        """Control phase of ``mode`` and the slice of u holding its torques."""
+        start = 0
+        for phase in self.phases:
+            width = phase.intervals * len(self.motors)
+            if phase.mode == mode:
+                return phase, slice(start, start + width)
+            start += width
+        return None, slice(0, 0)
+
+    def step_cycle(self) -> tuple[str, ...]:
+        """Modes visited in one step, from the section mode back to it (first transitions)."""
+        cycle = [self.section.mode]
+        while True:
+            nxt = self.modes[cycle[-1]].transitions[0].target
+            if nxt == self.section.mode or nxt in cycle:
+                return tuple(cycle)
+            cycle.append(nxt)
+
+    def with_slope(self, slope_deg: float) -> "HybridSystem":
+        """The same system on terrain of another slope (signed degrees)."""
+        return replace(self, terrain=Terrain(float(slope_deg)))
+
+    def with_phases(self, phases: tuple[ControlPhase, ...]) -> "HybridSystem":
+        """The same system with another control parametrisation."""
+        return replace(self, phases=tuple(phases))
+
+    def motor_matrix(self) -> np.ndarray:
+        """B (nv x n_motors): generalised force of each motor in the order of ``motors``."""
+        return np.column_stack([self.robot.motor(m).coefficients for m in self.motors]) \
+            if self.motors else np.zeros((self.robot.nv, 0))

@@ -1,0 +1,99 @@
+"""Result records of simulations: frozen dataclasses with a human-readable status."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from enum import Enum
+
+import numpy as np
+
+__all__ = ["Status", "Segment", "TransitionRecord", "HybridTrajectory"]
+
+
+class Status(str, Enum):
+    """Outcome of a step; the value is the code written to run files."""
+
+    OK = "ok"
+    HEIGHT_LIMIT = "height_limit"            # a frame went below its least height (fall, scuff)
+    NO_CONTACT_FORCE = "no_contact_force"    # normal force not positive at the start of a contact mode
+    NEGATIVE_IMPULSE = "negative_impulse"    # the ground would pull on the touching foot
+    CLEARANCE = "clearance"                  # a frame not above the terrain when a guard fired
+    TIMEOUT = "timeout"                      # a mode lasted longer than its max_duration
+    INTEGRATION = "integration_failed"       # the integrator could not proceed (non-finite state)
+
+    @property
+    def ok(self) -> bool:
+        return self is Status.OK
+
+
+@dataclass(frozen=True)
+class Segment:
+    """Samples of one mode visit at the integrator's accepted steps (and events).
+
+    ``t`` (n,), ``q`` (n, nq), ``v`` (n, nv), ``motor_torque`` (n, n_motors) in N m,
+    ``spring_torque`` (n, nv) generalised spring forces, ``contact_force`` (n, 2) ground
+    reaction in paper (X, Y) components (N), or None in a mode without contact.
+    """
+
+    mode: str
+    t: np.ndarray
+    q: np.ndarray
+    v: np.ndarray
+    motor_torque: np.ndarray
+    spring_torque: np.ndarray
+    contact_force: np.ndarray | None
+
+
+@dataclass(frozen=True)
+class TransitionRecord:
+    """One mode switch: time, the state just before and just after the resets, the impulse.
+
+    ``impulse`` is the ground's impulse on the touching frame (paper X, Y, N s), None when the
+    transition has no impact.
+    """
+
+    time: float
+    source: str
+    target: str
+    q_before: np.ndarray
+    v_before: np.ndarray
+    q_after: np.ndarray
+    v_after: np.ndarray
+    impulse: np.ndarray | None = None
+
+
+@dataclass(frozen=True)
+class HybridTrajectory:
+    """A simulated run: segments, transitions, the section states reached, the status.
+
+    ``sections[k]`` is the section state x(k) (``sections[0]`` the start); a failed step ends
+    the run with ``status`` and ``message`` saying why.
+    """
+
+    segments: tuple[Segment, ...]
+    transitions: tuple[TransitionRecord, ...]
+    sections: tuple[np.ndarray, ...]
+    status: Status
+    message: str = ""
+    step_records: tuple = field(default=())
+
+    @property
+    def ok(self) -> bool:
+        return self.status.ok
+
+    @property
+    def t(self) -> np.ndarray:
+        return np.concatenate([s.t for s in self.segments]) if self.segments else np.zeros(0)
+
+    @property
+    def q(self) -> np.ndarray:
+        return np.concatenate([s.q for s in self.segments])
+
+    @property
+    def v(self) -> np.ndarray:
+        return np.concatenate([s.v for s in self.segments])
+
+    @property
+    def mode(self) -> np.ndarray:
+        """Mode name of each sample."""
+        return np.concatenate([np.full(len(s.t), s.mode, dtype=object) for s in self.segments])

@@ -1,0 +1,213 @@
+"""The robot: a Pinocchio model built from a URDF, plus its spring and motor annotations.
+
+Annotations are namespaced URDF elements (namespace :data:`URDF_NAMESPACE`) that Pinocchio's
+URDF parser ignores::
+
+    <hybridkit:spring name="hip_spring" stiffness="200" rest="0">
+      <hybridkit:term joint="hip_2" coefficient="1"/>
+      <hybridkit:term joint="hip_1" coefficient="-1"/>
+    </hybridkit:spring>
+    <hybridkit:motor name="hip_motor" effort="500"> ...terms... </hybridkit:motor>
+
+A spring or motor acts on the linear combination ``s = c . q`` of joint coordinates (paper
+eq. 2, the columns of B_s). A spring adds the generalised force ``-K (s - rest) c``; a motor
+with torque ``u`` adds ``u c``.
+"""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from .errors import UrdfError
+
+__all__ = ["URDF_NAMESPACE", "Spring", "Motor", "Robot"]
+
+URDF_NAMESPACE = "https://github.com/hybridkit/hybridkit/urdf"
+_SUPPORTED_JOINTS = ("JointModelPX", "JointModelPY", "JointModelPZ", "JointModelRX",
+                     "JointModelRY", "JointModelRZ", "JointModelPrismaticUnaligned",
+                     "JointModelRevoluteUnaligned")
+
+
+@dataclass(frozen=True)
+class Spring:
+    """Torsion or linear spring on ``s = coefficients . q``: force ``-stiffness (s - rest)``.
+
+    ``coefficients`` has shape (nv,); ``stiffness`` in N m/rad (or N/m), ``rest`` in rad (or m).
+    """
+
+    name: str
+    coefficients: np.ndarray
+    stiffness: float
+    rest: float
+
+
+@dataclass(frozen=True)
+class Motor:
+    """Motor whose torque ``u`` (N m) adds the generalised force ``u * coefficients``."""
+
+    name: str
+    coefficients: np.ndarray
+    effort: float | None
+
+
+@dataclass(frozen=True)
+class Robot:
+    """Immutable description: Pinocchio model, springs, motors. Per-call ``pin.Data`` lives elsewhere.
+
+    Use :meth:`from_urdf`. Joint coordinates are addressed by joint name
+    (:meth:`coordinate`), frames by name (:meth:`frame_id`).
+    """
+
+    name: str
+    urdf_path: Path
+    model: pin.Model
+    springs: tuple[Spring, ...]
+    motors: tuple[Motor, ...]
+
+    # -- construction -----------------------------------------------------------------
+    @classmethod
+    def from_urdf(cls, path: str | Path) -> "Robot":
+        """Build the robot from a URDF file with hybridkit annotations.
+
+        Raises :class:`UrdfError` naming the file and element on any defect.
+        """
+        path = Path(path)
+        if not path.is_file():
+            raise UrdfError(path, "", "URDF file not found")
+        try:
+            root = ET.parse(path).getroot()
+        except ET.ParseError as exc:
+            raise UrdfError(path, "", f"not well-formed XML ({exc})") from None
+        if root.tag != "robot":
+            raise UrdfError(path, f"<{root.tag}>", "expected a <robot> root element")
+        try:
+            model = pin.buildModelFromUrdf(str(path))
+        except (RuntimeError, ValueError) as exc:
+            raise UrdfError(path, "<robot>", f"Pinocchio could not parse it: {exc}") from None
+        if model.nq != model.nv:
+            raise UrdfError(path, "<joint>", f"expected joints with nq == nv (prismatic or "
+                            f"revolute), got nq = {model.nq}, nv = {model.nv}")
+        for jid in range(1, model.njoints):
+            shortname = model.joints[jid].shortname()
+            if shortname not in _SUPPORTED_JOINTS:
+                raise UrdfError(path, f"<joint name='{model.names[jid]}'>",
+                                f"expected a prismatic or revolute joint, got {shortname}")
+        springs = tuple(_parse_spring(path, el, model) for el in _annotations(path, root, "spring"))
+        motors = tuple(_parse_motor(path, el, model) for el in _annotations(path, root, "motor"))
+        for kind, items in (("spring", springs), ("motor", motors)):
+            names = [item.name for item in items]
+            for name in names:
+                if names.count(name) > 1:
+                    raise UrdfError(path, f"<hybridkit:{kind} name='{name}'>",
+                                    "expected unique names, this one is used twice")
+        return cls(root.get("name", path.stem), path, model, springs, motors)
+
+    # -- lookup -----------------------------------------------------------------------
+    @property
+    def nq(self) -> int:
+        return self.model.nq
+
+    @property
+    def nv(self) -> int:
+        return self.model.nv
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """Names of the joints that own coordinates, in Pinocchio's coordinate order."""
+        return tuple(self.model.names[j] for j in range(1, self.model.njoints))
+
+    @property
+    def frame_names(self) -> tuple[str, ...]:
+        return tuple(f.name for f in self.model.frames)
+
+    @property
+    def total_mass(self) -> float:
+        """Total mass in kg."""
+        return float(sum(inertia.mass for inertia in self.model.inertias))
+
+    def coordinate(self, joint: str) -> int:
+        """Index in q (and v) of a one-degree-of-freedom joint's coordinate."""
+        if not self.model.existJointName(joint) or joint == "universe":
+            raise KeyError(joint)
+        return self.model.joints[self.model.getJointId(joint)].idx_q
+
+    def frame_id(self, frame: str) -> int:
+        if not self.model.existFrame(frame):
+            raise KeyError(frame)
+        return self.model.getFrameId(frame)
+
+    def spring(self, name: str) -> Spring:
+        return next(s for s in self.springs if s.name == name)
+
+    def motor(self, name: str) -> Motor:
+        return next(m for m in self.motors if m.name == name)
+
+
+def _annotations(path: Path, root: ET.Element, kind: str) -> list[ET.Element]:
+    """The top-level hybridkit:<kind> elements; an unknown hybridkit:* element is an error."""
+    prefix = f"{{{URDF_NAMESPACE}}}"
+    for el in root.iter():
+        if el.tag.startswith(prefix) and el.tag[len(prefix):] not in ("spring", "motor", "term"):
+            raise UrdfError(path, f"<hybridkit:{el.tag[len(prefix):]}>",
+                            "unknown annotation; expected hybridkit:spring or hybridkit:motor")
+    return root.findall(prefix + kind)
+
+
+def _number(path: Path, where: str, el: ET.Element, attr: str, *, required: bool = True,
+            minimum: float | None = None) -> float | None:
+    text = el.get(attr)
+    if text is None:
+        if required:
+            raise UrdfError(path, where, f"missing attribute '{attr}' (a number)")
+        return None
+    try:
+        value = float(text)
+    except ValueError:
+        raise UrdfError(path, where, f"attribute '{attr}': expected a number, got {text!r}") from None
+    if not np.isfinite(value):
+        raise UrdfError(path, where, f"attribute '{attr}': expected a finite number, got {text!r}")
+    if minimum is not None and value < minimum:
+        raise UrdfError(path, where, f"attribute '{attr}': expected >= {minimum:g}, got {value:g}")
+    return value
+
+
+def _parse_terms(path: Path, where: str, el: ET.Element, model: pin.Model) -> np.ndarray:
+    coefficients = np.zeros(model.nv)
+    terms = el.findall(f"{{{URDF_NAMESPACE}}}term")
+    if not terms:
+        raise UrdfError(path, where, "expected at least one <hybridkit:term joint=... coefficient=...>")
+    for term in terms:
+        joint = term.get("joint")
+        twhere = f"{where} <hybridkit:term joint='{joint}'>"
+        if joint is None:
+            raise UrdfError(path, f"{where} <hybridkit:term>", "missing attribute 'joint'")
+        if not model.existJointName(joint) or joint == "universe":
+            known = ", ".join(model.names[j] for j in range(1, model.njoints))
+            raise UrdfError(path, twhere, f"unknown joint '{joint}'; known joints: {known}")
+        coefficient = _number(path, twhere, term, "coefficient")
+        coefficients[model.joints[model.getJointId(joint)].idx_v] += coefficient
+    return coefficients
+
+
+def _parse_spring(path: Path, el: ET.Element, model: pin.Model) -> Spring:
+    name = el.get("name")
+    if not name:
+        raise UrdfError(path, "<hybridkit:spring>", "missing attribute 'name'")
+    where = f"<hybridkit:spring name='{name}'>"
+    stiffness = _number(path, where, el, "stiffness", minimum=0.0)
+    rest = _number(path, where, el, "rest")
+    return Spring(name, _parse_terms(path, where, el, model), stiffness, rest)
+
+
+def _parse_motor(path: Path, el: ET.Element, model: pin.Model) -> Motor:
+    name = el.get("name")
+    if not name:
+        raise UrdfError(path, "<hybridkit:motor>", "missing attribute 'name'")
+    where = f"<hybridkit:motor name='{name}'>"
+    effort = _number(path, where, el, "effort", required=False, minimum=0.0)
+    return Motor(name, _parse_terms(path, where, el, model), effort)

@@ -1,0 +1,69 @@
+"""Poincare-section coordinates <-> the full Pinocchio state (DESIGN.md section 2).
+
+The section state is x = [q_c, v_c], the section's joint coordinates and their rates (for the
+running biped [q1, q2, q3, q4, dq1, dq2, dq3, dq4]). The other coordinates (the hip position
+of the biped) are fixed by pinning the anchor frame at the origin, at rest:
+p_anchor(q) = 0 (solved by Newton's method) and J_anchor(q) v = 0.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from .errors import SimulationError
+from .graph import HybridSystem
+from .terrain import PLANE_AXES
+
+__all__ = ["SectionMap"]
+
+
+class SectionMap:
+    """Converts between x (section coordinates) and (q, v) with the anchor at the origin."""
+
+    def __init__(self, system: HybridSystem):
+        robot = system.robot
+        self.system = system
+        self.model = robot.model
+        self.data = self.model.createData()
+        self.independent = np.array([robot.coordinate(j) for j in system.section.coordinates])
+        self.dependent = np.array([i for i in range(robot.nv) if i not in set(self.independent)])
+        self.anchor_id = robot.frame_id(system.section.anchor)
+        self.rows = list(PLANE_AXES)
+        if len(self.dependent) != len(self.rows):
+            raise SimulationError(
+                f"{system.path}: section.coordinates: expected all but {len(self.rows)} joint "
+                f"coordinates (the anchor fixes {len(self.rows)}), got {len(self.independent)} "
+                f"of {robot.nv}")
+
+    @property
+    def n(self) -> int:
+        return 2 * len(self.independent)
+
+    def from_full(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """x = [q_c, v_c] from the full state."""
+        return np.concatenate((q[self.independent], v[self.independent]))
+
+    def to_full(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(q, v) with q_c, v_c from x, the anchor at the origin and at rest."""
+        x = np.asarray(x, dtype=float)
+        k = len(self.independent)
+        q = np.zeros(self.model.nq)
+        q[self.independent] = x[:k]
+        for _ in range(20):
+            pin.forwardKinematics(self.model, self.data, q)
+            p = pin.updateFramePlacement(self.model, self.data, self.anchor_id).translation[self.rows]
+            if np.linalg.norm(p) < 1e-15:
+                break
+            jac = self._jacobian(q)
+            q[self.dependent] -= np.linalg.solve(jac[:, self.dependent], p)
+        jac = self._jacobian(q)
+        v = np.zeros(self.model.nv)
+        v[self.independent] = x[k:]
+        v[self.dependent] = -np.linalg.solve(jac[:, self.dependent], jac[:, self.independent] @ x[k:])
+        return q, v
+
+    def _jacobian(self, q: np.ndarray) -> np.ndarray:
+        pin.computeJointJacobians(self.model, self.data, q)
+        return pin.getFrameJacobian(self.model, self.data, self.anchor_id,
+                                    pin.LOCAL_WORLD_ALIGNED)[self.rows]

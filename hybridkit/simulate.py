@@ -1,0 +1,331 @@
+"""Event-driven simulation of a :class:`HybridSystem`, step by step (paper eq. 17).
+
+A *step* starts at the Poincare section (entry of the section mode) and runs the mode graph
+until it re-enters the section mode. In each mode the flow is integrated by an explicit
+Runge-Kutta method of order 8 (DOP853) with dense output; guards and failure limits are
+evaluated at every accepted step and their zero crossings located by Brent's method on the
+dense output (to ~1e-14 s in time, limited by the integration tolerance in state).
+
+Failures (DESIGN.md section 1) are returned as a :class:`Status`, never raised.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.integrate import DOP853
+from scipy.optimize import brentq
+
+from .dynamics import ModeDynamics, frame_position, impact
+from .graph import HybridSystem, Transition
+from .results import HybridTrajectory, Segment, Status, TransitionRecord
+from .section import SectionMap
+from .terrain import to_plane
+
+__all__ = ["Tolerances", "StepRecord", "Simulator", "simulate"]
+
+EVENT_TIME_TOLERANCE = 1e-14
+"""Absolute tolerance (s) of the root finder locating guard crossings on the dense output."""
+
+
+@dataclass(frozen=True)
+class Tolerances:
+    """Relative and absolute tolerances of the integrator (the project ships 1e-11)."""
+
+    rtol: float = 1e-11
+    atol: float = 1e-11
+
+
+@dataclass
+class StepRecord:
+    """What one step did: mode durations (s), motor work W (J, eq. 14), least height margins.
+
+    ``work`` is sum_i integral |u_i theta_dot_i| dt over the step (eq. 14);
+    ``min_margin[frame]`` the least (height above terrain - allowed minimum) reached, in m.
+    """
+
+    durations: dict[str, float] = field(default_factory=dict)
+    work: float = 0.0
+    min_margin: dict[str, float] = field(default_factory=dict)
+    transitions: list[TransitionRecord] = field(default_factory=list)
+
+
+@dataclass
+class _Outcome:
+    status: Status
+    message: str
+    q: np.ndarray
+    v: np.ndarray
+    t: float
+    transition: Transition | None = None
+
+
+class Simulator:
+    """Integrates steps of a hybrid system. Holds Pinocchio workspaces; one per thread."""
+
+    def __init__(self, system: HybridSystem, tolerances: Tolerances = Tolerances()):
+        self.system = system
+        self.tolerances = tolerances
+        self.dynamics = {name: ModeDynamics(system, name) for name in system.modes}
+        self.section_map = SectionMap(system)
+        self.model = system.robot.model
+        self.data = self.model.createData()
+        self.n_motors = len(system.motors)
+        self.motor_rows = system.motor_matrix().T            # theta_dot = motor_rows @ v
+        self.nq = self.model.nq
+
+    # -- geometry ---------------------------------------------------------------------
+    def position(self, frame: str, q: np.ndarray) -> np.ndarray:
+        """Frame position, paper (X, Y)."""
+        return to_plane(frame_position(self.model, self.data, self.system.robot.frame_id(frame), q))
+
+    def height(self, frame: str, q: np.ndarray) -> float:
+        """Height of a frame above the terrain line (m)."""
+        return self.system.terrain.height(self.position(frame, q))
+
+    # -- public API -------------------------------------------------------------------
+    def run(self, x0: np.ndarray, u: np.ndarray, steps: int = 1, *,
+            record: bool = True) -> HybridTrajectory:
+        """Simulate ``steps`` steps from the section state ``x0``.
+
+        ``u`` is one step's controls (shape (n_controls,), repeated) or one row per step
+        (shape (steps, n_controls)).
+        """
+        u = np.asarray(u, dtype=float)
+        if u.ndim == 1:
+            u = np.tile(u, (steps, 1))
+        q, v = self.section_map.to_full(x0)
+        return self.run_full(q, v, u, record=record)
+
+    def run_full(self, q: np.ndarray, v: np.ndarray, u: np.ndarray, *, t0: float = 0.0,
+                 record: bool = True) -> HybridTrajectory:
+        """Like :meth:`run`, from a full state (q, v) at the section; ``u`` (steps, n_controls)."""
+        segments: list[Segment] = []
+        transitions: list[TransitionRecord] = []
+        sections = [self.section_map.from_full(q, v)]
+        records = []
+        t = t0
+        status, message = Status.OK, ""
+        for k in range(len(u)):
+            rec = StepRecord()
+            status, message, q, v, t = self.step(q, v, u[k], t, rec, segments if record else None)
+            transitions += rec.transitions
+            records.append(rec)
+            if not status.ok:
+                message = f"step {k}: {message}"
+                break
+            sections.append(self.section_map.from_full(q, v))
+        return HybridTrajectory(tuple(segments), tuple(transitions), tuple(sections), status,
+                                message, tuple(records))
+
+    def step(self, q: np.ndarray, v: np.ndarray, u: np.ndarray, t: float, record: StepRecord,
+             segments: list | None = None):
+        """One step from the section: returns (status, message, q, v, t) at the next section."""
+        u = np.asarray(u, dtype=float)
+        if u.shape != (self.system.n_controls,):
+            raise ValueError(f"u: expected {self.system.n_controls} controls, got shape {u.shape}")
+        mode = self.system.section.mode
+        while True:
+            out = self.phase(mode, q, v, t, u, record, segments)
+            record.durations[mode] = record.durations.get(mode, 0.0) + out.t - t
+            if not out.status.ok:
+                return out.status, out.message, out.q, out.v, out.t
+            status, message, q, v = self.apply_transition(mode, out, record)
+            t = out.t
+            if not status.ok:
+                return status, message, q, v, t
+            mode = out.transition.target
+            if mode == self.system.section.mode:
+                return Status.OK, "", q, v, t
+
+    # -- one mode ---------------------------------------------------------------------
+    def phase(self, mode: str, q: np.ndarray, v: np.ndarray, t0: float, u: np.ndarray,
+              record: StepRecord, segments: list | None) -> _Outcome:
+        """Integrate ``mode`` from (q, v) at t0 until a guard fires or a limit is broken."""
+        system = self.system
+        dyn = self.dynamics[mode]
+        spec = dyn.mode
+        if dyn.contact_frame is not None:
+            dyn.set_anchor(frame_position(self.model, self.data,
+                                          system.robot.frame_id(dyn.contact_frame), q))
+        phase, sl = system.phase(mode)
+        if phase is None:
+            torques, dt = np.zeros((1, self.n_motors)), None
+        else:
+            torques, dt = u[sl].reshape(phase.intervals, self.n_motors), phase.dt
+        n_int = len(torques)
+        events = self._events(dyn)
+        t_limit = t0 + spec.max_duration
+        samples_t, samples_y, samples_i = [], [], []
+        y = np.concatenate((q, v, [0.0]))
+        t = t0
+        for i in range(n_int):
+            tau = dyn.motor_matrix @ torques[i]
+            abs_u = np.abs(torques[i])
+            q, v = y[:self.nq], y[self.nq:-1]
+            if dyn.contact_frame is not None:
+                force = dyn.normal_force(q, v, tau)
+                if i == 0 and force <= 0.0:
+                    return _Outcome(Status.NO_CONTACT_FORCE, f"mode '{mode}': normal force "
+                                    f"{force:.6g} N at the start is not positive", q, v, t)
+                if i > 0 and force <= 0.0:
+                    release = self._release_transition(spec)
+                    if release is not None:          # a torque switch drops N: take-off now
+                        record.work += y[-1]
+                        self._store(segments, mode, dyn, samples_t, samples_y, samples_i, torques)
+                        return _Outcome(Status.OK, "", q.copy(), v.copy(), t, release)
+            t_end = t_limit if i == n_int - 1 else min(t0 + (i + 1) * dt, t_limit)
+            if t_end <= t:
+                continue
+            result = self._integrate(dyn, y, t, t_end, tau, abs_u, events, t0, record,
+                                     samples_t, samples_y, samples_i, i)
+            status, message, t, y, fired = result
+            if not status.ok or fired is not None:
+                record.work += y[-1]
+                self._store(segments, mode, dyn, samples_t, samples_y, samples_i, torques)
+                q, v = y[:self.nq].copy(), y[self.nq:-1].copy()
+                if not status.ok:
+                    return _Outcome(status, f"mode '{mode}': {message}", q, v, t)
+                kind, obj = fired
+                if kind == "limit":
+                    frame, minimum = obj
+                    return _Outcome(Status.HEIGHT_LIMIT, f"mode '{mode}': frame '{frame}' went "
+                                    f"below {minimum:g} m above the terrain at t = {t:.6f} s",
+                                    q, v, t)
+                return _Outcome(Status.OK, "", q, v, t, obj)
+        record.work += y[-1]
+        self._store(segments, mode, dyn, samples_t, samples_y, samples_i, torques)
+        return _Outcome(Status.TIMEOUT, f"mode '{mode}' lasted {spec.max_duration:g} s without "
+                        f"a transition", y[:self.nq].copy(), y[self.nq:-1].copy(), t)
+
+    @staticmethod
+    def _release_transition(spec):
+        return next((tr for tr in spec.transitions if tr.guard.kind == "contact_release"), None)
+
+    def _events(self, dyn: ModeDynamics) -> list:
+        """(kind, payload, function(q, v, tau) -> value, min_time); crossing from > 0 to <= 0."""
+        events = []
+        for tr in dyn.mode.transitions:
+            if tr.guard.kind == "contact_release":
+                events.append(("guard", tr, dyn.normal_force, tr.guard.min_time))
+            else:
+                frame = tr.guard.frame
+                events.append(("guard", tr, lambda q, v, tau, f=frame: self.height(f, q),
+                               tr.guard.min_time))
+        for frame, minimum in dyn.mode.min_height:
+            events.append(("limit", (frame, minimum),
+                           lambda q, v, tau, f=frame, m=minimum: self.height(f, q) - m, 0.0))
+        return events
+
+    def _integrate(self, dyn, y, t, t_end, tau, abs_u, events, t0, record, samples_t,
+                   samples_y, samples_i, interval):
+        nq = self.nq
+        rows = self.motor_rows
+
+        def rhs(_t, yy):
+            q, v = yy[:nq], yy[nq:-1]
+            a = dyn.acceleration(q, v, tau)
+            return np.concatenate((v, a, [abs_u @ np.abs(rows @ v)]))
+
+        def values(yy):
+            q, v = yy[:nq], yy[nq:-1]
+            return np.array([ev[2](q, v, tau) for ev in events])
+
+        tol = self.tolerances
+        solver = DOP853(rhs, t, y, t_end, rtol=tol.rtol, atol=tol.atol)
+        g_old = values(y)
+        self._margins(record, events, g_old)
+        samples_t.append(t)
+        samples_y.append(y.copy())
+        samples_i.append(interval)
+        while solver.status == "running":
+            t_old = solver.t
+            message = solver.step()
+            if solver.status == "failed" or not np.all(np.isfinite(solver.y)):
+                return Status.INTEGRATION, message or "non-finite state", solver.t, solver.y, None
+            t_new, y_new = solver.t, solver.y
+            g_new = values(y_new)
+            crossed = [j for j, ev in enumerate(events)
+                       if g_old[j] > 0.0 >= g_new[j] and t_new - t0 >= ev[3]]
+            if crossed:
+                dense = solver.dense_output()
+                best = None
+                for j in crossed:
+                    fun = (lambda s, j=j: values(dense(s))[j])
+                    lo = max(t_old, t0 + events[j][3])
+                    t_root = t_new if fun(lo) <= 0.0 and lo == t_new else \
+                        (lo if fun(lo) <= 0.0 else brentq(fun, lo, t_new, xtol=EVENT_TIME_TOLERANCE,
+                                                         rtol=4 * np.finfo(float).eps))
+                    if best is None or t_root < best[0]:
+                        best = (t_root, j)
+                t_ev, j = best
+                y_ev = dense(t_ev)
+                self._margins(record, events, values(y_ev))
+                samples_t.append(t_ev)
+                samples_y.append(y_ev.copy())
+                samples_i.append(interval)
+                return Status.OK, "", t_ev, y_ev, (events[j][0], events[j][1])
+            self._margins(record, events, g_new)
+            samples_t.append(t_new)
+            samples_y.append(y_new.copy())
+            samples_i.append(interval)
+            g_old = g_new
+        return Status.OK, "", solver.t, solver.y.copy(), None
+
+    @staticmethod
+    def _margins(record: StepRecord, events, values) -> None:
+        for (kind, obj, _, _), g in zip(events, values):
+            if kind == "limit":
+                frame = obj[0]
+                record.min_margin[frame] = min(record.min_margin.get(frame, np.inf), float(g))
+
+    def _store(self, segments, mode, dyn, samples_t, samples_y, samples_i, torques) -> None:
+        if segments is None or not samples_t:
+            return
+        t = np.array(samples_t)
+        y = np.array(samples_y)
+        q, v = y[:, :self.nq], y[:, self.nq:-1]
+        u = torques[np.array(samples_i)]
+        springs = np.array([dyn.spring_torque(qq) for qq in q])
+        force = None
+        if dyn.contact_frame is not None:
+            force = np.array([dyn.contact_force(qq, vv, dyn.motor_matrix @ uu)
+                              for qq, vv, uu in zip(q, v, u)])
+        segments.append(Segment(mode, t, q, v, u, springs, force))
+
+    # -- transitions ------------------------------------------------------------------
+    def apply_transition(self, mode: str, out: _Outcome, record: StepRecord):
+        """Check the transition's requirements and apply its resets in order."""
+        tr = out.transition
+        q, v = out.q.copy(), out.v.copy()
+        for frame, minimum in tr.require_height:
+            h = self.height(frame, q)
+            if not h > minimum:
+                return (Status.CLEARANCE, f"mode '{mode}': frame '{frame}' is {h:.3g} m above the "
+                        f"terrain when '{tr.guard.kind}' fired; expected more than {minimum:g} m",
+                        q, v)
+        impulse = None
+        for reset in tr.resets:
+            if reset.kind == "plastic_impact":
+                fid = self.system.robot.frame_id(reset.frame)
+                v, impulse = impact(self.model, self.data, fid, q, v)
+                normal = float(self.system.terrain.normal @ impulse)
+                if normal < 0.0:
+                    return (Status.NEGATIVE_IMPULSE, f"touchdown of '{reset.frame}': normal "
+                            f"impulse {normal:.6g} N s is negative", q, v)
+            else:
+                perm = np.array(reset.permutation)
+                q, v = q[perm], v[perm]
+        record.transitions.append(TransitionRecord(out.t, mode, tr.target, out.q.copy(),
+                                                   out.v.copy(), q.copy(), v.copy(), impulse))
+        return Status.OK, "", q, v
+
+
+def simulate(system: HybridSystem, x0: np.ndarray, u: np.ndarray, steps: int = 1, *,
+             tolerances: Tolerances = Tolerances(), record: bool = True) -> HybridTrajectory:
+    """Simulate ``steps`` steps of ``system`` from section state ``x0`` with controls ``u``.
+
+    Returns a :class:`HybridTrajectory`; a failed step ends it with a failure status.
+    """
+    return Simulator(system, tolerances).run(x0, u, steps, record=record)

@@ -1,0 +1,295 @@
+"""Load a YAML mode graph (format ``hybridkit.graph/1``) into a :class:`HybridSystem`.
+
+Every key is checked: unknown keys, unknown names (modes, frames, joints, springs, motors),
+wrong types or signs raise :class:`SpecError` with ``file:line: key.path: message``. Faults
+in the URDF the graph names are reported with the graph's path first. See ``gaits/running.yaml``
+for a commented example and README.md for the schema.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from .errors import SpecError, UrdfError
+from .graph import (GUARD_KINDS, RESET_KINDS, ControlPhase, Guard, HybridSystem, Mode, Reset,
+                    Section, Transition)
+from .robot import Robot
+from .terrain import Terrain
+from .yaml_source import YamlSource
+
+__all__ = ["GRAPH_FORMAT", "load_graph"]
+
+GRAPH_FORMAT = "hybridkit.graph/1"
+_TOP_KEYS = {"format", "name", "robot", "gravity", "terrain", "section", "controls", "modes"}
+_MODE_KEYS = {"contact", "springs", "max_duration", "min_height", "transitions"}
+
+
+def load_graph(path: str | Path) -> HybridSystem:
+    """Read and validate a mode graph; the URDF is found relative to the graph file."""
+    src = YamlSource.load(path)
+    return _GraphReader(src).read()
+
+
+class _GraphReader:
+    def __init__(self, src: YamlSource):
+        self.src = src
+        self.robot: Robot | None = None
+
+    # -- small typed getters ----------------------------------------------------------
+    def mapping(self, value: Any, path: tuple, allowed: set[str], required: set[str] = set()):
+        if not isinstance(value, dict):
+            raise self.src.error(path, f"expected a mapping, got {_kind(value)}")
+        for key in value:
+            if key not in allowed:
+                raise self.src.error(path + (key,), f"unknown key; expected one of: "
+                                     f"{', '.join(sorted(allowed))}")
+        for key in sorted(required):
+            if key not in value:
+                raise self.src.error(path, f"missing key '{key}'")
+        return value
+
+    def number(self, value: Any, path: tuple, *, minimum: float | None = None,
+               positive: bool = False) -> float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
+            raise self.src.error(path, f"expected a finite number, got {_kind(value)}")
+        if positive and value <= 0:
+            raise self.src.error(path, f"expected a positive number, got {value:g}")
+        if minimum is not None and value < minimum:
+            raise self.src.error(path, f"expected a number >= {minimum:g}, got {value:g}")
+        return float(value)
+
+    def integer(self, value: Any, path: tuple, *, minimum: int) -> int:
+        if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+            raise self.src.error(path, f"expected an integer >= {minimum}, got {value!r}")
+        return value
+
+    def string(self, value: Any, path: tuple) -> str:
+        if not isinstance(value, str):
+            raise self.src.error(path, f"expected a string, got {_kind(value)}")
+        return value
+
+    def name(self, value: Any, path: tuple, known: list[str] | tuple[str, ...], what: str) -> str:
+        value = self.string(value, path)
+        if value not in known:
+            raise self.src.error(path, f"unknown {what} '{value}'; known {what}s: {', '.join(known)}")
+        return value
+
+    def sequence(self, value: Any, path: tuple) -> list:
+        if not isinstance(value, list):
+            raise self.src.error(path, f"expected a list, got {_kind(value)}")
+        return value
+
+    # -- the document -----------------------------------------------------------------
+    def read(self) -> HybridSystem:
+        doc = self.mapping(self.src.data, (), _TOP_KEYS,
+                           {"format", "robot", "section", "controls", "modes"})
+        if doc["format"] != GRAPH_FORMAT:
+            raise self.src.error(("format",), f"expected '{GRAPH_FORMAT}', got {doc['format']!r}")
+        self.robot = self.read_robot(doc["robot"])
+        gravity = self.number(doc.get("gravity", 9.81), ("gravity",), positive=True)
+        terrain = self.read_terrain(doc.get("terrain", {}))
+        modes_doc = doc["modes"]
+        if not isinstance(modes_doc, dict) or not modes_doc:
+            raise self.src.error(("modes",), f"expected a mapping of mode names to modes, got {_kind(modes_doc)}")
+        mode_names = list(modes_doc)
+        modes = {name: self.read_mode(name, body, mode_names) for name, body in modes_doc.items()}
+        section = self.read_section(doc["section"], mode_names, modes)
+        motors, phases = self.read_controls(doc["controls"], mode_names)
+        system = HybridSystem(path=Path(self.src.file), robot=self.robot, terrain=terrain,
+                              modes=modes, section=section, motors=motors, phases=phases,
+                              gravity=gravity, name=str(doc.get("name", Path(self.src.file).stem)))
+        self.check_cycle(system)
+        return system
+
+    def read_robot(self, value: Any) -> Robot:
+        rel = self.string(value, ("robot",))
+        urdf = (Path(self.src.file).parent / rel)
+        try:
+            return Robot.from_urdf(urdf)
+        except UrdfError as exc:
+            raise self.src.error(("robot",), f"{exc}") from None
+
+    def read_terrain(self, value: Any) -> Terrain:
+        doc = self.mapping(value, ("terrain",), {"slope_deg"})
+        slope = self.number(doc.get("slope_deg", 0.0), ("terrain", "slope_deg"))
+        if abs(slope) >= 45:
+            raise self.src.error(("terrain", "slope_deg"), f"expected |slope| < 45 degrees, got {slope:g}")
+        return Terrain(slope)
+
+    def frame(self, value: Any, path: tuple) -> str:
+        return self.name(value, path, self.robot.frame_names, "frame")
+
+    def heights(self, value: Any, path: tuple) -> tuple[tuple[str, float], ...]:
+        """A mapping frame -> height above terrain in m."""
+        if not isinstance(value, dict):
+            raise self.src.error(path, f"expected a mapping of frame: height (m), got {_kind(value)}")
+        return tuple((self.frame(f, path + (f,)), self.number(h, path + (f,)))
+                     for f, h in value.items())
+
+    def read_mode(self, name: str, value: Any, mode_names: list[str]) -> Mode:
+        path = ("modes", name)
+        doc = self.mapping(value, path, _MODE_KEYS, {"transitions"})
+        contact = doc.get("contact")
+        if contact is not None:
+            contact = self.frame(contact, path + ("contact",))
+        stiffness = np.array([s.stiffness for s in self.robot.springs])
+        springs = doc.get("springs", {})
+        if not isinstance(springs, dict):
+            raise self.src.error(path + ("springs",), f"expected a mapping of spring: stiffness "
+                                 f"(N m/rad), got {_kind(springs)}")
+        names = [s.name for s in self.robot.springs]
+        for spring, k in springs.items():
+            self.name(spring, path + ("springs", spring), names, "spring")
+            stiffness[names.index(spring)] = self.number(k, path + ("springs", spring), minimum=0.0)
+        max_duration = self.number(doc.get("max_duration", 10.0), path + ("max_duration",),
+                                   positive=True)
+        min_height = self.heights(doc.get("min_height", {}), path + ("min_height",))
+        transitions = tuple(
+            self.read_transition(t, path + ("transitions", i), mode_names, contact)
+            for i, t in enumerate(self.sequence(doc["transitions"], path + ("transitions",))))
+        if not transitions:
+            raise self.src.error(path + ("transitions",), "expected at least one outgoing transition")
+        return Mode(name, contact, stiffness, max_duration, min_height, transitions)
+
+    def read_transition(self, value: Any, path: tuple, mode_names: list[str],
+                        contact: str | None) -> Transition:
+        doc = self.mapping(value, path, {"guard", "resets", "target", "require_height"},
+                           {"guard", "target"})
+        guard = self.read_guard(doc["guard"], path + ("guard",), contact)
+        resets = tuple(self.read_reset(r, path + ("resets", i))
+                       for i, r in enumerate(self.sequence(doc.get("resets", []), path + ("resets",))))
+        target = self.name(doc["target"], path + ("target",), mode_names, "mode")
+        require = self.heights(doc.get("require_height", {}), path + ("require_height",))
+        return Transition(guard, resets, target, require)
+
+    def read_guard(self, value: Any, path: tuple, contact: str | None) -> Guard:
+        doc = self.mapping(value, path, {"type", "frame", "min_time"}, {"type"})
+        kind = self.name(doc["type"], path + ("type",), GUARD_KINDS, "guard type")
+        min_time = self.number(doc.get("min_time", 0.0), path + ("min_time",), minimum=0.0)
+        if kind == "contact_release":
+            if contact is None:
+                raise self.src.error(path + ("type",), "contact_release needs a mode with a contact")
+            if "frame" in doc:
+                raise self.src.error(path + ("frame",), "contact_release takes the mode's contact; "
+                                     "expected no 'frame'")
+            return Guard(kind, contact, min_time)
+        if "frame" not in doc:
+            raise self.src.error(path, "missing key 'frame' (the frame that touches down)")
+        return Guard(kind, self.frame(doc["frame"], path + ("frame",)), min_time)
+
+    def read_reset(self, value: Any, path: tuple) -> Reset:
+        doc = self.mapping(value, path, {"type", "frame", "swap"}, {"type"})
+        kind = self.name(doc["type"], path + ("type",), RESET_KINDS, "reset type")
+        if kind == "plastic_impact":
+            if "frame" not in doc:
+                raise self.src.error(path, "missing key 'frame' (the touching frame)")
+            return Reset(kind, frame=self.frame(doc["frame"], path + ("frame",)))
+        if "swap" not in doc:
+            raise self.src.error(path, "missing key 'swap' (a list of [joint, joint] pairs)")
+        permutation = list(range(self.robot.nv))
+        seen: set[str] = set()
+        for i, pair in enumerate(self.sequence(doc["swap"], path + ("swap",))):
+            ppath = path + ("swap", i)
+            if not isinstance(pair, list) or len(pair) != 2:
+                raise self.src.error(ppath, f"expected a pair [joint, joint], got {pair!r}")
+            a, b = (self.name(j, ppath + (k,), self.robot.joint_names, "joint")
+                    for k, j in enumerate(pair))
+            if {a, b} & seen or a == b:
+                raise self.src.error(ppath, "expected each joint in at most one pair")
+            seen |= {a, b}
+            ia, ib = self.robot.coordinate(a), self.robot.coordinate(b)
+            permutation[ia], permutation[ib] = ib, ia
+        self.check_symmetry(tuple(permutation), path + ("swap",))
+        return Reset(kind, permutation=tuple(permutation))
+
+    def check_symmetry(self, permutation: tuple[int, ...], path: tuple) -> None:
+        """Relabelling is only a reset if it maps the robot onto itself: M(Pq) = P M(q) P^T."""
+        model, data = self.robot.model, self.robot.model.createData()
+        rng = np.random.default_rng(0)
+        perm = np.array(permutation)
+        for _ in range(3):
+            q = rng.uniform(-1.0, 1.0, model.nq)
+            m_q = pin.crba(model, data, q).copy()
+            m_pq = pin.crba(model, data, q[perm]).copy()
+            m_q, m_pq = (np.triu(m) + np.triu(m, 1).T for m in (m_q, m_pq))
+            if not np.allclose(m_pq, m_q[np.ix_(perm, perm)], rtol=1e-9, atol=1e-12):
+                raise self.src.error(path, "the swapped joints do not carry identical bodies "
+                                     "(the mass matrix is not symmetric under the swap)")
+
+    def read_section(self, value: Any, mode_names: list[str], modes: dict[str, Mode]) -> Section:
+        path = ("section",)
+        doc = self.mapping(value, path, {"mode", "coordinates", "anchor"},
+                           {"mode", "coordinates", "anchor"})
+        mode = self.name(doc["mode"], path + ("mode",), mode_names, "mode")
+        coords = tuple(self.name(j, path + ("coordinates", i), self.robot.joint_names, "joint")
+                       for i, j in enumerate(self.sequence(doc["coordinates"], path + ("coordinates",))))
+        if len(set(coords)) != len(coords) or not coords:
+            raise self.src.error(path + ("coordinates",), "expected distinct joint names")
+        anchor = self.frame(doc["anchor"], path + ("anchor",))
+        if modes[mode].contact != anchor:
+            raise self.src.error(path + ("anchor",), f"expected the contact frame of mode '{mode}' "
+                                 f"({modes[mode].contact}), got '{anchor}'")
+        return Section(mode, coords, anchor)
+
+    def read_controls(self, value: Any, mode_names: list[str]):
+        path = ("controls",)
+        doc = self.mapping(value, path, {"motors", "phases"}, {"motors"})
+        motor_names = [m.name for m in self.robot.motors]
+        motors = tuple(self.name(m, path + ("motors", i), motor_names, "motor")
+                       for i, m in enumerate(self.sequence(doc["motors"], path + ("motors",))))
+        phases = []
+        for i, p in enumerate(self.sequence(doc.get("phases", []), path + ("phases",))):
+            ppath = path + ("phases", i)
+            pdoc = self.mapping(p, ppath, {"mode", "intervals", "dt"}, {"mode"})
+            mode = self.name(pdoc["mode"], ppath + ("mode",), mode_names, "mode")
+            if any(ph.mode == mode for ph in phases):
+                raise self.src.error(ppath + ("mode",), f"mode '{mode}' has two phases")
+            intervals = self.integer(pdoc.get("intervals", 1), ppath + ("intervals",), minimum=1)
+            dt = pdoc.get("dt")
+            if dt is not None:
+                dt = self.number(dt, ppath + ("dt",), positive=True)
+            elif intervals > 1:
+                raise self.src.error(ppath + ("dt",), "expected the interval duration in s "
+                                     "when intervals > 1")
+            phases.append(ControlPhase(mode, intervals, dt))
+        if motors and not phases:
+            raise self.src.error(path + ("phases",), "expected at least one phase when there are motors")
+        return motors, tuple(phases)
+
+    def check_cycle(self, system: HybridSystem) -> None:
+        """Every mode reachable from the section; the step cycle returns to the section."""
+        reachable, todo = set(), [system.section.mode]
+        while todo:
+            m = todo.pop()
+            if m not in reachable:
+                reachable.add(m)
+                todo += [t.target for t in system.modes[m].transitions]
+        for name in system.modes:
+            if name not in reachable:
+                raise self.src.error(("modes", name), f"mode is not reachable from the section "
+                                     f"mode '{system.section.mode}'")
+        cycle = system.step_cycle()
+        last = system.modes[cycle[-1]].transitions[0].target
+        if last != system.section.mode:
+            raise self.src.error(("modes", cycle[-1], "transitions", 0, "target"),
+                                 f"the step never returns to the section mode "
+                                 f"'{system.section.mode}'")
+        for i, phase in enumerate(system.phases):
+            if phase.mode not in cycle:
+                raise self.src.error(("controls", "phases", i, "mode"),
+                                     f"mode '{phase.mode}' is not visited in a step")
+        order = [p.mode for p in system.phases]
+        if order != [m for m in cycle if m in order]:
+            raise self.src.error(("controls", "phases"), f"expected phases in step order "
+                                 f"({', '.join(cycle)})")
+
+
+def _kind(value: Any) -> str:
+    if value is None:
+        return "nothing (null)"
+    return f"{type(value).__name__} {value!r}" if not isinstance(value, (dict, list)) \
+        else type(value).__name__

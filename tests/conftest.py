@@ -1,0 +1,28 @@
+"""Shared fixtures: the shipped robot and mode graph, the reference data."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import hybridkit
+
+ROOT = Path(__file__).resolve().parent.parent
+DATA = Path(__file__).resolve().parent / "data"
+
+
+@pytest.fixture(scope="session")
+def running():
+    return hybridkit.load_graph(ROOT / "gaits" / "running.yaml")
+
+
+@pytest.fixture(scope="session")
+def reference():
+    return json.loads((DATA / "kneed_biped_reference.json").read_text())
+
+
+def rel_err(a, b) -> float:
+    """||a - b|| / ||b|| (DESIGN.md section 1)."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    return float(np.linalg.norm(a - b) / np.linalg.norm(b))
