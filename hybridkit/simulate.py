@@ -239,6 +239,9 @@ class Simulator:
         samples_t.append(t)
         samples_y.append(y.copy())
         samples_i.append(interval)
+        broken = [j for j, ev in enumerate(events) if ev[0] == "limit" and g_old[j] <= 0.0]
+        if broken:                                  # already below a limit at the start
+            return Status.OK, "", t, y, (events[broken[0]][0], events[broken[0]][1])
         while solver.status == "running":
             t_old = solver.t
             message = solver.step()
