@@ -158,12 +158,12 @@ class Simulator:
         events = self._events(dyn)
         t_limit = t0 + spec.max_duration
         samples_t, samples_y, samples_i = [], [], []
-        y = np.concatenate((q, v, [0.0]))
+        y = np.concatenate((q, v))
         t = t0
         for i in range(n_int):
             tau = dyn.motor_matrix @ torques[i]
             abs_u = np.abs(torques[i])
-            q, v = y[:self.nq], y[self.nq:-1]
+            q, v = y[:self.nq], y[self.nq:]
             if dyn.contact_frame is not None:
                 force = dyn.normal_force(q, v, tau)
                 if i == 0 and force <= 0.0:
@@ -172,7 +172,6 @@ class Simulator:
                 if i > 0 and force <= 0.0:
                     release = self._release_transition(spec)
                     if release is not None:          # a torque switch drops N: take-off now
-                        record.work += y[-1]
                         self._store(segments, mode, dyn, samples_t, samples_y, samples_i, torques)
                         return _Outcome(Status.OK, "", q.copy(), v.copy(), t, release)
             t_end = t_limit if i == n_int - 1 else min(t0 + (i + 1) * dt, t_limit)
@@ -182,9 +181,8 @@ class Simulator:
                                      samples_t, samples_y, samples_i, i)
             status, message, t, y, fired = result
             if not status.ok or fired is not None:
-                record.work += y[-1]
                 self._store(segments, mode, dyn, samples_t, samples_y, samples_i, torques)
-                q, v = y[:self.nq].copy(), y[self.nq:-1].copy()
+                q, v = y[:self.nq].copy(), y[self.nq:].copy()
                 if not status.ok:
                     return _Outcome(status, f"mode '{mode}': {message}", q, v, t)
                 kind, obj = fired
@@ -194,10 +192,9 @@ class Simulator:
                                     f"below {minimum:g} m above the terrain at t = {t:.6f} s",
                                     q, v, t)
                 return _Outcome(Status.OK, "", q, v, t, obj)
-        record.work += y[-1]
         self._store(segments, mode, dyn, samples_t, samples_y, samples_i, torques)
         return _Outcome(Status.TIMEOUT, f"mode '{mode}' lasted {spec.max_duration:g} s without "
-                        f"a transition", y[:self.nq].copy(), y[self.nq:-1].copy(), t)
+                        f"a transition", y[:self.nq].copy(), y[self.nq:].copy(), t)
 
     @staticmethod
     def _release_transition(spec):
@@ -221,15 +218,13 @@ class Simulator:
     def _integrate(self, dyn, y, t, t_end, tau, abs_u, events, t0, record, samples_t,
                    samples_y, samples_i, interval):
         nq = self.nq
-        rows = self.motor_rows
 
         def rhs(_t, yy):
-            q, v = yy[:nq], yy[nq:-1]
-            a = dyn.acceleration(q, v, tau)
-            return np.concatenate((v, a, [abs_u @ np.abs(rows @ v)]))
+            q, v = yy[:nq], yy[nq:]
+            return np.concatenate((v, dyn.acceleration(q, v, tau)))
 
         def values(yy):
-            q, v = yy[:nq], yy[nq:-1]
+            q, v = yy[:nq], yy[nq:]
             return np.array([ev[2](q, v, tau) for ev in events])
 
         tol = self.tolerances
@@ -251,11 +246,13 @@ class Simulator:
             g_new = values(y_new)
             crossed = [j for j, ev in enumerate(events)
                        if g_old[j] > 0.0 >= g_new[j] and t_new - t0 >= ev[3]]
+            dense = None
             if crossed:
                 dense = solver.dense_output()
                 best = None
                 for j in crossed:
-                    fun = (lambda s, j=j: values(dense(s))[j])
+                    def fun(s, j=j):
+                        return (values(dense(s))[j])
                     lo = max(t_old, t0 + events[j][3])
                     t_root = t_new if fun(lo) <= 0.0 and lo == t_new else \
                         (lo if fun(lo) <= 0.0 else brentq(fun, lo, t_new, xtol=EVENT_TIME_TOLERANCE,
@@ -264,17 +261,44 @@ class Simulator:
                         best = (t_root, j)
                 t_ev, j = best
                 y_ev = dense(t_ev)
+                record.work += self._work(abs_u, (t_old, y), (t_ev, y_ev), dense)
                 self._margins(record, events, values(y_ev))
                 samples_t.append(t_ev)
                 samples_y.append(y_ev.copy())
                 samples_i.append(interval)
                 return Status.OK, "", t_ev, y_ev, (events[j][0], events[j][1])
+            record.work += self._work(abs_u, (t_old, y), (t_new, y_new),
+                                      dense or solver.dense_output)
+            y = y_new.copy()
             self._margins(record, events, g_new)
             samples_t.append(t_new)
             samples_y.append(y_new.copy())
             samples_i.append(interval)
             g_old = g_new
         return Status.OK, "", solver.t, solver.y.copy(), None
+
+    def _work(self, abs_u: np.ndarray, start: tuple, end: tuple, dense) -> float:
+        """Motor work over one integrator step, sum_i |u_i| integral |theta_dot_i| dt (eq. 14).
+
+        The integral is the total variation of theta_i = c_i . q: |delta theta| between the
+        zeros of theta_dot, located on the dense output. ``dense`` is the step's interpolant
+        (or a callable that makes it); ``start`` and ``end`` are (t, y) pairs.
+        """
+        rows, nq = self.motor_rows, self.nq
+        (t_old, y_old), (t_new, y_new) = start, end
+        rate_old, rate_new = rows @ y_old[nq:], rows @ y_new[nq:]
+        theta_old, theta_new = rows @ y_old[:nq], rows @ y_new[:nq]
+        variation = np.abs(theta_new - theta_old)
+        for i in np.flatnonzero(rate_old * rate_new < 0.0):
+            if abs_u[i] == 0.0:
+                continue
+            if not hasattr(dense, "t_old"):
+                dense = dense()
+            t_zero = brentq(lambda s: rows[i] @ dense(s)[nq:], t_old, t_new,
+                            xtol=EVENT_TIME_TOLERANCE)
+            theta_zero = rows[i] @ dense(t_zero)[:nq]
+            variation[i] = abs(theta_zero - theta_old[i]) + abs(theta_new[i] - theta_zero)
+        return float(abs_u @ variation)
 
     @staticmethod
     def _margins(record: StepRecord, events, values) -> None:
@@ -288,7 +312,7 @@ class Simulator:
             return
         t = np.array(samples_t)
         y = np.array(samples_y)
-        q, v = y[:, :self.nq], y[:, self.nq:-1]
+        q, v = y[:, :self.nq], y[:, self.nq:]
         u = torques[np.array(samples_i)]
         springs = np.array([dyn.spring_torque(qq) for qq in q])
         force = None

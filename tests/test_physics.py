@@ -6,8 +6,7 @@ import pytest
 from scipy.integrate import DOP853
 
 from hybridkit.dynamics import ModeDynamics, frame_velocity, impact
-from hybridkit.section import SectionMap
-from hybridkit.simulate import Simulator, StepRecord, Tolerances
+from hybridkit.simulate import Simulator, StepRecord
 
 from .test_reference import paper_to_pin
 

@@ -8,7 +8,7 @@ import pinocchio as pin
 import pytest
 
 from hybridkit.dynamics import ModeDynamics, impact
-from hybridkit.simulate import Simulator, StepRecord, Tolerances
+from hybridkit.simulate import Simulator, StepRecord
 
 from .conftest import rel_err
 

@@ -1,0 +1,68 @@
+"""The active Poincare map P(x, u): metrics and its finite-difference linearisation."""
+
+import numpy as np
+import pytest
+
+from hybridkit.poincare import PoincareMap
+
+from .test_physics import U_STEP, X_STEP
+
+
+@pytest.fixture(scope="module")
+def pmap(running):
+    return PoincareMap(running)
+
+
+def test_step_metrics(running, pmap):
+    r = pmap(X_STEP, U_STEP)
+    assert r.ok and r.x_next.shape == (8,)
+    assert set(r.durations) == {"stance", "flight"} and min(r.durations.values()) > 0
+    touchdown = r.transitions[-1]
+    foot = pmap.simulator.position("foot_2", touchdown.q_before)
+    assert np.allclose(r.step_vector, foot, atol=1e-12)         # from the origin to foot D
+    assert r.cot == pytest.approx(r.work / (80.0 * 9.81 * np.linalg.norm(foot)), rel=1e-12)
+    assert r.speed == pytest.approx(pmap.speed(X_STEP), rel=1e-12)
+    q0, _ = pmap.section_map.to_full(X_STEP)
+    assert r.leg_length == pytest.approx(np.linalg.norm(pmap.simulator.position("hip", q0)))
+    assert r.work > 0 and r.min_margin["foot_2"] > 0
+
+
+def test_work_against_quadrature(running, pmap):
+    """W (eq. 14), integrated with the flow, equals sum_i |u_i| integral |theta_dot_i| dt
+    evaluated by the trapezoid rule on a fine re-integration of each phase."""
+    from hybridkit.dynamics import ModeDynamics
+    from hybridkit.simulate import Simulator
+    from .test_physics import flow
+    run = Simulator(running).run(X_STEP, U_STEP, record=True)
+    rows = running.motor_matrix().T
+    work = 0.0
+    for seg, u in zip(run.segments, (U_STEP[:3], U_STEP[3:])):
+        dyn = ModeDynamics(running, seg.mode)
+        if dyn.contact_frame is not None:
+            dyn.set_anchor(np.zeros(3))
+        y0 = np.r_[seg.q[0], seg.v[0]]
+        _, ys = flow(dyn, y0, dyn.motor_torque(u), seg.t[-1] - seg.t[0], n=20001)
+        rate = np.abs(u * (ys[:, 6:] @ rows.T)).sum(axis=1)
+        work += np.trapezoid(rate, dx=(seg.t[-1] - seg.t[0]) / 20000)
+    assert pmap(X_STEP, U_STEP).work == pytest.approx(work, rel=1e-6)
+
+
+def test_linearisation_is_second_order(pmap):
+    """||P(x + h d, u + h e) - P(x, u) - h (A d + B e)|| shrinks like h^2."""
+    r0 = pmap(X_STEP, U_STEP)
+    a, b = pmap.jacobian_fd(X_STEP, U_STEP)
+    assert a.shape == (8, 8) and b.shape == (8, 6)
+    rng = np.random.default_rng(0)
+    d, e = rng.normal(size=8), rng.normal(size=6)
+    d, e = d / np.linalg.norm(d), e / np.linalg.norm(e)
+    errors = []
+    for h in (2e-3, 1e-3, 5e-4):
+        r = pmap(X_STEP + h * d, U_STEP + 10 * h * e)
+        errors.append(np.linalg.norm(r.x_next - r0.x_next - h * (a @ d + 10 * b @ e)))
+    ratios = np.array(errors[:-1]) / np.array(errors[1:])
+    assert np.all((ratios > 3.5) & (ratios < 4.5)), (errors, ratios)
+
+
+def test_failed_step_has_no_successor(pmap):
+    r = pmap(np.r_[0.229, -1.014, 0.0, 0.0, X_STEP[4:]], U_STEP)
+    assert not r.ok and r.x_next is None and "foot_2" in r.message
