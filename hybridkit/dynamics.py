@@ -95,6 +95,29 @@ class ModeDynamics:
         return pin.constraintDynamics(self.model, self.data, q, v, tau, self.constraints,
                                       self.constraint_data, self.prox)
 
+    def derivatives(self, q: np.ndarray, v: np.ndarray, tau_motor: np.ndarray):
+        """Analytic derivatives of the accelerations (Pinocchio), springs folded into q.
+
+        Returns ``(a, da_dq, da_dv, da_dtau, dn)`` where ``dn = (dN_dq, dN_dv, dN_dtau)`` are
+        the derivatives of the normal force N in a contact mode (None without contact).
+        """
+        tau = tau_motor + self.spring_offset - self.spring_stiffness_matrix @ q
+        if self.constraints is None:
+            a = pin.aba(self.model, self.data, q, v, tau).copy()
+            da_dq, da_dv, da_dtau = pin.computeABADerivatives(self.model, self.data, q, v, tau)
+            dn = None
+        else:
+            a = pin.constraintDynamics(self.model, self.data, q, v, tau, self.constraints,
+                                       self.constraint_data, self.prox).copy()
+            da_dq, da_dv, da_dtau, dl_dq, dl_dv, dl_dtau = pin.computeConstraintDynamicsDerivatives(
+                self.model, self.data, self.constraints, self.constraint_data, self.prox)
+            rows = list(PLANE_AXES)
+            n = self.normal
+            dn_dtau = n @ dl_dtau[rows]
+            dn = (n @ dl_dq[rows] - dn_dtau @ self.spring_stiffness_matrix, n @ dl_dv[rows], dn_dtau)
+        da_dq = da_dq - da_dtau @ self.spring_stiffness_matrix
+        return a, da_dq, np.array(da_dv), np.array(da_dtau), dn
+
     def rhs(self, y: np.ndarray, tau_motor: np.ndarray) -> np.ndarray:
         """dy/dt for y = [q, v]."""
         q, v = y[:self.nq], y[self.nq:]
@@ -159,3 +182,31 @@ def impact(model: pin.Model, data: pin.Data, frame_id: int, q: np.ndarray,
     jac = pin.getFrameJacobian(model, data, frame_id, pin.LOCAL_WORLD_ALIGNED)[list(PLANE_AXES)]
     v_after = pin.impulseDynamics(model, data, q, v_before, jac, 0.0, 0.0).copy()
     return v_after, np.asarray(data.impulse_c).copy()
+
+
+def impact_derivatives(model: pin.Model, data: pin.Data, frame_id: int, q: np.ndarray,
+                       v_before: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Jacobians of the plastic impact map v+ = P(q) v-: (dv+/dq, dv+/dv-).
+
+    dv+/dv- = I - M^-1 J^T (J M^-1 J^T)^-1 J (the projection of eqs. 5-10); dv+/dq from
+    ``pinocchio.computeImpulseDynamicsDerivatives``.
+    """
+    frame = model.frames[frame_id]
+    cm = pin.RigidConstraintModel(pin.ContactType.CONTACT_3D, model, frame.parentJoint,
+                                  frame.placement, 0, pin.SE3.Identity(), pin.LOCAL_WORLD_ALIGNED)
+    models = pin.StdVec_RigidConstraintModel()
+    models.append(cm)
+    datas = pin.StdVec_RigidConstraintData()
+    datas.append(cm.createData())
+    prox = pin.ProximalSettings(1e-14, 1e-12, 50)
+    pin.initConstraintDynamics(model, data, models, datas)
+    pin.impulseDynamics(model, data, q, v_before, models, datas, 0.0, prox)
+    pin.computeImpulseDynamicsDerivatives(model, data, models, datas, 0.0, prox)
+    dv_dq = np.array(data.ddq_dq).copy()
+    m = pin.crba(model, data, q)
+    m = np.triu(m) + np.triu(m, 1).T
+    pin.computeJointJacobians(model, data, q)
+    jac = pin.getFrameJacobian(model, data, frame_id, pin.LOCAL_WORLD_ALIGNED)[list(PLANE_AXES)]
+    minv_jt = np.linalg.solve(m, jac.T)
+    dv_dv = np.eye(model.nv) - minv_jt @ np.linalg.solve(jac @ minv_jt, jac)
+    return dv_dq, dv_dv

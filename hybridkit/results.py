@@ -49,7 +49,8 @@ class TransitionRecord:
     """One mode switch: time, the state just before and just after the resets, the impulse.
 
     ``impulse`` is the ground's impulse on the touching frame (paper X, Y, N s), None when the
-    transition has no impact.
+    transition has no impact. ``at_switch`` is True when a torque switch, not a guard
+    crossing, caused it (take-off when the new torque leaves no positive normal force).
     """
 
     time: float
@@ -60,6 +61,7 @@ class TransitionRecord:
     q_after: np.ndarray
     v_after: np.ndarray
     impulse: np.ndarray | None = None
+    at_switch: bool = False
 
 
 @dataclass(frozen=True)

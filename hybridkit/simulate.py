@@ -59,6 +59,7 @@ class _Outcome:
     v: np.ndarray
     t: float
     transition: Transition | None = None
+    at_switch: bool = False
 
 
 class Simulator:
@@ -173,7 +174,7 @@ class Simulator:
                     release = self._release_transition(spec)
                     if release is not None:          # a torque switch drops N: take-off now
                         self._store(segments, mode, dyn, samples_t, samples_y, samples_i, torques)
-                        return _Outcome(Status.OK, "", q.copy(), v.copy(), t, release)
+                        return _Outcome(Status.OK, "", q.copy(), v.copy(), t, release, True)
             t_end = t_limit if i == n_int - 1 else min(t0 + (i + 1) * dt, t_limit)
             if t_end <= t:
                 continue
@@ -345,7 +346,8 @@ class Simulator:
                 perm = np.array(reset.permutation)
                 q, v = q[perm], v[perm]
         record.transitions.append(TransitionRecord(out.t, mode, tr.target, out.q.copy(),
-                                                   out.v.copy(), q.copy(), v.copy(), impulse))
+                                                   out.v.copy(), q.copy(), v.copy(), impulse,
+                                                   out.at_switch))
         return Status.OK, "", q, v
 
 

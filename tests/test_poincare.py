@@ -66,3 +66,29 @@ def test_linearisation_is_second_order(pmap):
 def test_failed_step_has_no_successor(pmap):
     r = pmap(np.r_[0.229, -1.014, 0.0, 0.0, X_STEP[4:]], U_STEP)
     assert not r.ok and r.x_next is None and "foot_2" in r.message
+
+
+def test_section_tangent_matches_finite_differences(pmap):
+    from hybridkit.linearize import section_tangent
+    tangent = section_tangent(pmap, X_STEP)
+    h = 1e-6
+    fd = np.column_stack([
+        (np.concatenate(pmap.section_map.to_full(X_STEP + h * e))
+         - np.concatenate(pmap.section_map.to_full(X_STEP - h * e))) / (2 * h) for e in np.eye(8)])
+    assert np.linalg.norm(tangent - fd) <= 1e-8 * np.linalg.norm(fd)
+
+
+@pytest.mark.parametrize("phases", ["constant", "piecewise"])
+def test_exact_jacobian_matches_finite_differences(running, phases):
+    """Sensitivity equations + saltation vs central differences (issue 3: 1e-6 in norm)."""
+    from hybridkit.graph import ControlPhase
+    from hybridkit.linearize import linearize
+    system, u = running, U_STEP
+    if phases == "piecewise":
+        system = running.with_phases((ControlPhase("stance", 3, 0.02), ControlPhase("flight", 2, 0.04)))
+        u = np.r_[np.tile(U_STEP[:3], 3), np.tile(U_STEP[3:], 2)] + np.linspace(-3, 3, 15)
+    pm = PoincareMap(system)
+    exact = linearize(pm, X_STEP, u)
+    a, b = pm.jacobian_fd(X_STEP, u)
+    assert np.linalg.norm(exact.A - a) <= 1e-6 * np.linalg.norm(a)
+    assert np.linalg.norm(exact.B - b) <= 1e-6 * np.linalg.norm(b)

@@ -1,0 +1,187 @@
+"""Exact linearisation of the Poincare map: A = dP/dx, B = dP/du (paper eq. 24).
+
+The variational equations d/dt Phi = F(y) Phi + G(y) are integrated along each phase of the
+step, with F, G from Pinocchio's analytic derivatives of the (constrained) forward dynamics.
+At each event the moving event time is accounted for by the saltation update
+
+    dt = -(g_y Phi + g_u) / (g_y f-),     Phi+ = R_y (Phi + f- dt),
+
+with g the guard, f- the flow before the event and R_y the Jacobian of the resets (plastic
+impact from ``computeImpulseDynamicsDerivatives``, relabelling a permutation). Phi+ compares
+states at equal *phase* time: each mode's torque intervals count from the mode's start, so
+the next phase starts its clock at the perturbed event (the usual ``- f+ dt`` term of
+saltation matrices, which compares at equal absolute time, does not apply).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+from scipy.integrate import DOP853
+
+from .dynamics import ModeDynamics, frame_position, impact_derivatives
+from .errors import SimulationError
+from .poincare import PoincareMap, PoincareResult
+from .terrain import PLANE_AXES
+
+__all__ = ["LinearMap", "linearize", "section_tangent"]
+
+
+@dataclass(frozen=True)
+class LinearMap:
+    """dx(k+1) = A dx(k) + B du(k) about ``result.x``, ``result.u`` (DESIGN.md convention)."""
+
+    A: np.ndarray
+    B: np.ndarray
+    result: PoincareResult
+
+    @property
+    def eigenvalues(self) -> np.ndarray:
+        return np.linalg.eigvals(self.A)
+
+
+def section_tangent(pmap: PoincareMap, x: np.ndarray) -> np.ndarray:
+    """d(q, v)/dx of the section embedding (anchor pinned at the origin, at rest), (2 nv, n)."""
+    sm = pmap.section_map
+    model, data = sm.model, sm.data
+    q, v = sm.to_full(x)
+    ind, dep = sm.independent, sm.dependent
+    k, nv = len(ind), model.nv
+    jac = sm._jacobian(q)
+    solve = -np.linalg.solve(jac[:, dep], jac[:, ind])        # dq_dep / dq_ind
+    dq_dx = np.zeros((nv, k))
+    dq_dx[ind, np.arange(k)] = 1.0
+    dq_dx[dep] = solve
+    tangent = np.zeros((2 * nv, 2 * k))
+    tangent[:nv, :k] = dq_dx
+    tangent[nv:, k:] = dq_dx
+    for j in range(k):                                        # d v_dep / d q_ind,j via dJ
+        pin.computeJointJacobiansTimeVariation(model, data, q, dq_dx[:, j])
+        djac = pin.getFrameJacobianTimeVariation(model, data, sm.anchor_id,
+                                                 pin.LOCAL_WORLD_ALIGNED)[sm.rows]
+        tangent[nv + dep, j] = -np.linalg.solve(jac[:, dep], djac @ v)
+    return tangent
+
+
+def linearize(pmap: PoincareMap, x: np.ndarray, u: np.ndarray) -> LinearMap:
+    """Exact (A, B) of ``pmap`` at (x, u) from the sensitivity equations and saltation."""
+    x = np.asarray(x, dtype=float)
+    u = np.asarray(u, dtype=float)
+    result = pmap(x, u)
+    if not result.ok:
+        raise SimulationError(f"cannot linearise: the step fails ({result.message})")
+    system, sim = pmap.system, pmap.simulator
+    n, nu, nq = len(x), len(u), sim.nq
+    ncol = n + nu
+    phi = np.zeros((2 * nq, ncol))
+    phi[:, :n] = section_tangent(pmap, x)
+    q, v = pmap.section_map.to_full(x)
+    mode, t_start = system.section.mode, 0.0
+    n_motors = sim.n_motors
+    for tr in result.transitions:
+        dyn = sim.dynamics[mode]
+        if dyn.contact_frame is not None:
+            if mode != system.section.mode:
+                raise SimulationError(f"mode '{mode}': exact linearisation of a contact mode "
+                                      "entered inside a step is not supported; use jacobian_fd")
+            dyn.set_anchor(frame_position(sim.model, sim.data,
+                                          system.robot.frame_id(dyn.contact_frame), q))
+        phase, sl = system.phase(mode)
+        torques = (u[sl].reshape(phase.intervals, n_motors) if phase is not None
+                   else np.zeros((1, n_motors)))
+        duration = tr.time - t_start
+        bounds = [0.0]
+        if phase is not None and phase.intervals > 1:
+            bounds += [k * phase.dt for k in range(1, phase.intervals) if k * phase.dt < duration]
+        bounds.append(duration)
+        y = np.concatenate((q, v))
+        for i in range(len(bounds) - 1):
+            cols = slice(n + sl.start + i * n_motors, n + sl.start + (i + 1) * n_motors) \
+                if phase is not None else slice(0, 0)
+            y, phi = _flow_sensitivity(dyn, y, phi, torques[i], cols, bounds[i + 1] - bounds[i],
+                                       sim.tolerances)
+        active = len(bounds) - 2                              # the interval at the event
+        tau = dyn.motor_matrix @ torques[active]
+        q_m, v_m = tr.q_before, tr.v_before
+        a, _, _, _, dn = dyn.derivatives(q_m, v_m, tau)
+        f_minus = np.concatenate((v_m, a))
+        dt_row = np.zeros(ncol)
+        if not tr.at_switch:
+            guard = next(t.guard for t in dyn.mode.transitions if t.target == tr.target)
+            g_y, g_u = _guard_gradient(sim, dyn, guard, q_m, n_motors)
+            if dn is not None and guard.kind == "contact_release":
+                g_y = np.concatenate(dn[:2])
+                g_u = dn[2] @ dyn.motor_matrix
+            g_cols = np.zeros(ncol)
+            if phase is not None:
+                g_cols[n + sl.start + active * n_motors: n + sl.start + (active + 1) * n_motors] = g_u
+            dt_row = -(g_y @ phi + g_cols) / (g_y @ f_minus)
+        phi = _reset_jacobian(sim, dyn, tr, mode) @ (phi + np.outer(f_minus, dt_row))
+        mode, t_start, q, v = tr.target, tr.time, tr.q_after, tr.v_after
+    rows = np.concatenate((pmap.section_map.independent, nq + pmap.section_map.independent))
+    return LinearMap(phi[rows, :n], phi[rows, n:], result)
+
+
+def _guard_gradient(sim, dyn: ModeDynamics, guard, q: np.ndarray, n_motors: int):
+    """g_y and g_u of a touchdown guard g = n . p_frame(q)."""
+    fid = sim.system.robot.frame_id(guard.frame)
+    pin.computeJointJacobians(sim.model, sim.data, q)
+    jac = pin.getFrameJacobian(sim.model, sim.data, fid, pin.LOCAL_WORLD_ALIGNED)[list(PLANE_AXES)]
+    g_q = sim.system.terrain.normal @ jac
+    return np.concatenate((g_q, np.zeros_like(g_q))), np.zeros(n_motors)
+
+
+def _reset_jacobian(sim, dyn: ModeDynamics, tr, mode: str) -> np.ndarray:
+    """d y+ / d y- of the transition's resets, applied in order."""
+    nq = sim.nq
+    transition = next(t for t in dyn.mode.transitions if t.target == tr.target)
+    jac = np.eye(2 * nq)
+    q, v = tr.q_before.copy(), tr.v_before.copy()
+    for reset in transition.resets:
+        if reset.kind == "plastic_impact":
+            fid = sim.system.robot.frame_id(reset.frame)
+            dv_dq, dv_dv = impact_derivatives(sim.model, sim.data, fid, q, v)
+            step = np.eye(2 * nq)
+            step[nq:, :nq] = dv_dq
+            step[nq:, nq:] = dv_dv
+            v = dv_dv @ v
+        else:
+            perm = np.array(reset.permutation)
+            step = np.zeros((2 * nq, 2 * nq))
+            step[np.arange(nq), perm] = 1.0
+            step[nq + np.arange(nq), nq + perm] = 1.0
+            q, v = q[perm], v[perm]
+        jac = step @ jac
+    return jac
+
+
+def _flow_sensitivity(dyn: ModeDynamics, y: np.ndarray, phi: np.ndarray, torque: np.ndarray,
+                      cols: slice, duration: float, tolerances):
+    """Integrate y and Phi = dy/d(x, u) over ``duration`` with constant motor torque."""
+    nq = dyn.nq
+    shape = phi.shape
+    tau = dyn.motor_matrix @ torque
+    forcing_b = dyn.motor_matrix
+
+    def rhs(_t, z):
+        q, v = z[:nq], z[nq:2 * nq]
+        p = z[2 * nq:].reshape(shape)
+        a, da_dq, da_dv, da_dtau, _ = dyn.derivatives(q, v, tau)
+        dp = np.empty(shape)
+        dp[:nq] = p[nq:]
+        dp[nq:] = da_dq @ p[:nq] + da_dv @ p[nq:]
+        dp[nq:, cols] += da_dtau @ forcing_b
+        return np.concatenate((v, a, dp.ravel()))
+
+    if duration <= 0.0:
+        return y, phi
+    solver = DOP853(rhs, 0.0, np.concatenate((y, phi.ravel())), duration,
+                    rtol=tolerances.rtol, atol=tolerances.atol)
+    while solver.status == "running":
+        solver.step()
+        if solver.status == "failed":
+            raise SimulationError("sensitivity integration failed")
+    z = solver.y
+    return z[:2 * nq], z[2 * nq:].reshape(shape)
