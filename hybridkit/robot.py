@@ -16,6 +16,9 @@ with torque ``u`` adds ``u c``.
 
 from __future__ import annotations
 
+import os
+import sys
+import tempfile
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
@@ -85,10 +88,7 @@ class Robot:
             raise UrdfError(path, "", f"not well-formed XML ({exc})") from None
         if root.tag != "robot":
             raise UrdfError(path, f"<{root.tag}>", "expected a <robot> root element")
-        try:
-            model = pin.buildModelFromUrdf(str(path))
-        except (RuntimeError, ValueError) as exc:
-            raise UrdfError(path, "<robot>", f"Pinocchio could not parse it: {exc}") from None
+        model = _build_model(path)
         if model.nq != model.nv:
             raise UrdfError(path, "<joint>", f"expected joints with nq == nv (prismatic or "
                             f"revolute), got nq = {model.nq}, nv = {model.nv}")
@@ -148,14 +148,61 @@ class Robot:
         return next(m for m in self.motors if m.name == name)
 
 
+def _build_model(path: Path) -> pin.Model:
+    """Pinocchio's model of the URDF. Its parser (urdfdom) logs faults on the C stderr, several
+    lines each, and may go on without the faulty element (a link without its inertial): the log
+    is captured and its first error raised as one line."""
+    sys.stderr.flush()
+    with tempfile.TemporaryFile() as log:
+        saved = os.dup(2)
+        os.dup2(log.fileno(), 2)
+        try:
+            model, failure = pin.buildModelFromUrdf(str(path)), None
+        except (RuntimeError, ValueError) as exc:
+            model, failure = None, str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+        log.seek(0)
+        text = log.read().decode(errors="replace")
+    errors = [line.strip()[len("Error:"):].strip() for line in text.splitlines()
+              if line.strip().startswith("Error:")]
+    if errors or failure:
+        raise UrdfError(path, "<robot>", f"Pinocchio could not parse it: "
+                        f"{errors[0] if errors else failure}")
+    sys.stderr.write(text)  # warnings, if any, pass through
+    return model
+
+
 def _annotations(path: Path, root: ET.Element, kind: str) -> list[ET.Element]:
-    """The top-level hybridkit:<kind> elements; an unknown hybridkit:* element is an error."""
+    """The top-level hybridkit:<kind> elements; an unknown or misplaced hybridkit:* element is
+    an error (springs and motors are children of <robot>, terms children of those)."""
     prefix = f"{{{URDF_NAMESPACE}}}"
+    parents = {child: parent for parent in root.iter() for child in parent}
     for el in root.iter():
-        if el.tag.startswith(prefix) and el.tag[len(prefix):] not in ("spring", "motor", "term"):
-            raise UrdfError(path, f"<hybridkit:{el.tag[len(prefix):]}>",
+        if not el.tag.startswith(prefix):
+            continue
+        name = el.tag[len(prefix):]
+        if name not in ("spring", "motor", "term"):
+            raise UrdfError(path, f"<hybridkit:{name}>",
                             "unknown annotation; expected hybridkit:spring or hybridkit:motor")
+        parent = parents[el]
+        if name == "term":
+            inside, placed = "<hybridkit:spring> or <hybridkit:motor>", \
+                parent.tag in (prefix + "spring", prefix + "motor")
+        else:
+            inside, placed = "<robot>", parent is root
+        if not placed:
+            raise UrdfError(path, f"<hybridkit:{name}>", f"expected it directly inside {inside}, "
+                            f"got it inside <{parent.tag.replace(prefix, 'hybridkit:')}>")
     return root.findall(prefix + kind)
+
+
+def _attributes(path: Path, where: str, el: ET.Element, allowed: tuple[str, ...]) -> None:
+    for attr in el.attrib:
+        if attr not in allowed:
+            raise UrdfError(path, where, f"unknown attribute '{attr}'; expected one of: "
+                            f"{', '.join(allowed)}")
 
 
 def _number(path: Path, where: str, el: ET.Element, attr: str, *, required: bool = True,
@@ -186,6 +233,7 @@ def _parse_terms(path: Path, where: str, el: ET.Element, model: pin.Model) -> np
         twhere = f"{where} <hybridkit:term joint='{joint}'>"
         if joint is None:
             raise UrdfError(path, f"{where} <hybridkit:term>", "missing attribute 'joint'")
+        _attributes(path, twhere, term, ("joint", "coefficient"))
         if not model.existJointName(joint) or joint == "universe":
             known = ", ".join(model.names[j] for j in range(1, model.njoints))
             raise UrdfError(path, twhere, f"unknown joint '{joint}'; known joints: {known}")
@@ -199,6 +247,7 @@ def _parse_spring(path: Path, el: ET.Element, model: pin.Model) -> Spring:
     if not name:
         raise UrdfError(path, "<hybridkit:spring>", "missing attribute 'name'")
     where = f"<hybridkit:spring name='{name}'>"
+    _attributes(path, where, el, ("name", "stiffness", "rest"))
     stiffness = _number(path, where, el, "stiffness", minimum=0.0)
     rest = _number(path, where, el, "rest")
     return Spring(name, _parse_terms(path, where, el, model), stiffness, rest)
@@ -209,5 +258,6 @@ def _parse_motor(path: Path, el: ET.Element, model: pin.Model) -> Motor:
     if not name:
         raise UrdfError(path, "<hybridkit:motor>", "missing attribute 'name'")
     where = f"<hybridkit:motor name='{name}'>"
+    _attributes(path, where, el, ("name", "effort"))
     effort = _number(path, where, el, "effort", required=False, minimum=0.0)
     return Motor(name, _parse_terms(path, where, el, model), effort)

@@ -54,7 +54,7 @@ class _GraphReader:
 
     def number(self, value: Any, path: tuple, *, minimum: float | None = None,
                positive: bool = False) -> float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not _finite(value):
             raise self.src.error(path, f"expected a finite number, got {_kind(value)}")
         if positive and value <= 0:
             raise self.src.error(path, f"expected a positive number, got {value:g}")
@@ -94,14 +94,16 @@ class _GraphReader:
         terrain = self.read_terrain(doc.get("terrain", {}))
         modes_doc = doc["modes"]
         if not isinstance(modes_doc, dict) or not modes_doc:
-            raise self.src.error(("modes",), f"expected a mapping of mode names to modes, got {_kind(modes_doc)}")
+            raise self.src.error(("modes",), f"expected a mapping of mode names to modes, got "
+                                 f"{'an empty mapping' if modes_doc == {} else _kind(modes_doc)}")
         mode_names = list(modes_doc)
         modes = {name: self.read_mode(name, body, mode_names) for name, body in modes_doc.items()}
         section = self.read_section(doc["section"], mode_names, modes)
         motors, phases = self.read_controls(doc["controls"], mode_names)
         system = HybridSystem(path=Path(self.src.file), robot=self.robot, terrain=terrain,
                               modes=modes, section=section, motors=motors, phases=phases,
-                              gravity=gravity, name=str(doc.get("name", Path(self.src.file).stem)))
+                              gravity=gravity,
+                              name=self.string(doc.get("name", Path(self.src.file).stem), ("name",)))
         self.check_cycle(system)
         return system
 
@@ -172,7 +174,8 @@ class _GraphReader:
         min_time = self.number(doc.get("min_time", 0.0), path + ("min_time",), minimum=0.0)
         if kind == "contact_release":
             if contact is None:
-                raise self.src.error(path + ("type",), "contact_release needs a mode with a contact")
+                raise self.src.error(path + ("type",), "contact_release needs a mode with a contact; "
+                                     "expected 'contact: <frame>' in this mode, got no contact")
             if "frame" in doc:
                 raise self.src.error(path + ("frame",), "contact_release takes the mode's contact; "
                                      "expected no 'frame'")
@@ -217,8 +220,9 @@ class _GraphReader:
             m_pq = pin.crba(model, data, q[perm]).copy()
             m_q, m_pq = (np.triu(m) + np.triu(m, 1).T for m in (m_q, m_pq))
             if not np.allclose(m_pq, m_q[np.ix_(perm, perm)], rtol=1e-9, atol=1e-12):
-                raise self.src.error(path, "the swapped joints do not carry identical bodies "
-                                     "(the mass matrix is not symmetric under the swap)")
+                raise self.src.error(path, "expected a symmetry of the robot (swapped joints "
+                                     "carrying identical bodies), got a swap that changes the "
+                                     "mass matrix")
 
     def read_section(self, value: Any, mode_names: list[str], modes: dict[str, Mode]) -> Section:
         path = ("section",)
@@ -247,7 +251,8 @@ class _GraphReader:
             pdoc = self.mapping(p, ppath, {"mode", "intervals", "dt"}, {"mode"})
             mode = self.name(pdoc["mode"], ppath + ("mode",), mode_names, "mode")
             if any(ph.mode == mode for ph in phases):
-                raise self.src.error(ppath + ("mode",), f"mode '{mode}' has two phases")
+                raise self.src.error(ppath + ("mode",), f"expected one phase per mode, got a "
+                                     f"second phase of mode '{mode}'")
             intervals = self.integer(pdoc.get("intervals", 1), ppath + ("intervals",), minimum=1)
             dt = pdoc.get("dt")
             if dt is not None:
@@ -270,14 +275,15 @@ class _GraphReader:
                 todo += [t.target for t in system.modes[m].transitions]
         for name in system.modes:
             if name not in reachable:
-                raise self.src.error(("modes", name), f"mode is not reachable from the section "
-                                     f"mode '{system.section.mode}'")
+                raise self.src.error(("modes", name), f"expected a mode reachable from the "
+                                     f"section mode '{system.section.mode}', got one that no "
+                                     f"transition from it leads to")
         cycle = system.step_cycle()
         last = system.modes[cycle[-1]].transitions[0].target
         if last != system.section.mode:
             raise self.src.error(("modes", cycle[-1], "transitions", 0, "target"),
-                                 f"the step never returns to the section mode "
-                                 f"'{system.section.mode}'")
+                                 f"expected the step to return to the section mode "
+                                 f"'{system.section.mode}', got a loop back to '{last}'")
         for i, phase in enumerate(system.phases):
             if phase.mode not in cycle:
                 raise self.src.error(("controls", "phases", i, "mode"),
@@ -286,6 +292,13 @@ class _GraphReader:
         if order != [m for m in cycle if m in order]:
             raise self.src.error(("controls", "phases"), f"expected phases in step order "
                                  f"({', '.join(cycle)})")
+
+
+def _finite(value: int | float) -> bool:
+    try:
+        return bool(np.isfinite(float(value)))
+    except OverflowError:  # an integer beyond the range of a float
+        return False
 
 
 def _kind(value: Any) -> str:

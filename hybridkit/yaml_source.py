@@ -32,43 +32,73 @@ class YamlSource:
     def load(cls, file: str | Path) -> "YamlSource":
         file = Path(file)
         try:
-            text = file.read_text()
+            raw = file.read_bytes()
         except FileNotFoundError:
             raise SpecError(file, "", "file not found") from None
         except OSError as exc:
             raise SpecError(file, "", f"cannot be read ({exc.strerror})") from None
         try:
+            text = raw.decode("utf-8")
+        except UnicodeDecodeError as exc:
+            raise SpecError(file, "", f"expected UTF-8 text, got the byte {raw[exc.start]:#04x}",
+                            raw.count(b"\n", 0, exc.start) + 1) from None
+        try:
             node = yaml.compose(text, Loader=yaml.SafeLoader)
         except yaml.YAMLError as exc:
             mark = getattr(exc, "problem_mark", None)
-            line = mark.line + 1 if mark is not None else None
-            problem = getattr(exc, "problem", None) or str(exc)
+            position = getattr(exc, "position", None)  # a ReaderError (bad character) has no mark
+            line = mark.line + 1 if mark is not None else \
+                (text.count("\n", 0, position) + 1 if position is not None else None)
+            problem = ", ".join(filter(None, (getattr(exc, "context", None),
+                                              getattr(exc, "problem", None)))) \
+                or str(exc).splitlines()[0]
             raise SpecError(file, "", f"not valid YAML: {problem}", line) from None
         lines: dict[tuple, int] = {}
         data = cls._convert(file, node, (), lines) if node is not None else None
         return cls(file, data, lines)
 
     @classmethod
-    def _convert(cls, file: Path, node: yaml.Node, path: tuple, lines: dict) -> Any:
+    def _convert(cls, file: Path, node: yaml.Node, path: tuple, lines: dict,
+                 parents: tuple = ()) -> Any:
+        if any(node is parent for parent in parents):  # line of its key, else of the anchor
+            raise SpecError(file, key_path(path), "expected a tree, got an alias of an enclosing "
+                            "node (a recursive alias)", lines.get(path, node.start_mark.line + 1))
         lines[path] = node.start_mark.line + 1
+        if isinstance(node, (yaml.MappingNode, yaml.SequenceNode)):
+            kind, tag = (("mapping", yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG)
+                         if isinstance(node, yaml.MappingNode) else
+                         ("list", yaml.resolver.BaseResolver.DEFAULT_SEQUENCE_TAG))
+            if node.tag != tag:
+                raise SpecError(file, key_path(path), f"expected a plain {kind}, got one tagged "
+                                f"{node.tag}", node.start_mark.line + 1)
+            parents = parents + (node,)
         if isinstance(node, yaml.MappingNode):
             out = {}
             for key_node, value_node in node.value:
+                if not isinstance(key_node, yaml.ScalarNode):
+                    raise SpecError(file, key_path(path), "expected a name as key, got a "
+                                    f"{'mapping' if isinstance(key_node, yaml.MappingNode) else 'list'}",
+                                    key_node.start_mark.line + 1)
                 key = key_node.value
                 if key in out:
-                    raise SpecError(file, key_path(path + (key,)), "duplicate key",
+                    raise SpecError(file, key_path(path + (key,)), "duplicate key; expected each "
+                                    f"key once (first at line {lines[path + (key,)]})",
                                     key_node.start_mark.line + 1)
-                out[key] = cls._convert(file, value_node, path + (key,), lines)
+                lines[path + (key,)] = key_node.start_mark.line + 1
+                out[key] = cls._convert(file, value_node, path + (key,), lines, parents)
                 lines[path + (key,)] = key_node.start_mark.line + 1
             return out
         if isinstance(node, yaml.SequenceNode):
-            return [cls._convert(file, item, path + (i,), lines) for i, item in enumerate(node.value)]
+            return [cls._convert(file, item, path + (i,), lines, parents)
+                    for i, item in enumerate(node.value)]
         loader = yaml.SafeLoader("")
         try:
             return loader.construct_object(node, deep=True)
-        except yaml.YAMLError as exc:
-            raise SpecError(file, key_path(path), f"invalid value ({exc})",
-                            node.start_mark.line + 1) from None
+        except Exception as exc:  # noqa: BLE001 - PyYAML's scalar constructors raise ValueError,
+            # KeyError, AttributeError, ConstructorError on a value that does not fit its tag
+            problem = getattr(exc, "problem", None) or f"{type(exc).__name__}: {exc}"
+            raise SpecError(file, key_path(path), f"invalid value for the tag {node.tag} "
+                            f"({problem}), got {node.value!r}", node.start_mark.line + 1) from None
 
     def error(self, path: tuple, message: str) -> SpecError:
         """A :class:`SpecError` at ``path`` (the nearest known line is used)."""
