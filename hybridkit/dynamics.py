@@ -98,8 +98,9 @@ class ModeDynamics:
     def derivatives(self, q: np.ndarray, v: np.ndarray, tau_motor: np.ndarray):
         """Analytic derivatives of the accelerations (Pinocchio), springs folded into q.
 
-        Returns ``(a, da_dq, da_dv, da_dtau, dn)`` where ``dn = (dN_dq, dN_dv, dN_dtau)`` are
-        the derivatives of the normal force N in a contact mode (None without contact).
+        Returns ``(a, da_dq, da_dv, da_dtau, dlam)`` where ``dlam = (dl_dq, dl_dv, dl_dtau)``
+        are the derivatives of the ground reaction (paper X, Y rows, shape (2, nv) each) in a
+        contact mode, None without contact.
         """
         tau = tau_motor + self.spring_offset - self.spring_stiffness_matrix @ q
         if self.constraints is None:
@@ -112,9 +113,9 @@ class ModeDynamics:
             da_dq, da_dv, da_dtau, dl_dq, dl_dv, dl_dtau = pin.computeConstraintDynamicsDerivatives(
                 self.model, self.data, self.constraints, self.constraint_data, self.prox)
             rows = list(PLANE_AXES)
-            n = self.normal
-            dn_dtau = n @ dl_dtau[rows]
-            dn = (n @ dl_dq[rows] - dn_dtau @ self.spring_stiffness_matrix, n @ dl_dv[rows], dn_dtau)
+            dl_dtau = np.array(dl_dtau[rows])
+            dn = (dl_dq[rows] - dl_dtau @ self.spring_stiffness_matrix, np.array(dl_dv[rows]),
+                  dl_dtau)
         da_dq = da_dq - da_dtau @ self.spring_stiffness_matrix
         return a, da_dq, np.array(da_dv), np.array(da_dtau), dn
 

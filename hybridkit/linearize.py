@@ -26,7 +26,7 @@ from .errors import SimulationError
 from .poincare import PoincareMap, PoincareResult
 from .terrain import PLANE_AXES
 
-__all__ = ["LinearMap", "linearize", "section_tangent"]
+__all__ = ["LinearMap", "linearize", "section_tangent", "reset_jacobian"]
 
 
 @dataclass(frozen=True)
@@ -112,13 +112,16 @@ def linearize(pmap: PoincareMap, x: np.ndarray, u: np.ndarray) -> LinearMap:
             guard = next(t.guard for t in dyn.mode.transitions if t.target == tr.target)
             g_y, g_u = _guard_gradient(sim, dyn, guard, q_m, n_motors)
             if dn is not None and guard.kind == "contact_release":
-                g_y = np.concatenate(dn[:2])
-                g_u = dn[2] @ dyn.motor_matrix
+                normal = system.terrain.normal
+                g_y = np.concatenate((normal @ dn[0], normal @ dn[1]))
+                g_u = normal @ dn[2] @ dyn.motor_matrix
             g_cols = np.zeros(ncol)
             if phase is not None:
                 g_cols[n + sl.start + active * n_motors: n + sl.start + (active + 1) * n_motors] = g_u
             dt_row = -(g_y @ phi + g_cols) / (g_y @ f_minus)
-        phi = _reset_jacobian(sim, dyn, tr, mode) @ (phi + np.outer(f_minus, dt_row))
+        transition = next(t for t in dyn.mode.transitions if t.target == tr.target)
+        _, _, r_y = reset_jacobian(sim, transition, tr.q_before, tr.v_before)
+        phi = r_y @ (phi + np.outer(f_minus, dt_row))
         mode, t_start, q, v = tr.target, tr.time, tr.q_after, tr.v_after
     rows = np.concatenate((pmap.section_map.independent, nq + pmap.section_map.independent))
     return LinearMap(phi[rows, :n], phi[rows, n:], result)
@@ -133,17 +136,16 @@ def _guard_gradient(sim, dyn: ModeDynamics, guard, q: np.ndarray, n_motors: int)
     return np.concatenate((g_q, np.zeros_like(g_q))), np.zeros(n_motors)
 
 
-def _reset_jacobian(sim, dyn: ModeDynamics, tr, mode: str) -> np.ndarray:
-    """d y+ / d y- of the transition's resets, applied in order."""
+def reset_jacobian(sim, transition, q: np.ndarray, v: np.ndarray):
+    """Apply a transition's resets to (q, v); returns (q+, v+, d y+ / d y-)."""
     nq = sim.nq
-    transition = next(t for t in dyn.mode.transitions if t.target == tr.target)
     jac = np.eye(2 * nq)
-    q, v = tr.q_before.copy(), tr.v_before.copy()
+    q, v = q.copy(), v.copy()
     for reset in transition.resets:
+        step = np.eye(2 * nq)
         if reset.kind == "plastic_impact":
             fid = sim.system.robot.frame_id(reset.frame)
             dv_dq, dv_dv = impact_derivatives(sim.model, sim.data, fid, q, v)
-            step = np.eye(2 * nq)
             step[nq:, :nq] = dv_dq
             step[nq:, nq:] = dv_dv
             v = dv_dv @ v
@@ -154,7 +156,7 @@ def _reset_jacobian(sim, dyn: ModeDynamics, tr, mode: str) -> np.ndarray:
             step[nq + np.arange(nq), nq + perm] = 1.0
             q, v = q[perm], v[perm]
         jac = step @ jac
-    return jac
+    return q, v, jac
 
 
 def _flow_sensitivity(dyn: ModeDynamics, y: np.ndarray, phi: np.ndarray, torque: np.ndarray,
