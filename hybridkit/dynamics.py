@@ -186,10 +186,11 @@ def impact(model: pin.Model, data: pin.Data, frame_id: int, q: np.ndarray,
 
 
 def impact_derivatives(model: pin.Model, data: pin.Data, frame_id: int, q: np.ndarray,
-                       v_before: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Jacobians of the plastic impact map v+ = P(q) v-: (dv+/dq, dv+/dv-).
+                       v_before: np.ndarray):
+    """Jacobians of the plastic impact map v+ = P(q) v- and of the impulse Lambda.
 
-    dv+/dv- = I - M^-1 J^T (J M^-1 J^T)^-1 J (the projection of eqs. 5-10); dv+/dq from
+    Returns ``(dv+/dq, dv+/dv-, dLambda/dq, dLambda/dv-)``, the impulse rows in paper (X, Y).
+    dv+/dv- = I - M^-1 J^T (J M^-1 J^T)^-1 J (the projection of eqs. 5-10); the rest from
     ``pinocchio.computeImpulseDynamicsDerivatives``.
     """
     frame = model.frames[frame_id]
@@ -204,10 +205,13 @@ def impact_derivatives(model: pin.Model, data: pin.Data, frame_id: int, q: np.nd
     pin.impulseDynamics(model, data, q, v_before, models, datas, 0.0, prox)
     pin.computeImpulseDynamicsDerivatives(model, data, models, datas, 0.0, prox)
     dv_dq = np.array(data.ddq_dq).copy()
+    rows = list(PLANE_AXES)
+    dimpulse_dq = np.array(data.dlambda_dq)[rows].copy()
+    dimpulse_dv = np.array(data.dlambda_dv)[rows].copy()
     m = pin.crba(model, data, q)
     m = np.triu(m) + np.triu(m, 1).T
     pin.computeJointJacobians(model, data, q)
     jac = pin.getFrameJacobian(model, data, frame_id, pin.LOCAL_WORLD_ALIGNED)[list(PLANE_AXES)]
     minv_jt = np.linalg.solve(m, jac.T)
     dv_dv = np.eye(model.nv) - minv_jt @ np.linalg.solve(jac @ minv_jt, jac)
-    return dv_dq, dv_dv
+    return dv_dq, dv_dv, dimpulse_dq, dimpulse_dv

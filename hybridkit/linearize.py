@@ -145,7 +145,7 @@ def reset_jacobian(sim, transition, q: np.ndarray, v: np.ndarray):
         step = np.eye(2 * nq)
         if reset.kind == "plastic_impact":
             fid = sim.system.robot.frame_id(reset.frame)
-            dv_dq, dv_dv = impact_derivatives(sim.model, sim.data, fid, q, v)
+            dv_dq, dv_dv, _, _ = impact_derivatives(sim.model, sim.data, fid, q, v)
             step[nq:, :nq] = dv_dq
             step[nq:, nq:] = dv_dv
             v = dv_dv @ v

@@ -1,0 +1,269 @@
+"""Gait optimisation: minimum-COT fixed points (x*, u*) with CasADi's IPOPT (paper 3.2).
+
+The NLP is :class:`~hybridkit.shooting.MultipleShooting`; CasADi sees it through two
+``casadi.Callback`` objects (constraints and objective) whose Jacobians are the exact ones of
+the shooting formulation (no CasADi finite differences); the Hessian is IPOPT's limited-memory
+quasi-Newton approximation. A cold start draws random touchdown states and torques until the
+event-driven simulator completes a step, solves from there, and keeps the best of several
+starts (multi-start). Each converged point is polished by Newton's method on P(x, u) = x
+(exact A, B; minimum-norm steps that keep the speed) and confirmed by an event-driven
+re-simulation, which also checks the event order.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from .errors import SimulationError
+from .graph import HybridSystem
+from .linearize import linearize
+from .poincare import PoincareMap, PoincareResult
+from .shooting import GaitConstraints, MultipleShooting
+from .simulate import Tolerances
+
+__all__ = ["FixedPoint", "solve_gait", "polish_fixed_point", "random_start"]
+
+
+@dataclass(frozen=True)
+class FixedPoint:
+    """A solved gait. ``result`` is the event-driven re-simulation of (x, u)."""
+
+    x: np.ndarray
+    u: np.ndarray
+    residual: float
+    result: PoincareResult
+    success: bool
+    message: str
+    iterations: int = 0
+    seconds: float = 0.0
+    starts: int = 0
+    history: tuple = field(default=())
+
+    @property
+    def cot(self) -> float:
+        return self.result.cot
+
+
+class _Jacobian(ca.Callback):
+    def __init__(self, name, problem, key, n_out):
+        ca.Callback.__init__(self)
+        self.problem, self.key, self.n_out_ = problem, key, n_out
+        self.construct(name, {})
+
+    def get_n_in(self):
+        return 2
+
+    def get_n_out(self):
+        return 1
+
+    def get_sparsity_in(self, i):
+        return ca.Sparsity.dense(self.problem.nz, 1) if i == 0 else ca.Sparsity.dense(self.n_out_, 1)
+
+    def get_sparsity_out(self, i):
+        return ca.Sparsity.dense(self.n_out_, self.problem.nz)
+
+    def eval(self, arg):
+        return [self.problem.jacobian(self.key, np.array(arg[0]).ravel())]
+
+
+class _Function(ca.Callback):
+    def __init__(self, name, problem, key, n_out):
+        ca.Callback.__init__(self)
+        self.problem, self.key, self.n_out_ = problem, key, n_out
+        self.construct(name, {})
+
+    def get_n_in(self):
+        return 1
+
+    def get_n_out(self):
+        return 1
+
+    def get_sparsity_in(self, i):
+        return ca.Sparsity.dense(self.problem.nz, 1)
+
+    def get_sparsity_out(self, i):
+        return ca.Sparsity.dense(self.n_out_, 1)
+
+    def eval(self, arg):
+        return [self.problem.value(self.key, np.array(arg[0]).ravel())]
+
+    def has_jacobian(self):
+        return True
+
+    def get_jacobian(self, name, inames, onames, opts):
+        self._jac = _Jacobian(name, self.problem, self.key, self.n_out_)
+        return self._jac
+
+
+class _CasadiProblem:
+    """Adapter: f (objective) and g = [g_eq; g_in] for CasADi, with a shared cache."""
+
+    def __init__(self, shooting: MultipleShooting):
+        self.shooting = shooting
+        self.nz = shooting.nz
+        self.evaluations = 0
+
+    def _eval(self, z):
+        try:
+            out = self.shooting.evaluate(z)
+        except (SimulationError, np.linalg.LinAlgError, ValueError) as exc:
+            raise RuntimeError(f"shooting evaluation failed: {exc}") from None
+        self.evaluations += 1
+        return out
+
+    def value(self, key, z):
+        e = self._eval(z)
+        return np.array([e["f"]]) if key == "f" else np.concatenate((e["g_eq"], e["g_in"]))
+
+    def jacobian(self, key, z):
+        e = self._eval(z)
+        return e["df"][None, :] if key == "f" else np.vstack((e["dg_eq"], e["dg_in"]))
+
+
+def random_start(pmap: PoincareMap, rng: np.random.Generator, speed: float | None,
+                 tries: int = 4000):
+    """A random touchdown state and torques for which one simulated step completes."""
+    system = pmap.system
+    n = system.n_state
+    k = n // 2
+    best = None
+    for _ in range(tries):
+        x = np.concatenate((rng.uniform(-1.0, 1.0, k) + _rest_posture(system),
+                            rng.uniform(-12.0, 12.0, k)))
+        u = rng.uniform(-60.0, 60.0, system.n_controls)
+        if speed is not None and abs(pmap.speed(x) - speed) > 0.6 * abs(speed):
+            continue
+        r = pmap(x, u)
+        if r.ok and min(r.min_margin.values(), default=1.0) > 0.0:
+            if speed is None:
+                return x, u
+            gap = abs(r.speed - speed)
+            if best is None or gap < best[0]:
+                best = (gap, x, u)
+            if gap < 0.25 * abs(speed):
+                return x, u
+    if best is None:
+        raise SimulationError(f"{system.path}: no random start completed a step in {tries} tries")
+    return best[1], best[2]
+
+
+def _rest_posture(system: HybridSystem) -> np.ndarray:
+    """Mid-range joint angles: the rest angles of single-joint springs, else zero."""
+    robot = system.robot
+    posture = np.zeros(len(system.section.coordinates))
+    for i, joint in enumerate(system.section.coordinates):
+        j = robot.coordinate(joint)
+        for spring in robot.springs:
+            if np.count_nonzero(spring.coefficients) == 1 and spring.coefficients[j] != 0:
+                posture[i] = spring.rest / spring.coefficients[j]
+    return posture
+
+
+def polish_fixed_point(pmap: PoincareMap, x: np.ndarray, u: np.ndarray,
+                       speed: float | None, iterations: int = 8, target: float = 1e-11):
+    """Newton on P(x, u) - x = 0 (and speed(x) = V) with minimum-norm steps in (x, u)."""
+    shooting_speed = MultipleShooting(pmap, GaitConstraints(speed=speed, samples=1))
+    for _ in range(iterations):
+        r = pmap(x, u)
+        if not r.ok:
+            break
+        residual = r.x_next - x
+        rows = [residual]
+        lin = linearize(pmap, x, u)
+        jac = np.hstack((lin.A - np.eye(len(x)), lin.B))
+        if speed is not None:
+            s, ds = shooting_speed._speed(x)
+            rows.append([s - speed])
+            jac = np.vstack((jac, np.concatenate((ds, np.zeros(len(u))))))
+        res = np.concatenate(rows)
+        if np.linalg.norm(res) < target:
+            break
+        step = np.linalg.lstsq(jac, -res, rcond=None)[0]
+        x, u = x + step[:len(x)], u + step[len(x):]
+    return x, u
+
+
+def solve_gait(system: HybridSystem, constraints: GaitConstraints = GaitConstraints(), *,
+               starts: int = 8, seed: int = 0, initial: tuple | None = None,
+               max_iter: int = 400, tolerances: Tolerances = Tolerances(),
+               progress=None) -> FixedPoint:
+    """Minimum-COT fixed point of the active Poincare map of ``system``.
+
+    ``initial`` = (x, u) warm-starts a single solve; otherwise ``starts`` random starts are
+    tried and the lowest COT among the confirmed gaits is returned. ``progress(msg)`` gets a
+    line per start (default: stderr).
+    """
+    progress = progress or (lambda msg: print(msg, file=sys.stderr, flush=True))
+    pmap = PoincareMap(system, tolerances)
+    shooting = MultipleShooting(pmap, constraints)
+    problem = _CasadiProblem(shooting)
+    rng = np.random.default_rng(seed)
+    t_start = time.perf_counter()
+    best: FixedPoint | None = None
+    history = []
+    candidates = [initial] if initial is not None else [None] * starts
+    for k, start in enumerate(candidates):
+        try:
+            x0, u0 = start if start is not None else random_start(pmap, rng, constraints.speed)
+            z0 = shooting.initial_guess(x0, u0)
+        except SimulationError as exc:
+            progress(f"start {k + 1}/{len(candidates)}: {exc}")
+            continue
+        fp = _solve_from(system, pmap, shooting, problem, z0, constraints, max_iter)
+        history.append((fp.success, fp.residual, fp.cot))
+        progress(f"start {k + 1}/{len(candidates)}: {fp.message}; residual {fp.residual:.2e}, "
+                 f"COT {fp.cot:.4f}, {fp.iterations} iterations")
+        if fp.success and (best is None or not best.success or fp.cot < best.cot):
+            best = fp
+        elif best is None or (not best.success and fp.residual < best.residual):
+            best = fp
+    if best is None:
+        raise SimulationError(f"{system.path}: no start could be simulated")
+    return FixedPoint(best.x, best.u, best.residual, best.result, best.success, best.message,
+                      best.iterations, time.perf_counter() - t_start, len(candidates), tuple(history))
+
+
+def _solve_from(system, pmap, shooting, problem, z0, constraints, max_iter) -> FixedPoint:
+    lbz, ubz = shooting.bounds()
+    e0 = shooting.evaluate(z0)
+    n_eq, n_in = len(e0["g_eq"]), len(e0["g_in"])
+    z = ca.MX.sym("z", shooting.nz)
+    f_cb = _Function("cot", problem, "f", 1)
+    g_cb = _Function("constraints", problem, "g", n_eq + n_in)
+    opts = {"ipopt.hessian_approximation": "limited-memory", "ipopt.max_iter": max_iter,
+            "ipopt.tol": 1e-9, "ipopt.constr_viol_tol": 1e-10, "ipopt.acceptable_tol": 1e-6,
+            "ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False,
+            "ipopt.mu_strategy": "adaptive", "ipopt.nlp_scaling_method": "gradient-based"}
+    solver = ca.nlpsol("gait", "ipopt", {"x": z, "f": f_cb(z), "g": g_cb(z)}, opts)
+    lbg = np.concatenate((np.zeros(n_eq), np.zeros(n_in)))
+    ubg = np.concatenate((np.zeros(n_eq), np.full(n_in, np.inf)))
+    x0 = np.clip(z0, lbz, ubz)
+    try:
+        sol = solver(x0=x0, lbx=lbz, ubx=ubz, lbg=lbg, ubg=ubg)
+        stats = solver.stats()
+        zs = np.array(sol["x"]).ravel()
+        status, iterations = stats.get("return_status", "?"), stats.get("iter_count", 0)
+    except RuntimeError as exc:
+        return _failed(pmap, z0[shooting.ix], z0[shooting.iu], f"IPOPT stopped: {exc}")
+    x, u, durations, _, _ = shooting.unpack(zs)
+    x, u = polish_fixed_point(pmap, x, u, constraints.speed)
+    result = pmap(x, u)
+    if not result.ok:
+        return _failed(pmap, x, u, f"{status}; re-simulation fails: {result.message}", iterations)
+    residual = float(np.linalg.norm(result.x_next - x))
+    order_ok = tuple(t.source for t in result.transitions) == shooting.cycle
+    converged = status in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
+    success = converged and residual <= 1e-8 and order_ok
+    message = status if order_ok else f"{status}; event order differs on re-simulation"
+    return FixedPoint(x, u, residual, result, success, message, iterations)
+
+
+def _failed(pmap, x, u, message, iterations=0) -> FixedPoint:
+    result = pmap(x, u)
+    residual = float(np.linalg.norm(result.x_next - x)) if result.ok else float("inf")
+    return FixedPoint(x, u, residual, result, False, message, iterations)

@@ -1,0 +1,326 @@
+"""Multiple shooting across phases for fixed points of the active Poincare map (paper 3.2).
+
+Unknowns z = [x, u, T_1..T_P, y_2..y_P, w]: the section state, the step's controls, each
+phase's duration, the full state at the start of each later phase, and one work slack per
+control (w >= |u V|, V the total variation of the motor's coordinate, so sum(w) = W of eq. 14
+at the optimum without the kink of |.|). Equalities: each phase ends on its guard (zero
+normal force at take-off, zero foot height at touchdown), consecutive phases join through
+their resets, the last reset returns to x (periodicity), and the speed at the section is
+fixed. Inequalities: sampled heights of the mode's limited frames (with a clearance margin),
+positive normal force during stance (no early take-off), the friction cone if bounded.
+Every derivative is exact (phase sensitivities, guard and reset Jacobians).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from .dynamics import impact, impact_derivatives
+from .errors import SimulationError
+from .linearize import reset_jacobian, section_tangent
+from .phase_flow import phase_flow
+from .poincare import PoincareMap
+from .terrain import PLANE_AXES, to_plane
+
+__all__ = ["GaitConstraints", "MultipleShooting"]
+
+
+@dataclass(frozen=True)
+class GaitConstraints:
+    """What a gait must satisfy beyond periodicity.
+
+    ``speed`` (m/s) fixes the horizontal centre-of-mass velocity at the section (None: free).
+    ``clearance`` (m) is added to each limited frame's least height at the sampled instants,
+    except for the frame that has just left the ground or is about to touch it, which must
+    only stay above the terrain. ``friction`` bounds |T| / N at the stance samples.
+    ``samples`` is the number of path samples per phase; ``min_normal_force`` (N) the least
+    normal force at stance samples (take-off only at the guard). At an impact the normal
+    impulse is at least ``min_impulse`` (N s) and the foot arrives moving down at least at
+    ``min_impact_speed`` (m/s); every phase lasts at least ``min_duration`` (s).
+    """
+
+    speed: float | None = None
+    clearance: float = 0.02
+    friction: float | None = None
+    samples: int = 8
+    min_normal_force: float = 1.0
+    min_impulse: float = 0.0
+    min_impact_speed: float = 0.05
+    min_duration: float = 0.01
+
+
+class MultipleShooting:
+    """The NLP of a gait: objective COT, constraints as above, with exact Jacobians."""
+
+    def __init__(self, pmap: PoincareMap, constraints: GaitConstraints):
+        self.pmap = pmap
+        self.sim = pmap.simulator
+        self.system = pmap.system
+        self.spec = constraints
+        self.cycle = self.system.step_cycle()
+        for k, mode in enumerate(self.cycle):
+            if k > 0 and self.system.modes[mode].contact is not None:
+                raise SimulationError(f"mode '{mode}': multiple shooting supports contact modes "
+                                      "only at the section")
+        self.n = self.system.n_state
+        self.nu = self.system.n_controls
+        self.ny = 2 * self.sim.nq
+        n_phase = len(self.cycle)
+        self.ix = np.arange(self.n)
+        self.iu = self.n + np.arange(self.nu)
+        self.it = self.n + self.nu + np.arange(n_phase)
+        start = self.n + self.nu + n_phase
+        self.iy = [start + k * self.ny + np.arange(self.ny) for k in range(n_phase - 1)]
+        start += (n_phase - 1) * self.ny
+        self.iw = start + np.arange(self.nu)
+        self.nz = start + self.nu
+        self.fractions = tuple(np.linspace(0.0, 1.0, constraints.samples + 1)[:-1])
+        self._cache_key = None
+        self._cache = None
+
+    # -- layout -----------------------------------------------------------------------
+    def pack(self, x, u, durations, phase_states, slack) -> np.ndarray:
+        z = np.zeros(self.nz)
+        z[self.ix], z[self.iu], z[self.it], z[self.iw] = x, u, durations, slack
+        for idx, y in zip(self.iy, phase_states):
+            z[idx] = y
+        return z
+
+    def unpack(self, z: np.ndarray):
+        return z[self.ix], z[self.iu], z[self.it], [z[i] for i in self.iy], z[self.iw]
+
+    def initial_guess(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """z from an event-driven simulation of one step (which must succeed)."""
+        result = self.pmap(x, u)
+        if not result.ok:
+            raise SimulationError(f"initial guess: the step fails ({result.message})")
+        durations = [result.durations[m] for m in self.cycle]
+        states = [np.concatenate((t.q_after, t.v_after)) for t in result.transitions[:-1]]
+        z = self.pack(x, u, durations, states, np.zeros(self.nu))
+        variation = self.evaluate(z)["variation"]
+        return self.pack(x, u, durations, states, np.abs(u) * variation + 1e-9)
+
+    # -- bounds -----------------------------------------------------------------------
+    def bounds(self):
+        """(lbz, ubz): angles within +-pi, rates within +-60 rad/s, motor efforts, durations."""
+        lb, ub = np.full(self.nz, -np.inf), np.full(self.nz, np.inf)
+        k = self.n // 2
+        lb[self.ix[:k]], ub[self.ix[:k]] = -np.pi, np.pi
+        lb[self.ix[k:]], ub[self.ix[k:]] = -60.0, 60.0
+        effort = []
+        for phase in self.system.phases:
+            for _ in range(phase.intervals):
+                effort += [self.system.robot.motor(m).effort or np.inf for m in self.system.motors]
+        lb[self.iu], ub[self.iu] = -np.array(effort), np.array(effort)
+        for j, mode in enumerate(self.cycle):
+            lb[self.it[j]], ub[self.it[j]] = self.spec.min_duration, self.system.modes[mode].max_duration
+        lb[self.iw] = 0.0
+        return lb, ub
+
+    # -- evaluation -------------------------------------------------------------------
+    def evaluate(self, z: np.ndarray) -> dict:
+        """f, df (nz,), g_eq, dg_eq, g_in (>= 0), dg_in at z (cached for the last z)."""
+        key = z.tobytes()
+        if key == self._cache_key:
+            return self._cache
+        out = self._evaluate(np.asarray(z, dtype=float))
+        self._cache_key, self._cache = key, out
+        return out
+
+    def _evaluate(self, z: np.ndarray) -> dict:
+        sim, system, spec = self.sim, self.system, self.spec
+        x, u, durations, states, slack = self.unpack(z)
+        nz, ny, nq = self.nz, self.ny, self.sim.nq
+        normal = system.terrain.normal
+        tangent = system.terrain.tangent
+        eq, deq, ineq, dineq = [], [], [], []
+        variations = np.zeros(self.nu)
+        q0, v0 = self.pmap.section_map.to_full(x)
+        y = np.concatenate((q0, v0))
+        dy = np.zeros((ny, nz))
+        dy[:, self.ix] = section_tangent(self.pmap, x)
+        n_motors = sim.n_motors
+        previous_contact = None
+        for k, mode in enumerate(self.cycle):
+            if k > 0:
+                y = states[k - 1]
+                dy = np.zeros((ny, nz))
+                dy[:, self.iy[k - 1]] = np.eye(ny)
+            dyn = sim.dynamics[mode]
+            spec_mode = system.modes[mode]
+            transition = spec_mode.transitions[0]
+            if dyn.contact_frame is not None:
+                dyn.set_anchor(np.zeros(3))
+            phase, sl = system.phase(mode)
+            if phase is None:
+                torques, dt = np.zeros((1, n_motors)), None
+            else:
+                torques, dt = u[sl].reshape(phase.intervals, n_motors), phase.dt
+            flow = phase_flow(dyn, y, torques, dt, durations[k], fractions=self.fractions,
+                              rtol=sim.tolerances.rtol, atol=sim.tolerances.atol)
+            u_cols = self.iu[sl]
+
+            def chain(d, dy=dy, u_cols=u_cols, k=k):
+                out = d[:, :ny] @ dy
+                out[:, u_cols] += d[:, ny:ny + len(u_cols)]
+                out[:, self.it[k]] += d[:, -1]
+                return out
+
+            # work slacks: w >= +-u V per interval and motor
+            if phase is not None:
+                var = flow.variation.ravel()
+                dvar = chain(flow.dvariation.reshape(len(var), -1))
+                variations[sl] = var
+                for j, col in enumerate(u_cols):
+                    for sign in (1.0, -1.0):
+                        row = -sign * u[sl][j] * dvar[j]
+                        row[col] -= sign * var[j]
+                        row[self.iw[sl][j]] += 1.0
+                        ineq.append(slack[sl][j] - sign * u[sl][j] * var[j])
+                        dineq.append(row)
+            # path samples
+            fly_frames = {transition.guard.frame, previous_contact} - {None}
+            for s, (ys, dys) in zip(self.fractions, flow.samples):
+                dys = chain(dys)
+                interval = 0 if dt is None else min(int(s * durations[k] / dt), len(torques) - 1)
+                for frame, minimum in spec_mode.min_height:
+                    margin = 0.0 if frame in fly_frames else spec.clearance
+                    if frame in fly_frames and s == 0.0:
+                        continue
+                    h, dh = self._height(frame, ys[:nq])
+                    ineq.append(h - minimum - margin)
+                    dineq.append(np.concatenate((dh, np.zeros(nq))) @ dys)
+                if dyn.contact_frame is not None:
+                    lam, dlam = self._reaction(dyn, ys, torques[interval], dys,
+                                               u_cols[interval * n_motors:(interval + 1) * n_motors])
+                    ineq.append(normal @ lam - spec.min_normal_force)
+                    dineq.append(normal @ dlam)
+                    if spec.friction is not None:
+                        for sign in (1.0, -1.0):
+                            ineq.append(spec.friction * (normal @ lam) - sign * (tangent @ lam))
+                            dineq.append(spec.friction * (normal @ dlam) - sign * (tangent @ dlam))
+            y_end, dy_end = flow.y, chain(flow.dy)
+            # guard at the end of the phase
+            last = len(torques) - 1 if dt is None else min(
+                int(np.floor(durations[k] / dt - 1e-12)) if durations[k] > dt else 0, len(torques) - 1)
+            if transition.guard.kind == "contact_release":
+                lam, dlam = self._reaction(dyn, y_end, torques[last], dy_end,
+                                           u_cols[last * n_motors:(last + 1) * n_motors])
+                eq.append(normal @ lam)
+                deq.append(normal @ dlam)
+            else:
+                h, dh = self._height(transition.guard.frame, y_end[:nq])
+                eq.append(h)
+                deq.append(np.concatenate((dh, np.zeros(nq))) @ dy_end)
+            for frame, minimum in transition.require_height:
+                h, dh = self._height(frame, y_end[:nq])
+                ineq.append(h - minimum - 1e-6)
+                dineq.append(np.concatenate((dh, np.zeros(nq))) @ dy_end)
+            impacts = [r for r in transition.resets if r.kind == "plastic_impact"]
+            if impacts:                        # arrive moving down; the ground only pushes
+                fid = system.robot.frame_id(impacts[0].frame)
+                _, impulse = impact(sim.model, sim.data, fid, y_end[:nq], y_end[nq:])
+                _, _, di_dq, di_dv = impact_derivatives(sim.model, sim.data, fid, y_end[:nq],
+                                                        y_end[nq:])
+                ineq.append(normal @ impulse - spec.min_impulse)
+                dineq.append(np.concatenate((normal @ di_dq, normal @ di_dv)) @ dy_end)
+                rate, drate = self._descent(impacts[0].frame, y_end)
+                ineq.append(-rate - spec.min_impact_speed)
+                dineq.append(-drate @ dy_end)
+            q_plus, v_plus, r_y = reset_jacobian(sim, transition, y_end[:nq], y_end[nq:])
+            y_plus, dy_plus = np.concatenate((q_plus, v_plus)), r_y @ dy_end
+            if k < len(self.cycle) - 1:
+                eq.extend(states[k] - y_plus)
+                block = -dy_plus
+                block[:, self.iy[k]] += np.eye(ny)
+                deq.extend(block)
+            else:
+                rows = np.concatenate((self.pmap.section_map.independent,
+                                       nq + self.pmap.section_map.independent))
+                eq.extend(y_plus[rows] - x)
+                block = dy_plus[rows]
+                block[:, self.ix] -= np.eye(self.n)
+                deq.extend(block)
+                step, dstep = self._anchor(q_plus, dy_plus[:nq])
+            previous_contact = dyn.contact_frame
+        if spec.speed is not None:
+            speed, dspeed = self._speed(x)
+            eq.append(speed - spec.speed)
+            row = np.zeros(nz)
+            row[self.ix] = dspeed
+            deq.append(row)
+        length = float(np.linalg.norm(step))
+        dlength = (step / length) @ dstep
+        weight = system.robot.total_mass * system.gravity
+        work = float(np.sum(slack))
+        f = work / (weight * length)
+        df = -work / (weight * length ** 2) * dlength
+        df[self.iw] += 1.0 / (weight * length)
+        return {"f": f, "df": df, "g_eq": np.array(eq), "dg_eq": np.array(deq),
+                "g_in": np.array(ineq), "dg_in": np.array(dineq).reshape(len(ineq), nz),
+                "variation": variations, "step": step}
+
+    # -- pieces -----------------------------------------------------------------------
+    def _height(self, frame: str, q: np.ndarray):
+        """Height above terrain and its gradient with respect to q."""
+        model, data = self.sim.model, self.sim.data
+        fid = self.system.robot.frame_id(frame)
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        p = to_plane(data.oMf[fid].translation)
+        jac = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)[list(PLANE_AXES)]
+        normal = self.system.terrain.normal
+        return float(normal @ p), normal @ jac
+
+    def _descent(self, frame: str, y: np.ndarray):
+        """Normal velocity n . J(q) v of a frame (m/s, > 0 away from the ground), gradient in y."""
+        model, data = self.sim.model, self.sim.data
+        nq = model.nq
+        fid = self.system.robot.frame_id(frame)
+        q, v = y[:nq], y[nq:]
+        rows = list(PLANE_AXES)
+        normal = self.system.terrain.normal
+        pin.computeJointJacobians(model, data, q)
+        jac = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)[rows]
+        d_dq = np.zeros(nq)
+        for k in range(nq):                       # (dJ/dq_k) v via the Jacobian's variation
+            pin.computeJointJacobiansTimeVariation(model, data, q, np.eye(nq)[k])
+            djac = pin.getFrameJacobianTimeVariation(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
+            d_dq[k] = normal @ (djac[rows] @ v)
+        return float(normal @ (jac @ v)), np.concatenate((d_dq, normal @ jac))
+
+    def _anchor(self, q: np.ndarray, dq: np.ndarray):
+        """Anchor position after the step (paper X, Y) and its derivative."""
+        model, data = self.sim.model, self.sim.data
+        fid = self.system.robot.frame_id(self.system.section.anchor)
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        jac = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)[list(PLANE_AXES)]
+        return to_plane(data.oMf[fid].translation).copy(), jac @ dq
+
+    def _reaction(self, dyn, y, torque, dy, u_cols):
+        """Ground reaction (paper X, Y) and its derivative along dy (and the active torques)."""
+        nq = dyn.nq
+        tau = dyn.motor_matrix @ torque
+        q, v = y[:nq], y[nq:]
+        _, _, _, _, (dl_dq, dl_dv, dl_dtau) = dyn.derivatives(q, v, tau)
+        lam = to_plane(dyn.data.lambda_c).copy()
+        dlam = dl_dq @ dy[:nq] + dl_dv @ dy[nq:]
+        dlam[:, u_cols] += dl_dtau @ dyn.motor_matrix
+        return lam, dlam
+
+    def _speed(self, x: np.ndarray):
+        """Horizontal centre-of-mass velocity at the section and its gradient in x."""
+        model, data = self.sim.model, self.sim.data
+        q, v = self.pmap.section_map.to_full(x)
+        tangent = section_tangent(self.pmap, x)
+        pin.computeForwardKinematicsDerivatives(model, data, q, v, np.zeros(model.nv))
+        pin.centerOfMass(model, data, q, v)
+        dvcom_dq = pin.getCenterOfMassVelocityDerivatives(model, data)
+        jcom = pin.jacobianCenterOfMass(model, data, q)
+        row = PLANE_AXES[0]
+        grad = dvcom_dq[row] @ tangent[:model.nq] + jcom[row] @ tangent[model.nq:]
+        return float(data.vcom[0][row]), grad

@@ -1,0 +1,33 @@
+"""The multiple-shooting NLP of gait optimisation: exact Jacobians against central differences."""
+
+import numpy as np
+
+from hybridkit.poincare import PoincareMap
+from hybridkit.shooting import GaitConstraints, MultipleShooting
+
+from .test_physics import U_STEP, X_STEP
+
+
+def test_nlp_jacobians_match_finite_differences(running):
+    shooting = MultipleShooting(PoincareMap(running), GaitConstraints(speed=10.0, friction=1.0))
+    z = shooting.initial_guess(X_STEP, U_STEP)
+    e = shooting.evaluate(z)
+    # the initial guess comes from a simulated step: every guard and junction holds already
+    assert np.abs(e["g_eq"][:-1]).max() <= 1e-8
+    exact = np.vstack((e["df"], e["dg_eq"], e["dg_in"]))
+
+    def values(zz):
+        out = shooting._evaluate(zz)
+        return np.concatenate(([out["f"]], out["g_eq"], out["g_in"]))
+
+    cols = []
+    for i in range(shooting.nz):
+        h = 1e-6 * max(1.0, abs(z[i]))
+        plus, minus = z.copy(), z.copy()
+        plus[i] += h
+        minus[i] -= h
+        cols.append((values(plus) - values(minus)) / (2 * h))
+    fd = np.column_stack(cols)
+    assert np.linalg.norm(exact - fd) <= 1e-6 * np.linalg.norm(fd)
+    rows = np.linalg.norm(exact - fd, axis=1) / (np.linalg.norm(fd, axis=1) + 1e-12)
+    assert rows.max() <= 1e-6
