@@ -12,8 +12,9 @@ def test_nlp_jacobians_match_finite_differences(running):
     shooting = MultipleShooting(PoincareMap(running), GaitConstraints(speed=10.0, friction=1.0))
     z = shooting.initial_guess(X_STEP, U_STEP)
     e = shooting.evaluate(z)
-    # the initial guess comes from a simulated step: every guard and junction holds already
-    assert np.abs(e["g_eq"][:-1]).max() <= 1e-8
+    # the initial guess comes from a simulated step: the take-off guard, the junction of the
+    # phases (12) and the touchdown guard hold already; periodicity and speed do not
+    assert np.abs(e["g_eq"][:14]).max() <= 1e-8
     exact = np.vstack((e["df"], e["dg_eq"], e["dg_in"]))
 
     def values(zz):
