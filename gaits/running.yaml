@@ -14,6 +14,12 @@ section:
   coordinates: [hip_1, knee_1, hip_2, knee_2]
   anchor: foot_1
 
+# Defaults of `hybridkit gait solve` (each has a command-line option).
+gait:
+  speed: 10.0                          # m/s, horizontal centre-of-mass velocity at the section
+  clearance: 0.02                      # m, margin on the least heights of min_height frames
+  friction: null                       # bound on |T|/N at the stance foot (null: unbounded)
+
 # Controls of one step (paper eq. 22): for each phase in order, for each interval, the motors.
 controls:
   motors: [hip_motor, knee_1_motor, knee_2_motor]   # u1 (hip, q3 - q1), u2 (knee q2), u3 (knee q4)

@@ -14,7 +14,8 @@ import numpy as np
 from .robot import Robot
 from .terrain import Terrain
 
-__all__ = ["Guard", "Reset", "Transition", "Mode", "ControlPhase", "Section", "HybridSystem"]
+__all__ = ["Guard", "Reset", "Transition", "Mode", "ControlPhase", "Section", "GaitDefaults",
+           "HybridSystem"]
 
 GUARD_KINDS = ("contact_release", "touchdown")
 RESET_KINDS = ("plastic_impact", "relabel")
@@ -107,6 +108,16 @@ class Section:
 
 
 @dataclass(frozen=True)
+class GaitDefaults:
+    """Graph-level defaults of the gait solve: the speed constraint at the section (m/s,
+    None for none), the clearance margin (m), the friction coefficient bound (None: free)."""
+
+    speed: float | None = None
+    clearance: float = 0.02
+    friction: float | None = None
+
+
+@dataclass(frozen=True)
 class HybridSystem:
     """Robot + mode graph + terrain + control parametrisation (paper eq. 17 and 22)."""
 
@@ -119,7 +130,7 @@ class HybridSystem:
     phases: tuple[ControlPhase, ...]
     gravity: float = 9.81
     name: str = ""
-    speed: float | None = field(default=None)
+    gait: "GaitDefaults" = field(default_factory=lambda: GaitDefaults())
 
     @property
     def n_controls(self) -> int:

@@ -21,11 +21,16 @@ import pinocchio as pin
 from .dynamics import impact, impact_derivatives
 from .errors import SimulationError
 from .linearize import reset_jacobian, section_tangent
-from .phase_flow import phase_flow
+from .phase_flow import FrameHeight, phase_flow
 from .poincare import PoincareMap
 from .terrain import PLANE_AXES, to_plane
 
 __all__ = ["GaitConstraints", "MultipleShooting"]
+
+RAMP = 0.125
+"""Fraction of a phase over which the clearance margin of a lifting/landing foot ramps."""
+END_GUARD = 1e-3
+"""Height minima this close (fraction of the phase) to a phase end are ignored."""
 
 
 @dataclass(frozen=True)
@@ -33,9 +38,10 @@ class GaitConstraints:
     """What a gait must satisfy beyond periodicity.
 
     ``speed`` (m/s) fixes the horizontal centre-of-mass velocity at the section (None: free).
-    ``clearance`` (m) is added to each limited frame's least height at the sampled instants,
-    except for the frame that has just left the ground or is about to touch it, which must
-    only stay above the terrain. ``friction`` bounds |T| / N at the stance samples.
+    ``clearance`` (m) is added to each limited frame's least height at the sampled instants;
+    for a foot that has just left the ground (or is about to land) the margin ramps from zero
+    over the first (last) eighth of the phase; the deepest interior minimum of
+    each such height must clear the margin too. ``friction`` bounds |T| / N at the stance samples.
     ``samples`` is the number of path samples per phase; ``min_normal_force`` (N) the least
     normal force at stance samples (take-off only at the guard). At an impact the normal
     impulse is at least ``min_impulse`` (N s) and the foot arrives moving down at least at
@@ -45,7 +51,7 @@ class GaitConstraints:
     speed: float | None = None
     clearance: float = 0.02
     friction: float | None = None
-    samples: int = 8
+    samples: int = 24
     min_normal_force: float = 1.0
     min_impulse: float = 0.0
     min_impact_speed: float = 0.05
@@ -78,6 +84,9 @@ class MultipleShooting:
         self.iw = start + np.arange(self.nu)
         self.nz = start + self.nu
         self.fractions = tuple(np.linspace(0.0, 1.0, constraints.samples + 1)[:-1])
+        self._watch = {(mode, frame): FrameHeight(self.sim.model, self.system.robot.frame_id(frame),
+                                                  self.system.terrain.normal)
+                       for mode in self.cycle for frame, _ in self.system.modes[mode].min_height}
         self._cache_key = None
         self._cache = None
 
@@ -159,7 +168,9 @@ class MultipleShooting:
                 torques, dt = np.zeros((1, n_motors)), None
             else:
                 torques, dt = u[sl].reshape(phase.intervals, n_motors), phase.dt
+            watched = [frame for frame, _ in spec_mode.min_height]
             flow = phase_flow(dyn, y, torques, dt, durations[k], fractions=self.fractions,
+                              watch=[self._watch[(mode, f)] for f in watched],
                               rtol=sim.tolerances.rtol, atol=sim.tolerances.atol)
             u_cols = self.iu[sl]
 
@@ -182,14 +193,14 @@ class MultipleShooting:
                         ineq.append(slack[sl][j] - sign * u[sl][j] * var[j])
                         dineq.append(row)
             # path samples
-            fly_frames = {transition.guard.frame, previous_contact} - {None}
             for s, (ys, dys) in zip(self.fractions, flow.samples):
                 dys = chain(dys)
                 interval = 0 if dt is None else min(int(s * durations[k] / dt), len(torques) - 1)
                 for frame, minimum in spec_mode.min_height:
-                    margin = 0.0 if frame in fly_frames else spec.clearance
-                    if frame in fly_frames and s == 0.0:
+                    ramp = self._ramp(frame, s, transition, previous_contact)
+                    if ramp <= 0.0:
                         continue
+                    margin = spec.clearance * ramp
                     h, dh = self._height(frame, ys[:nq])
                     ineq.append(h - minimum - margin)
                     dineq.append(np.concatenate((dh, np.zeros(nq))) @ dys)
@@ -202,6 +213,21 @@ class MultipleShooting:
                         for sign in (1.0, -1.0):
                             ineq.append(spec.friction * (normal @ lam) - sign * (tangent @ lam))
                             dineq.append(spec.friction * (normal @ dlam) - sign * (tangent @ dlam))
+            # the deepest interior minimum of each limited frame clears it by the (ramped)
+            # margin: one constraint per frame, inactive while there is no interior minimum;
+            # minima within END_GUARD of the phase ends are the resting foot's, not dips
+            for (frame, minimum), found in zip(spec_mode.min_height, flow.minima):
+                found = [(t, h, g) for t, h, g in found
+                         if END_GUARD * durations[k] < t < (1 - END_GUARD) * durations[k]]
+                if found:
+                    t, h, grad = min(found, key=lambda item: item[1] - minimum - spec.clearance
+                                     * self._ramp(frame, t / durations[k], transition, previous_contact))
+                    ineq.append(h - minimum - spec.clearance
+                                * self._ramp(frame, t / durations[k], transition, previous_contact))
+                    dineq.append(chain(grad[None, :])[0])
+                else:
+                    ineq.append(1.0)
+                    dineq.append(np.zeros(nz))
             y_end, dy_end = flow.y, chain(flow.dy)
             # guard at the end of the phase
             last = len(torques) - 1 if dt is None else min(
@@ -264,6 +290,17 @@ class MultipleShooting:
                 "variation": variations, "step": step}
 
     # -- pieces -----------------------------------------------------------------------
+    @staticmethod
+    def _ramp(frame, s, transition, previous_contact) -> float:
+        """Share of the clearance margin at phase fraction s: a foot that has just left the
+        ground (or is about to land) gets a margin ramping over the first (last) RAMP."""
+        ramp = 1.0
+        if frame == previous_contact:
+            ramp = min(ramp, s / RAMP)
+        if frame == transition.guard.frame:
+            ramp = min(ramp, (1.0 - s) / RAMP)
+        return max(0.0, ramp)
+
     def _height(self, frame: str, q: np.ndarray):
         """Height above terrain and its gradient with respect to q."""
         model, data = self.sim.model, self.sim.data

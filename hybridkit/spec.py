@@ -15,7 +15,7 @@ import numpy as np
 import pinocchio as pin
 
 from .errors import SpecError, UrdfError
-from .graph import (GUARD_KINDS, RESET_KINDS, ControlPhase, Guard, HybridSystem, Mode, Reset,
+from .graph import (GUARD_KINDS, RESET_KINDS, ControlPhase, GaitDefaults, Guard, HybridSystem, Mode, Reset,
                     Section, Transition)
 from .robot import Robot
 from .terrain import Terrain
@@ -24,7 +24,8 @@ from .yaml_source import YamlSource
 __all__ = ["GRAPH_FORMAT", "load_graph"]
 
 GRAPH_FORMAT = "hybridkit.graph/1"
-_TOP_KEYS = {"format", "name", "robot", "gravity", "terrain", "section", "controls", "modes"}
+_TOP_KEYS = {"format", "name", "robot", "gravity", "terrain", "section", "controls", "modes",
+             "gait"}
 _MODE_KEYS = {"contact", "springs", "max_duration", "min_height", "transitions"}
 
 
@@ -100,12 +101,25 @@ class _GraphReader:
         modes = {name: self.read_mode(name, body, mode_names) for name, body in modes_doc.items()}
         section = self.read_section(doc["section"], mode_names, modes)
         motors, phases = self.read_controls(doc["controls"], mode_names)
+        gait = self.read_gait(doc.get("gait", {}))
         system = HybridSystem(path=Path(self.src.file), robot=self.robot, terrain=terrain,
                               modes=modes, section=section, motors=motors, phases=phases,
-                              gravity=gravity,
+                              gravity=gravity, gait=gait,
                               name=self.string(doc.get("name", Path(self.src.file).stem), ("name",)))
         self.check_cycle(system)
         return system
+
+    def read_gait(self, value: Any) -> GaitDefaults:
+        """Defaults of ``hybridkit gait solve``: speed (m/s or null), clearance (m), friction."""
+        path = ("gait",)
+        doc = self.mapping(value, path, {"speed", "clearance", "friction"})
+        speed = doc.get("speed")
+        friction = doc.get("friction")
+        return GaitDefaults(
+            speed=None if speed is None else self.number(speed, path + ("speed",)),
+            clearance=self.number(doc.get("clearance", 0.02), path + ("clearance",), minimum=0.0),
+            friction=None if friction is None else self.number(friction, path + ("friction",),
+                                                               positive=True))
 
     def read_robot(self, value: Any) -> Robot:
         rel = self.string(value, ("robot",))

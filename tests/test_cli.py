@@ -9,10 +9,11 @@ import pytest
 
 from hybridkit.cli import main
 
-from .test_spec import HIP_SPRING, write_case
+from .test_spec import HIP_SPRING, line_of, write_case
 
 ROOT = Path(__file__).resolve().parent.parent
 GRAPH = ROOT / "gaits" / "running.yaml"
+TEXT = GRAPH.read_text()
 
 
 def test_validate_summary(capsys):
@@ -64,16 +65,16 @@ def test_validate_json(capsys):
 BAD = {
     "unknown-guard-frame": (
         [("{type: touchdown, frame: foot_2}", "{type: touchdown, frame: toe}")], [],
-        ":47: modes.flight.transitions[0].guard.frame: unknown frame 'toe'"),
+        f":{line_of(TEXT, '{type: touchdown, frame: foot_2}')}: modes.flight.transitions[0].guard.frame: unknown frame 'toe'"),
     "invalid-yaml": (
         [("  anchor: foot_1", "  anchor: foot_1: x")], [],
-        ":15: not valid YAML: mapping values are not allowed here"),
+        f":{line_of(TEXT, '  anchor: foot_1')}: not valid YAML: mapping values are not allowed here"),
     "urdf-annotation": (
         [], [(HIP_SPRING, HIP_SPRING.replace('"200"', '"-200"'))],
-        ":5: robot: "),
+        f":{line_of(TEXT, 'robot:')}: robot: "),
     "urdf-structure": (
         [], [('<link name="foot_2"/>', '<link name="foot_1"/>')],
-        ":5: robot: "),
+        f":{line_of(TEXT, 'robot:')}: robot: "),
 }
 
 
@@ -115,5 +116,5 @@ def test_console_script(tmp_path, console_script):
     assert bad.returncode == 2
     assert bad.stdout == ""
     assert bad.stderr.count("\n") == 1
-    assert bad.stderr.startswith(f"{graph}:37: modes.stance.transitions[0].target: "
+    assert bad.stderr.startswith(f"{graph}:{line_of(TEXT, '        target: flight')}: modes.stance.transitions[0].target: "
                                  f"unknown mode 'fligth'; known modes: stance, flight")

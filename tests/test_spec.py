@@ -248,13 +248,13 @@ GRAPH_CASES = {
         "controls.phases", ("expected at least one phase when there are motors",)),
     "duplicate-key": (
         [("max_duration: 0.6", "max_duration: 0.6\n    max_duration: 0.7")], [],
-        "modes.stance.max_duration", ("duplicate key", "expected each key once", "first at line 31")),
+        "modes.stance.max_duration", ("duplicate key", "expected each key once", f"first at line {line_of(GRAPH_TEXT, 'max_duration: 0.6')}")),
     "duplicate-flow-key": (
         [("min_height: {hip: 0.3, foot_2", "min_height: {hip: 0.3, hip: 0.4, foot_2")], [],
-        "modes.stance.min_height.hip", ("duplicate key", "first at line 32")),
+        "modes.stance.min_height.hip", ("duplicate key", f"first at line {line_of(GRAPH_TEXT, 'min_height: {hip: 0.3, foot_2')}")),
     "duplicate-mode": (
         [("  flight:\n", "  stance:\n")], [],
-        "modes.stance", ("duplicate key", "first at line 25")),
+        "modes.stance", ("duplicate key", f"first at line {line_of(GRAPH_TEXT, '  stance:')}")),
     "unreachable-mode": (
         [("modes:\n", "modes:\n  hop:\n    contact: null\n    transitions:\n"
                       "      - {guard: {type: touchdown, frame: foot_1}, target: stance}\n")], [],

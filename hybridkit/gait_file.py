@@ -1,0 +1,159 @@
+"""Gait files (format ``hybridkit.gait/1``, DESIGN.md section 3): load, validate, save.
+
+``graph`` is relative to the gait file's folder; on input only ``format``, ``graph``,
+``slope_deg``, ``control``, ``x`` and ``u`` (and ``period``, default 1) are read. Writing is
+atomic: a temporary file in the same folder is renamed over the target.
+"""
+
+from __future__ import annotations
+
+import datetime as _dt
+import json
+import math
+import os
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .errors import SpecError
+from .graph import ControlPhase, HybridSystem
+from .spec import load_graph
+
+__all__ = ["GAIT_FORMAT", "Gait", "load_gait", "save_gait", "control_block", "write_json_atomic"]
+
+GAIT_FORMAT = "hybridkit.gait/1"
+
+
+@dataclass(frozen=True)
+class Gait:
+    """A gait read from a file: its system (slope and control parametrisation applied), x, u."""
+
+    path: Path
+    system: HybridSystem
+    x: np.ndarray
+    u: np.ndarray
+    period: int
+    data: dict
+
+
+def control_block(system: HybridSystem) -> dict:
+    """``{"<mode>_intervals": n, "<mode>_dt": dt}`` for each control phase."""
+    block = {}
+    for phase in system.phases:
+        block[f"{phase.mode}_intervals"] = phase.intervals
+        block[f"{phase.mode}_dt"] = phase.dt
+    return block
+
+
+def load_gait(path: str | Path) -> Gait:
+    """Read and validate a gait file; errors name the file and the key."""
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise SpecError(path, "", "gait file not found") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise SpecError(path, "", f"cannot be read ({exc})") from None
+    except json.JSONDecodeError as exc:
+        raise SpecError(path, "", f"not valid JSON ({exc.msg})", exc.lineno) from None
+    if not isinstance(data, dict):
+        raise SpecError(path, "", "expected a JSON object")
+    for key in ("format", "graph", "slope_deg", "control", "x", "u"):
+        if key not in data:
+            raise SpecError(path, key, "missing key")
+    if data["format"] != GAIT_FORMAT:
+        raise SpecError(path, "format", f"expected '{GAIT_FORMAT}', got {data['format']!r}")
+    if not isinstance(data["graph"], str):
+        raise SpecError(path, "graph", "expected the mode graph's path (a string)")
+    graph = path.parent / data["graph"]
+    if not graph.is_file():
+        raise SpecError(path, "graph", f"mode graph '{graph}' not found")
+    system = load_graph(graph)
+    slope = data["slope_deg"]
+    if isinstance(slope, bool) or not isinstance(slope, (int, float)) or not math.isfinite(slope):
+        raise SpecError(path, "slope_deg", f"expected a finite number (degrees), got {slope!r}")
+    system = system.with_slope(float(slope))
+    system = system.with_phases(_read_control(path, data["control"], system))
+    period = data.get("period", 1)
+    if isinstance(period, bool) or not isinstance(period, int) or period < 1:
+        raise SpecError(path, "period", f"expected a positive integer, got {period!r}")
+    x = _vector(path, "x", data["x"], system.n_state * 1)
+    u = _vector(path, "u", data["u"], system.n_controls * period)
+    return Gait(path, system, x, u, period, data)
+
+
+def _read_control(path: Path, block, system: HybridSystem) -> tuple[ControlPhase, ...]:
+    if not isinstance(block, dict):
+        raise SpecError(path, "control", "expected an object of <mode>_intervals and <mode>_dt")
+    known = {f"{p.mode}_{k}" for p in system.phases for k in ("intervals", "dt")}
+    for key in block:
+        if key not in known:
+            raise SpecError(path, f"control.{key}", f"unknown key; expected one of: "
+                            f"{', '.join(sorted(known))}")
+    phases = []
+    for phase in system.phases:
+        n = block.get(f"{phase.mode}_intervals", phase.intervals)
+        dt = block.get(f"{phase.mode}_dt", phase.dt)
+        if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+            raise SpecError(path, f"control.{phase.mode}_intervals",
+                            f"expected a positive integer, got {n!r}")
+        if dt is not None and (isinstance(dt, bool) or not isinstance(dt, (int, float))
+                               or not dt > 0 or not math.isfinite(dt)):
+            raise SpecError(path, f"control.{phase.mode}_dt", f"expected a positive number of "
+                            f"seconds or null, got {dt!r}")
+        if n > 1 and dt is None:
+            raise SpecError(path, f"control.{phase.mode}_dt", "expected the interval duration "
+                            "in s when there are several intervals")
+        phases.append(ControlPhase(phase.mode, n, None if dt is None else float(dt)))
+    return tuple(phases)
+
+
+def _vector(path: Path, key: str, value, length: int) -> np.ndarray:
+    if not isinstance(value, list):
+        raise SpecError(path, key, f"expected a list of {length} numbers, got {type(value).__name__}")
+    if len(value) != length:
+        raise SpecError(path, key, f"expected {length} numbers, got {len(value)}")
+    for i, item in enumerate(value):
+        if isinstance(item, bool) or not isinstance(item, (int, float)) or not math.isfinite(item):
+            raise SpecError(path, f"{key}[{i}]", f"expected a finite number, got {item!r}")
+    return np.array(value, dtype=float)
+
+
+def write_json_atomic(path: str | Path, data: dict) -> None:
+    """Write JSON to ``path`` through a temporary file and a rename (never a partial file)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w") as fh:
+            json.dump(data, fh, indent=2)
+            fh.write("\n")
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def save_gait(path: str | Path, system: HybridSystem, x, u, metrics: dict, provenance: dict,
+              period: int = 1) -> dict:
+    """Write a gait file (all keys); ``graph`` is stored relative to the file's folder."""
+    from . import __version__
+    path = Path(path).resolve()
+    graph = Path(os.path.relpath(system.path.resolve(), path.parent))
+    data = {
+        "format": GAIT_FORMAT,
+        "graph": graph.as_posix(),
+        "slope_deg": float(system.terrain.slope_deg),
+        "period": period,
+        "control": control_block(system),
+        "x": [float(v) for v in x],
+        "u": [float(v) for v in u],
+        "metrics": metrics,
+        "provenance": {"hybridkit": __version__,
+                       "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+                       **provenance},
+    }
+    write_json_atomic(path, data)
+    return data

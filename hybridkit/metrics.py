@@ -1,0 +1,95 @@
+"""Gait metrics of DESIGN.md section 2-3: COT, times, step length, Froude number, friction
+ratios, eigenvalues of the linearised map and the TDFC (Ushio) verdict."""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from .errors import SimulationError
+from .linearize import linearize
+from .poincare import PoincareMap
+
+__all__ = ["gait_metrics", "friction_ratios", "real_eigenvalues_above_one", "tdfc_verdict"]
+
+FRICTION_FLOOR = 0.05
+"""Friction ratios count only where N is at least this fraction of its stance maximum."""
+
+
+def real_eigenvalues_above_one(eigenvalues: np.ndarray, tol: float = 1e-9) -> int:
+    """Number of real eigenvalues greater than one."""
+    ev = np.asarray(eigenvalues)
+    return int(np.sum((np.abs(ev.imag) <= tol * np.maximum(1.0, np.abs(ev))) & (ev.real > 1.0)))
+
+
+def tdfc_verdict(eigenvalues: np.ndarray) -> dict:
+    """Ushio's limitation: a fixed point with an odd number of real eigenvalues > 1 cannot be
+    stabilised by (discrete) time-delayed feedback control."""
+    count = real_eigenvalues_above_one(eigenvalues)
+    if count % 2 == 1:
+        return {"excluded": True, "reason": f"{count} real eigenvalue(s) > 1 (odd): Ushio's "
+                "theorem rules out stabilisation by delayed feedback"}
+    return {"excluded": False, "reason": f"{count} real eigenvalue(s) > 1 (even): Ushio's "
+            "necessary condition does not exclude delayed feedback"}
+
+
+def friction_ratios(pmap: PoincareMap, x: np.ndarray, u: np.ndarray, samples: int = 400):
+    """(max |T|/N over each contact mode while N >= 5 % of its maximum, |T|/N of the impulse).
+
+    The contact modes are re-integrated between the recorded steps with dense output and
+    sampled uniformly (each mode is visited once per step, so its anchor is still set).
+    """
+    system, sim = pmap.system, pmap.simulator
+    run = sim.run(x, u, 1, record=True)
+    if not run.ok:
+        raise SimulationError(run.message)
+    normal, tangent = system.terrain.normal, system.terrain.tangent
+    worst = 0.0
+    for seg in run.segments:
+        dyn = sim.dynamics[seg.mode]
+        if dyn.contact_frame is None:
+            continue
+        forces = []
+        for k in range(len(seg.t) - 1):
+            tau = dyn.motor_matrix @ seg.motor_torque[k]
+            sol = solve_ivp(lambda t, y: dyn.rhs(y, tau), (seg.t[k], seg.t[k + 1]),
+                            np.concatenate((seg.q[k], seg.v[k])), method="DOP853",
+                            rtol=1e-10, atol=1e-10, dense_output=True)
+            for t in np.linspace(seg.t[k], seg.t[k + 1], max(2, samples // len(seg.t))):
+                y = sol.sol(t)
+                forces.append(dyn.contact_force(y[:dyn.nq], y[dyn.nq:], tau))
+        forces = np.array(forces)
+        n_force, t_force = forces @ normal, forces @ tangent
+        keep = n_force >= FRICTION_FLOOR * n_force.max()
+        worst = max(worst, float(np.max(np.abs(t_force[keep]) / n_force[keep])))
+    impulse = next((t.impulse for t in run.transitions if t.impulse is not None), None)
+    ratio = float(abs(tangent @ impulse) / (normal @ impulse)) if impulse is not None else 0.0
+    return worst, ratio
+
+
+def gait_metrics(pmap: PoincareMap, x: np.ndarray, u: np.ndarray) -> dict:
+    """The ``metrics`` block of a gait file (DESIGN.md section 3), recomputed."""
+    system = pmap.system
+    result = pmap(x, u)
+    if not result.ok:
+        raise SimulationError(f"the gait does not complete a step: {result.message}")
+    section = system.section.mode
+    lin = linearize(pmap, x, u)
+    eig = lin.eigenvalues
+    eig = eig[np.argsort(-np.abs(eig))]
+    max_friction, impulse_friction = friction_ratios(pmap, x, u)
+    return {
+        "cot": result.cot,
+        "speed": result.speed,
+        "stance_time": result.durations.get(section, 0.0),
+        "flight_time": sum(t for m, t in result.durations.items() if m != section),
+        "step_length": result.step_length,
+        "froude": result.froude(system.gravity),
+        "residual": float(np.linalg.norm(result.x_next - x)),
+        "max_friction_ratio": max_friction,
+        "impulse_friction_ratio": impulse_friction,
+        "eigenvalues": [[float(e.real), float(e.imag)] for e in eig],
+        "max_abs_eigenvalue": float(np.max(np.abs(eig))),
+        "work": result.work,
+        "min_margin": result.min_margin,
+    }
