@@ -82,6 +82,137 @@ def _combination(robot, coefficients) -> str:
     return text[2:] if text.startswith("+ ") else text
 
 
+def _progress(message: str) -> None:
+    print(message, file=sys.stderr, flush=True)
+
+
+def _phases_from_args(system, args):
+    """Control phases with the command line's interval options applied."""
+    from .graph import ControlPhase
+    phases = []
+    for phase in system.phases:
+        n = getattr(args, f"{phase.mode}_intervals", None) or phase.intervals
+        dt = getattr(args, f"{phase.mode}_dt", None) or phase.dt
+        if n > 1 and dt is None:
+            raise SpecError(system.path, f"controls.phases.{phase.mode}",
+                            f"--{phase.mode}-intervals {n} needs --{phase.mode}-dt")
+        phases.append(ControlPhase(phase.mode, n, dt if n > 1 or dt else None))
+    return tuple(phases)
+
+
+def _gait_solve(args: argparse.Namespace) -> int:
+    import casadi
+
+    from .gait_file import load_gait, save_gait
+    from .gait_solve import solve_gait
+    from .metrics import gait_metrics
+    from .shooting import GaitConstraints
+
+    system = load_graph(args.graph)
+    if args.slope is not None:
+        system = system.with_slope(args.slope)
+    system = system.with_phases(_phases_from_args(system, args))
+    speed = system.gait.speed if args.speed is None else args.speed
+    if args.speed is not None and system.gait.speed is None:
+        raise SpecError(system.path, "gait.speed", "this graph has no speed constraint; "
+                        "expected no --speed")
+    constraints = GaitConstraints(
+        speed=speed,
+        clearance=system.gait.clearance if args.clearance is None else args.clearance,
+        friction=system.gait.friction if args.friction is None else args.friction)
+    initial = None
+    if args.warm_start:
+        warm = load_gait(args.warm_start)
+        initial = (warm.x, _resample_controls(warm, system))
+    _progress(f"solving {system.path} at slope {system.terrain.slope_deg:g} deg, speed {speed} "
+              f"m/s, {system.n_controls} controls, {args.starts if initial is None else 1} start(s)")
+    fp = solve_gait(system, constraints, starts=args.starts, seed=args.seed, initial=initial,
+                    progress=_progress)
+    summary = {"success": fp.success, "residual": fp.residual, "message": fp.message,
+               "cot": fp.cot if fp.result.ok else None, "seconds": fp.seconds}
+    if not fp.success:
+        text = (f"no fixed point found: best residual {fp.residual:.3e} ({fp.message}); "
+                f"{'nothing written' if args.output else 'no output requested'}")
+        print(json.dumps(summary) if args.json else text)
+        return 1
+    pmap_metrics = gait_metrics(_pmap(system), fp.x, fp.u)
+    summary["metrics"] = pmap_metrics
+    if args.output:
+        provenance = {"solver": f"IPOPT via CasADi {casadi.__version__}, multiple shooting, "
+                                f"exact Jacobians, limited-memory Hessian",
+                      "command": " ".join(args.command_line),
+                      "seed": args.seed, "starts": fp.starts, "seconds": round(fp.seconds, 2),
+                      "constraints": {"speed": constraints.speed, "clearance": constraints.clearance,
+                                      "friction": constraints.friction}}
+        save_gait(args.output, system, fp.x, fp.u, _json_metrics(pmap_metrics), provenance)
+        summary["output"] = str(args.output)
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        m = pmap_metrics
+        print(f"fixed point found in {fp.seconds:.1f} s: residual {fp.residual:.2e}, COT "
+              f"{m['cot']:.4f}, speed {m['speed']:.3f} m/s, stance {m['stance_time']:.4f} s, "
+              f"flight {m['flight_time']:.4f} s, step {m['step_length']:.4f} m, Froude "
+              f"{m['froude']:.2f}, max |eig| {m['max_abs_eigenvalue']:.3f}, friction "
+              f"{m['max_friction_ratio']:.3f}" + (f"; written to {args.output}" if args.output else ""))
+    return 0
+
+
+def _resample_controls(gait, system):
+    """Controls of ``gait`` on the control phases of ``system`` (interval by interval, the
+    torque active at each new interval's start)."""
+    import numpy as np
+    out = []
+    n_m = len(system.motors)
+    for phase in system.phases:
+        old, sl = gait.system.phase(phase.mode)
+        old_u = gait.u[sl].reshape(old.intervals, n_m)
+        for k in range(phase.intervals):
+            t = 0.0 if phase.dt is None else k * phase.dt
+            j = 0 if old.dt is None else min(int(t / old.dt + 1e-9), old.intervals - 1)
+            out.append(old_u[j])
+    return np.concatenate(out)
+
+
+def _pmap(system):
+    from .poincare import PoincareMap
+    return PoincareMap(system)
+
+
+def _json_metrics(metrics: dict) -> dict:
+    keep = ("cot", "speed", "stance_time", "flight_time", "step_length", "froude", "residual",
+            "max_friction_ratio", "impulse_friction_ratio", "eigenvalues", "max_abs_eigenvalue")
+    return {k: metrics[k] for k in keep}
+
+
+def _gait_check(args: argparse.Namespace) -> int:
+    from .gait_file import load_gait
+    from .metrics import gait_metrics, real_eigenvalues_above_one, tdfc_verdict
+
+    gait = load_gait(args.gait)
+    metrics = gait_metrics(_pmap(gait.system), gait.x, gait.u)
+    eig = [complex(re, im) for re, im in metrics["eigenvalues"]]
+    out = _json_metrics(metrics)
+    out["real_eigenvalues_above_one"] = real_eigenvalues_above_one(eig)
+    out["tdfc"] = tdfc_verdict(eig)
+    ok = metrics["residual"] <= 1e-6
+    if args.json:
+        print(json.dumps(out))
+    else:
+        print(f"{gait.path}: residual {out['residual']:.3e} "
+              f"({'periodic' if ok else 'NOT periodic: above 1e-6'})")
+        print(f"  COT {out['cot']:.4f}, speed {out['speed']:.4f} m/s, stance {out['stance_time']:.4f} s, "
+              f"flight {out['flight_time']:.4f} s")
+        print(f"  step length {out['step_length']:.4f} m, Froude {out['froude']:.3f}")
+        print(f"  friction |T|/N max {out['max_friction_ratio']:.3f}, at impact "
+              f"{out['impulse_friction_ratio']:.3f}")
+        print("  eigenvalues " + ", ".join(f"{e.real:.4f}{e.imag:+.4f}j" for e in eig))
+        print(f"  max |eigenvalue| {out['max_abs_eigenvalue']:.4f}; real eigenvalues > 1: "
+              f"{out['real_eigenvalues_above_one']}; TDFC: "
+              f"{'excluded' if out['tdfc']['excluded'] else 'not excluded'} ({out['tdfc']['reason']})")
+    return 0 if ok else 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="hybridkit", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -89,11 +220,35 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("graph", help="mode graph YAML file")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_validate)
+
+    gait = sub.add_parser("gait", help="solve or check gaits (fixed points of the Poincare map)")
+    gsub = gait.add_subparsers(dest="gait_command", required=True)
+    p = gsub.add_parser("solve", help="minimum-COT fixed point with IPOPT")
+    p.add_argument("graph", help="mode graph YAML file")
+    p.add_argument("--speed", type=float, help="speed at the section, m/s (graph default)")
+    p.add_argument("--slope", type=float, help="terrain slope, signed degrees (graph default)")
+    p.add_argument("--clearance", type=float, help="foot clearance margin, m (graph default)")
+    p.add_argument("--friction", type=float, help="bound on |T|/N at the stance foot")
+    p.add_argument("--starts", type=int, default=8, help="random starts (default 8)")
+    p.add_argument("--seed", type=int, default=0, help="random seed of the starts")
+    p.add_argument("--warm-start", metavar="GAIT.json", help="start from this gait instead")
+    for mode in ("stance", "flight"):
+        p.add_argument(f"--{mode}-intervals", type=int, help=f"torque intervals in {mode}")
+        p.add_argument(f"--{mode}-dt", type=float, help=f"interval duration in {mode}, s")
+    p.add_argument("-o", "--output", help="gait file to write (atomically; only on success)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=_gait_solve)
+    p = gsub.add_parser("check", help="re-simulate a gait: residual, COT, eigenvalues, TDFC")
+    p.add_argument("gait", help="gait file (JSON)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=_gait_check)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
     args = build_parser().parse_args(argv)
+    args.command_line = ["hybridkit", *argv]
     try:
         return args.func(args)
     except SpecError as exc:

@@ -257,8 +257,8 @@ def _solve_from(system, pmap, shooting, problem, z0, constraints, max_iter) -> F
         return _failed(pmap, x, u, f"{status}; re-simulation fails: {result.message}", iterations)
     residual = float(np.linalg.norm(result.x_next - x))
     order_ok = tuple(t.source for t in result.transitions) == shooting.cycle
-    converged = status in ("Solve_Succeeded", "Solved_To_Acceptable_Level")
-    success = converged and residual <= 1e-8 and order_ok
+    # a confirmed fixed point is a gait even when IPOPT stopped before optimality
+    success = residual <= 1e-8 and order_ok and status != "Infeasible_Problem_Detected"
     message = status if order_ok else f"{status}; event order differs on re-simulation"
     return FixedPoint(x, u, residual, result, success, message, iterations)
 

@@ -220,10 +220,13 @@ class MultipleShooting:
                 found = [(t, h, g) for t, h, g in found
                          if END_GUARD * durations[k] < t < (1 - END_GUARD) * durations[k]]
                 if found:
-                    t, h, grad = min(found, key=lambda item: item[1] - minimum - spec.clearance
-                                     * self._ramp(frame, t / durations[k], transition, previous_contact))
-                    ineq.append(h - minimum - spec.clearance
-                                * self._ramp(frame, t / durations[k], transition, previous_contact))
+                    def slack_of(item, frame=frame, minimum=minimum, k=k):
+                        ramp = self._ramp(frame, item[0] / durations[k], transition, previous_contact)
+                        return item[1] - minimum - spec.clearance * ramp
+
+                    deepest = min(found, key=slack_of)
+                    ineq.append(slack_of(deepest))
+                    grad = deepest[2]
                     dineq.append(chain(grad[None, :])[0])
                 else:
                     ineq.append(1.0)
