@@ -12,6 +12,7 @@ re-simulation, which also checks the event order.
 
 from __future__ import annotations
 
+import os
 import sys
 import time
 from dataclasses import dataclass, field
@@ -101,28 +102,38 @@ class _Function(ca.Callback):
 
 
 class _CasadiProblem:
-    """Adapter: f (objective) and g = [g_eq; g_in] for CasADi, with a shared cache."""
+    """Adapter: f (objective) and g = [g_eq; g_in] for CasADi in scaled unknowns zeta = z / s.
+
+    A failed evaluation (a phase that cannot be integrated) returns NaN, which makes IPOPT
+    shorten its step instead of aborting.
+    """
 
     def __init__(self, shooting: MultipleShooting):
         self.shooting = shooting
         self.nz = shooting.nz
+        self.scale = shooting.scales()
         self.evaluations = 0
+        self.n_out = None
 
-    def _eval(self, z):
-        try:
-            out = self.shooting.evaluate(z)
-        except (SimulationError, np.linalg.LinAlgError, ValueError) as exc:
-            raise RuntimeError(f"shooting evaluation failed: {exc}") from None
+    def _eval(self, zeta):
         self.evaluations += 1
-        return out
+        try:
+            return self.shooting.evaluate(zeta * self.scale)
+        except (SimulationError, np.linalg.LinAlgError, ValueError):
+            return None
 
-    def value(self, key, z):
-        e = self._eval(z)
+    def value(self, key, zeta):
+        e = self._eval(zeta)
+        if e is None:
+            return np.full(1 if key == "f" else self.n_out, np.nan)
         return np.array([e["f"]]) if key == "f" else np.concatenate((e["g_eq"], e["g_in"]))
 
-    def jacobian(self, key, z):
-        e = self._eval(z)
-        return e["df"][None, :] if key == "f" else np.vstack((e["dg_eq"], e["dg_in"]))
+    def jacobian(self, key, zeta):
+        e = self._eval(zeta)
+        if e is None:
+            return np.full((1 if key == "f" else self.n_out, self.nz), np.nan)
+        jac = e["df"][None, :] if key == "f" else np.vstack((e["dg_eq"], e["dg_in"]))
+        return jac * self.scale
 
 
 def random_start(pmap: PoincareMap, rng: np.random.Generator, speed: float | None,
@@ -232,21 +243,23 @@ def _solve_from(system, pmap, shooting, problem, z0, constraints, max_iter) -> F
     lbz, ubz = shooting.bounds()
     e0 = shooting.evaluate(z0)
     n_eq, n_in = len(e0["g_eq"]), len(e0["g_in"])
+    problem.n_out = n_eq + n_in
+    scale = problem.scale
     z = ca.MX.sym("z", shooting.nz)
     f_cb = _Function("cot", problem, "f", 1)
     g_cb = _Function("constraints", problem, "g", n_eq + n_in)
     opts = {"ipopt.hessian_approximation": "limited-memory", "ipopt.max_iter": max_iter,
             "ipopt.tol": 1e-9, "ipopt.constr_viol_tol": 1e-10, "ipopt.acceptable_tol": 1e-6,
-            "ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False,
+            "ipopt.print_level": int(os.environ.get("HYBRIDKIT_IPOPT_PRINT", "0")), "ipopt.sb": "yes", "print_time": False,
             "ipopt.mu_strategy": "adaptive", "ipopt.nlp_scaling_method": "gradient-based"}
     solver = ca.nlpsol("gait", "ipopt", {"x": z, "f": f_cb(z), "g": g_cb(z)}, opts)
     lbg = np.concatenate((np.zeros(n_eq), np.zeros(n_in)))
     ubg = np.concatenate((np.zeros(n_eq), np.full(n_in, np.inf)))
     x0 = np.clip(z0, lbz, ubz)
     try:
-        sol = solver(x0=x0, lbx=lbz, ubx=ubz, lbg=lbg, ubg=ubg)
+        sol = solver(x0=x0 / scale, lbx=lbz / scale, ubx=ubz / scale, lbg=lbg, ubg=ubg)
         stats = solver.stats()
-        zs = np.array(sol["x"]).ravel()
+        zs = np.array(sol["x"]).ravel() * scale
         status, iterations = stats.get("return_status", "?"), stats.get("iter_count", 0)
     except RuntimeError as exc:
         return _failed(pmap, z0[shooting.ix], z0[shooting.iu], f"IPOPT stopped: {exc}")

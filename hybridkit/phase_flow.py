@@ -18,15 +18,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import pinocchio as pin
 from scipy.integrate import DOP853
 from scipy.optimize import brentq
 
 from .dynamics import ModeDynamics
 from .errors import SimulationError
-from .terrain import PLANE_AXES
 
-__all__ = ["PhaseFlow", "FrameHeight", "phase_flow"]
+__all__ = ["PhaseFlow", "phase_flow"]
 
 
 @dataclass(frozen=True)
@@ -35,8 +33,6 @@ class PhaseFlow:
 
     ``y`` (2 nq,) end state and ``dy`` (2 nq, nz); ``samples`` list of (y_s, dy_s);
     ``variation`` (intervals, motors) and ``dvariation`` (intervals, motors, nz).
-    ``minima[j]`` lists, for the j-th watched frame, its interior local minima of height as
-    (t, height, d height / dz) (zero height rate there, so the time shift does not count).
     """
 
     y: np.ndarray
@@ -44,40 +40,12 @@ class PhaseFlow:
     samples: tuple
     variation: np.ndarray
     dvariation: np.ndarray
-    minima: tuple = ()
-
-
-class FrameHeight:
-    """Height of a frame above the terrain line, its q-gradient and its rate n . J v."""
-
-    def __init__(self, model: pin.Model, frame_id: int, normal: np.ndarray):
-        self.model, self.data = model, model.createData()
-        self.frame_id, self.normal = frame_id, normal
-        self.rows = list(PLANE_AXES)
-
-    def _jacobian(self, q: np.ndarray) -> np.ndarray:
-        pin.computeJointJacobians(self.model, self.data, q)
-        return pin.getFrameJacobian(self.model, self.data, self.frame_id,
-                                    pin.LOCAL_WORLD_ALIGNED)[self.rows]
-
-    def height(self, q: np.ndarray):
-        jac = self._jacobian(q)
-        pin.updateFramePlacements(self.model, self.data)
-        p = self.data.oMf[self.frame_id].translation[self.rows]
-        return float(self.normal @ p), self.normal @ jac
-
-    def rate(self, q: np.ndarray, v: np.ndarray) -> float:
-        return float(self.normal @ (self._jacobian(q) @ v))
 
 
 def phase_flow(dyn: ModeDynamics, y0: np.ndarray, torques: np.ndarray, dt: float | None,
-               duration: float, *, fractions=(), watch=(), rtol: float = 1e-11,
+               duration: float, *, fractions=(), rtol: float = 1e-11,
                atol: float = 1e-11) -> PhaseFlow:
-    """Integrate one mode for ``duration`` s from y0 with ``torques`` (intervals, motors).
-
-    ``watch`` holds :class:`FrameHeight` objects; the interior minima of their heights are
-    returned in ``PhaseFlow.minima``.
-    """
+    """Integrate one mode for ``duration`` s from y0 with ``torques`` (intervals, motors)."""
     nq = dyn.nq
     n_int, n_m = torques.shape
     ny, nu = 2 * nq, n_int * n_m
@@ -92,7 +60,6 @@ def phase_flow(dyn: ModeDynamics, y0: np.ndarray, torques: np.ndarray, dt: float
     samples = {}
     variation = np.zeros((n_int, n_m))
     dvariation = np.zeros((n_int, n_m, nz))
-    minima = [[] for _ in watch]
     for i in range(len(bounds) - 1):
         cols = slice(ny + i * n_m, ny + (i + 1) * n_m)
         tau = dyn.motor_matrix @ torques[i]
@@ -113,7 +80,6 @@ def phase_flow(dyn: ModeDynamics, y0: np.ndarray, torques: np.ndarray, dt: float
             continue
         solver = DOP853(rhs, t0, np.concatenate((y, phi.ravel())), t1, rtol=rtol, atol=atol)
         z_old = solver.y.copy()
-        rates_old = np.array([w.rate(z_old[:nq], z_old[nq:ny]) for w in watch])
         theta_start = rows @ y[:nq]
         dtheta_start = rows @ phi[:nq]
         last_theta, last_dtheta = theta_start.copy(), dtheta_start.copy()
@@ -140,18 +106,6 @@ def phase_flow(dyn: ModeDynamics, y0: np.ndarray, torques: np.ndarray, dt: float
                 variation[i, m] += abs(theta - last_theta[m])
                 dvariation[i, m, :ny + nu] += sign * (dtheta - last_dtheta[m])
                 last_theta[m], last_dtheta[m] = theta, dtheta
-            rates_new = np.array([w.rate(z_new[:nq], z_new[nq:ny]) for w in watch])
-            for j in np.flatnonzero((rates_old < 0.0) & (rates_new >= 0.0)):
-                dense = dense or solver.dense_output()
-                w = watch[j]
-                t_min = brentq(lambda s_, w=w: w.rate(dense(s_)[:nq], dense(s_)[nq:ny]),
-                               t_old, solver.t, xtol=1e-14)
-                zz = dense(t_min)
-                h, dh_dq = w.height(zz[:nq])
-                grad = np.zeros(nz)
-                grad[:ny + nu] = dh_dq @ zz[ny:].reshape(shape)[:nq]
-                minima[j].append((t_min, h, grad))
-            rates_old = rates_new
             z_old = z_new.copy()
         y = solver.y[:ny].copy()
         phi = solver.y[ny:].reshape(shape).copy()
@@ -172,5 +126,4 @@ def phase_flow(dyn: ModeDynamics, y0: np.ndarray, torques: np.ndarray, dt: float
             if len(bounds) > 2 else 0
         f_s = dyn.rhs(ys, dyn.motor_matrix @ torques[k])
         out_samples.append((ys, np.column_stack((ps, s * f_s))))
-    return PhaseFlow(y, dy, tuple(out_samples), variation, dvariation,
-                     tuple(tuple(m) for m in minima))
+    return PhaseFlow(y, dy, tuple(out_samples), variation, dvariation)

@@ -21,7 +21,7 @@ import pinocchio as pin
 from .dynamics import impact, impact_derivatives
 from .errors import SimulationError
 from .linearize import reset_jacobian, section_tangent
-from .phase_flow import FrameHeight, phase_flow
+from .phase_flow import phase_flow
 from .poincare import PoincareMap
 from .terrain import PLANE_AXES, to_plane
 
@@ -29,8 +29,8 @@ __all__ = ["GaitConstraints", "MultipleShooting"]
 
 RAMP = 0.125
 """Fraction of a phase over which the clearance margin of a lifting/landing foot ramps."""
-END_GUARD = 1e-3
-"""Height minima this close (fraction of the phase) to a phase end are ignored."""
+RATE_UNIT = 10.0
+"""Velocity-valued constraints are expressed in units of this many rad/s (or m/s)."""
 
 
 @dataclass(frozen=True)
@@ -40,21 +40,22 @@ class GaitConstraints:
     ``speed`` (m/s) fixes the horizontal centre-of-mass velocity at the section (None: free).
     ``clearance`` (m) is added to each limited frame's least height at the sampled instants;
     for a foot that has just left the ground (or is about to land) the margin ramps from zero
-    over the first (last) eighth of the phase; the deepest interior minimum of
-    each such height must clear the margin too. ``friction`` bounds |T| / N at the stance samples.
+    over the first (last) eighth of the phase, where extra samples are taken. ``friction`` bounds |T| / N at the stance samples.
     ``samples`` is the number of path samples per phase; ``min_normal_force`` (N) the least
     normal force at stance samples (take-off only at the guard). At an impact the normal
     impulse is at least ``min_impulse`` (N s) and the foot arrives moving down at least at
-    ``min_impact_speed`` (m/s); every phase lasts at least ``min_duration`` (s).
+    ``min_impact_speed`` (m/s); the normal force falls through zero at take-off at least at
+    ``min_release_rate`` (N/s); every phase lasts at least ``min_duration`` (s).
     """
 
     speed: float | None = None
     clearance: float = 0.02
     friction: float | None = None
-    samples: int = 24
+    samples: int = 32
     min_normal_force: float = 1.0
     min_impulse: float = 0.0
     min_impact_speed: float = 0.05
+    min_release_rate: float = 100.0
     min_duration: float = 0.01
 
 
@@ -83,12 +84,12 @@ class MultipleShooting:
         start += (n_phase - 1) * self.ny
         self.iw = start + np.arange(self.nu)
         self.nz = start + self.nu
-        self.fractions = tuple(np.linspace(0.0, 1.0, constraints.samples + 1)[:-1])
-        self._watch = {(mode, frame): FrameHeight(self.sim.model, self.system.robot.frame_id(frame),
-                                                  self.system.terrain.normal)
-                       for mode in self.cycle for frame, _ in self.system.modes[mode].min_height}
+        uniform = np.linspace(0.0, 1.0, constraints.samples + 1)[:-1]
+        ends = [RAMP * f for f in (1 / 16, 1 / 8, 1 / 4, 1 / 2)]      # where feet lift or land
+        self.fractions = tuple(sorted(set(uniform) | set(ends) | {1 - e for e in ends}))
         self._cache_key = None
         self._cache = None
+        self.feasibility_only = False
 
     # -- layout -----------------------------------------------------------------------
     def pack(self, x, u, durations, phase_states, slack) -> np.ndarray:
@@ -111,6 +112,18 @@ class MultipleShooting:
         z = self.pack(x, u, durations, states, np.zeros(self.nu))
         variation = self.evaluate(z)["variation"]
         return self.pack(x, u, durations, states, np.abs(u) * variation + 1e-9)
+
+    def scales(self) -> np.ndarray:
+        """Typical magnitudes of the unknowns (rad, rad/s, N m, s, J) for variable scaling."""
+        scale = np.ones(self.nz)
+        k = self.n // 2
+        scale[self.ix[k:]] = 10.0
+        scale[self.iu] = 100.0
+        scale[self.it] = 0.1
+        for idx in self.iy:
+            scale[idx[self.sim.nq:]] = 10.0
+        scale[self.iw] = 10.0
+        return scale
 
     # -- bounds -----------------------------------------------------------------------
     def bounds(self):
@@ -147,6 +160,10 @@ class MultipleShooting:
         tangent = system.terrain.tangent
         eq, deq, ineq, dineq = [], [], [], []
         variations = np.zeros(self.nu)
+        # constraint units: forces in body weights, impulses per kg, rates per 10 rad/s
+        mass = system.robot.total_mass
+        weight = mass * system.gravity
+        y_unit = np.concatenate((np.ones(nq), np.full(nq, RATE_UNIT)))
         q0, v0 = self.pmap.section_map.to_full(x)
         y = np.concatenate((q0, v0))
         dy = np.zeros((ny, nz))
@@ -168,9 +185,7 @@ class MultipleShooting:
                 torques, dt = np.zeros((1, n_motors)), None
             else:
                 torques, dt = u[sl].reshape(phase.intervals, n_motors), phase.dt
-            watched = [frame for frame, _ in spec_mode.min_height]
             flow = phase_flow(dyn, y, torques, dt, durations[k], fractions=self.fractions,
-                              watch=[self._watch[(mode, f)] for f in watched],
                               rtol=sim.tolerances.rtol, atol=sim.tolerances.atol)
             u_cols = self.iu[sl]
 
@@ -207,30 +222,13 @@ class MultipleShooting:
                 if dyn.contact_frame is not None:
                     lam, dlam = self._reaction(dyn, ys, torques[interval], dys,
                                                u_cols[interval * n_motors:(interval + 1) * n_motors])
-                    ineq.append(normal @ lam - spec.min_normal_force)
-                    dineq.append(normal @ dlam)
+                    ineq.append((normal @ lam - spec.min_normal_force) / weight)
+                    dineq.append(normal @ dlam / weight)
                     if spec.friction is not None:
                         for sign in (1.0, -1.0):
-                            ineq.append(spec.friction * (normal @ lam) - sign * (tangent @ lam))
-                            dineq.append(spec.friction * (normal @ dlam) - sign * (tangent @ dlam))
-            # the deepest interior minimum of each limited frame clears it by the (ramped)
-            # margin: one constraint per frame, inactive while there is no interior minimum;
-            # minima within END_GUARD of the phase ends are the resting foot's, not dips
-            for (frame, minimum), found in zip(spec_mode.min_height, flow.minima):
-                found = [(t, h, g) for t, h, g in found
-                         if END_GUARD * durations[k] < t < (1 - END_GUARD) * durations[k]]
-                if found:
-                    def slack_of(item, frame=frame, minimum=minimum, k=k):
-                        ramp = self._ramp(frame, item[0] / durations[k], transition, previous_contact)
-                        return item[1] - minimum - spec.clearance * ramp
-
-                    deepest = min(found, key=slack_of)
-                    ineq.append(slack_of(deepest))
-                    grad = deepest[2]
-                    dineq.append(chain(grad[None, :])[0])
-                else:
-                    ineq.append(1.0)
-                    dineq.append(np.zeros(nz))
+                            cone = spec.friction * normal - sign * tangent
+                            ineq.append(cone @ lam / weight)
+                            dineq.append(cone @ dlam / weight)
             y_end, dy_end = flow.y, chain(flow.dy)
             # guard at the end of the phase
             last = len(torques) - 1 if dt is None else min(
@@ -238,8 +236,14 @@ class MultipleShooting:
             if transition.guard.kind == "contact_release":
                 lam, dlam = self._reaction(dyn, y_end, torques[last], dy_end,
                                            u_cols[last * n_motors:(last + 1) * n_motors])
-                eq.append(normal @ lam)
-                deq.append(normal @ dlam)
+                eq.append(normal @ lam / weight)
+                deq.append(normal @ dlam / weight)
+                # ... crossing zero from above: dN/dt <= -min_release_rate (the foot lifts)
+                rate, drate_dy, drate_du = self._release_rate(dyn, y_end, torques[last])
+                row = drate_dy @ dy_end
+                row[u_cols[last * n_motors:(last + 1) * n_motors]] += drate_du
+                ineq.append((-rate - spec.min_release_rate) / weight)
+                dineq.append(-row / weight)
             else:
                 h, dh = self._height(transition.guard.frame, y_end[:nq])
                 eq.append(h)
@@ -254,25 +258,25 @@ class MultipleShooting:
                 _, impulse = impact(sim.model, sim.data, fid, y_end[:nq], y_end[nq:])
                 _, _, di_dq, di_dv = impact_derivatives(sim.model, sim.data, fid, y_end[:nq],
                                                         y_end[nq:])
-                ineq.append(normal @ impulse - spec.min_impulse)
-                dineq.append(np.concatenate((normal @ di_dq, normal @ di_dv)) @ dy_end)
+                ineq.append((normal @ impulse - spec.min_impulse) / mass)
+                dineq.append(np.concatenate((normal @ di_dq, normal @ di_dv)) @ dy_end / mass)
                 rate, drate = self._descent(impacts[0].frame, y_end)
                 ineq.append(-rate - spec.min_impact_speed)
                 dineq.append(-drate @ dy_end)
             q_plus, v_plus, r_y = reset_jacobian(sim, transition, y_end[:nq], y_end[nq:])
             y_plus, dy_plus = np.concatenate((q_plus, v_plus)), r_y @ dy_end
             if k < len(self.cycle) - 1:
-                eq.extend(states[k] - y_plus)
+                eq.extend((states[k] - y_plus) / y_unit)
                 block = -dy_plus
                 block[:, self.iy[k]] += np.eye(ny)
-                deq.extend(block)
+                deq.extend(block / y_unit[:, None])
             else:
                 rows = np.concatenate((self.pmap.section_map.independent,
                                        nq + self.pmap.section_map.independent))
-                eq.extend(y_plus[rows] - x)
+                eq.extend((y_plus[rows] - x) / y_unit[rows])
                 block = dy_plus[rows]
                 block[:, self.ix] -= np.eye(self.n)
-                deq.extend(block)
+                deq.extend(block / y_unit[rows][:, None])
                 step, dstep = self._anchor(q_plus, dy_plus[:nq])
             previous_contact = dyn.contact_frame
         if spec.speed is not None:
@@ -283,11 +287,12 @@ class MultipleShooting:
             deq.append(row)
         length = float(np.linalg.norm(step))
         dlength = (step / length) @ dstep
-        weight = system.robot.total_mass * system.gravity
         work = float(np.sum(slack))
         f = work / (weight * length)
         df = -work / (weight * length ** 2) * dlength
         df[self.iw] += 1.0 / (weight * length)
+        if self.feasibility_only:
+            f, df = 0.0, np.zeros(nz)
         return {"f": f, "df": df, "g_eq": np.array(eq), "dg_eq": np.array(deq),
                 "g_in": np.array(ineq), "dg_in": np.array(dineq).reshape(len(ineq), nz),
                 "variation": variations, "step": step}
@@ -296,13 +301,14 @@ class MultipleShooting:
     @staticmethod
     def _ramp(frame, s, transition, previous_contact) -> float:
         """Share of the clearance margin at phase fraction s: a foot that has just left the
-        ground (or is about to land) gets a margin ramping over the first (last) RAMP."""
+        ground (or is about to land) gets a margin growing like (s / RAMP)^3 over the first
+        (last) RAMP of the phase, as a foot lifting from rest with finite jerk does."""
         ramp = 1.0
         if frame == previous_contact:
             ramp = min(ramp, s / RAMP)
         if frame == transition.guard.frame:
             ramp = min(ramp, (1.0 - s) / RAMP)
-        return max(0.0, ramp)
+        return max(0.0, ramp) ** 3
 
     def _height(self, frame: str, q: np.ndarray):
         """Height above terrain and its gradient with respect to q."""
@@ -314,6 +320,31 @@ class MultipleShooting:
         jac = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)[list(PLANE_AXES)]
         normal = self.system.terrain.normal
         return float(normal @ p), normal @ jac
+
+    def _release_rate(self, dyn, y: np.ndarray, torque: np.ndarray):
+        """dN/dt = dN/dq v + dN/dv a along the flow (analytic), and its gradients in y and u.
+
+        The gradient needs second derivatives of the constrained dynamics, which Pinocchio's
+        Python API does not expose: it is the central difference of the analytic dN/dt
+        (relative step 1e-6, error ~1e-9 relative).
+        """
+        nq = dyn.nq
+        normal = self.system.terrain.normal
+        point = np.concatenate((y, torque))
+
+        def rate(p):
+            yy, tau = p[:len(y)], dyn.motor_matrix @ p[len(y):]
+            a, _, _, _, (dl_dq, dl_dv, _) = dyn.derivatives(yy[:nq], yy[nq:], tau)
+            return float(normal @ (dl_dq @ yy[nq:] + dl_dv @ a))
+
+        grad = np.zeros(len(point))
+        for i in range(len(point)):
+            h = 1e-6 * max(1.0, abs(point[i]))
+            plus, minus = point.copy(), point.copy()
+            plus[i] += h
+            minus[i] -= h
+            grad[i] = (rate(plus) - rate(minus)) / (2 * h)
+        return rate(point), grad[:len(y)], grad[len(y):]
 
     def _descent(self, frame: str, y: np.ndarray):
         """Normal velocity n . J(q) v of a frame (m/s, > 0 away from the ground), gradient in y."""
