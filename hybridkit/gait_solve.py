@@ -240,6 +240,23 @@ def solve_gait(system: HybridSystem, constraints: GaitConstraints = GaitConstrai
 
 
 def _solve_from(system, pmap, shooting, problem, z0, constraints, max_iter) -> FixedPoint:
+    """Two stages from z0: a feasible gait (no objective), then minimum COT from there."""
+    shooting.feasibility_only = True
+    z_feasible, status, iterations = _ipopt(shooting, problem, z0, max_iter)
+    feasible = _confirm(pmap, shooting, z_feasible, constraints, status, iterations)
+    if not feasible.success:
+        return feasible
+    shooting.feasibility_only = False
+    z_best, status, more = _ipopt(shooting, problem, z_feasible, max_iter)
+    best = _confirm(pmap, shooting, z_best, constraints, status, iterations + more)
+    if best.success and best.cot <= feasible.cot:
+        return best
+    return FixedPoint(feasible.x, feasible.u, feasible.residual, feasible.result, True,
+                      f"feasible gait only (COT stage: {best.message})", iterations + more)
+
+
+def _ipopt(shooting, problem, z0, max_iter):
+    """One IPOPT run from z0: (z, return status, iterations)."""
     lbz, ubz = shooting.bounds()
     e0 = shooting.evaluate(z0)
     n_eq, n_in = len(e0["g_eq"]), len(e0["g_in"])
@@ -250,20 +267,25 @@ def _solve_from(system, pmap, shooting, problem, z0, constraints, max_iter) -> F
     g_cb = _Function("constraints", problem, "g", n_eq + n_in)
     opts = {"ipopt.hessian_approximation": "limited-memory", "ipopt.max_iter": max_iter,
             "ipopt.tol": 1e-9, "ipopt.constr_viol_tol": 1e-10, "ipopt.acceptable_tol": 1e-6,
-            "ipopt.print_level": int(os.environ.get("HYBRIDKIT_IPOPT_PRINT", "0")), "ipopt.sb": "yes", "print_time": False,
+            "ipopt.print_level": int(os.environ.get("HYBRIDKIT_IPOPT_PRINT", "0")),
+            "ipopt.sb": "yes", "print_time": False,
             "ipopt.mu_strategy": "adaptive", "ipopt.nlp_scaling_method": "gradient-based"}
     solver = ca.nlpsol("gait", "ipopt", {"x": z, "f": f_cb(z), "g": g_cb(z)}, opts)
-    lbg = np.concatenate((np.zeros(n_eq), np.zeros(n_in)))
+    lbg = np.zeros(n_eq + n_in)
     ubg = np.concatenate((np.zeros(n_eq), np.full(n_in, np.inf)))
-    x0 = np.clip(z0, lbz, ubz)
+    start = np.clip(z0, lbz, ubz)
     try:
-        sol = solver(x0=x0 / scale, lbx=lbz / scale, ubx=ubz / scale, lbg=lbg, ubg=ubg)
-        stats = solver.stats()
-        zs = np.array(sol["x"]).ravel() * scale
-        status, iterations = stats.get("return_status", "?"), stats.get("iter_count", 0)
+        sol = solver(x0=start / scale, lbx=lbz / scale, ubx=ubz / scale, lbg=lbg, ubg=ubg)
     except RuntimeError as exc:
-        return _failed(pmap, z0[shooting.ix], z0[shooting.iu], f"IPOPT stopped: {exc}")
-    x, u, durations, _, _ = shooting.unpack(zs)
+        return z0, f"IPOPT stopped: {exc}", 0
+    stats = solver.stats()
+    return (np.array(sol["x"]).ravel() * scale, stats.get("return_status", "?"),
+            stats.get("iter_count", 0))
+
+
+def _confirm(pmap, shooting, z, constraints, status, iterations) -> FixedPoint:
+    """Polish (x, u) to a fixed point and confirm it by event-driven re-simulation."""
+    x, u, _, _, _ = shooting.unpack(z)
     x, u = polish_fixed_point(pmap, x, u, constraints.speed)
     result = pmap(x, u)
     if not result.ok:
