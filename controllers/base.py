@@ -1,0 +1,107 @@
+"""The controller protocol: one decision per step, at the Poincare section (DESIGN.md 5).
+
+A controller is designed on the linearised map dx(k+1) = A dx(k) + B du(k) about the gait
+(x*, u*) and then, once per step, maps the section state x(k) (and its own history) to the
+controls u(k) of the whole next step. Subclass :class:`Controller` and implement
+:meth:`design` and :meth:`control`; name the subclass in a spec as ``module:Class``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["Controller", "DesignError"]
+
+
+class DesignError(ValueError):
+    """A controller design that cannot be done (uncontrollable pair, singular CB, ...)."""
+
+
+class Controller:
+    """Base class. ``params`` are the spec's parameters; :meth:`design` fills in the gains.
+
+    Attributes after design: ``x_star``, ``u_star``, ``A``, ``B``. ``history`` holds the
+    (x, u) pairs of the steps so far; :meth:`reset` clears it before a run.
+    """
+
+    def __init__(self, **params):
+        self.params = params
+        self.history: list[tuple[np.ndarray, np.ndarray]] = []
+        self.x_star = self.u_star = self.A = self.B = None
+
+    # -- to implement -----------------------------------------------------------------
+    def design(self, A: np.ndarray, B: np.ndarray) -> None:
+        """Compute the gains from the linearised map; raise DesignError if impossible."""
+        raise NotImplementedError
+
+    def control(self, k: int, x: np.ndarray) -> np.ndarray:
+        """Controls u(k) for the step starting at section state x(k)."""
+        raise NotImplementedError
+
+    # -- provided ---------------------------------------------------------------------
+    def attach(self, x_star: np.ndarray, u_star: np.ndarray, A: np.ndarray, B: np.ndarray):
+        """Design about the fixed point (x*, u*) with A = dP/dx, B = dP/du; returns self."""
+        self.x_star = np.asarray(x_star, dtype=float)
+        self.u_star = np.asarray(u_star, dtype=float)
+        self.A, self.B = np.asarray(A, dtype=float), np.asarray(B, dtype=float)
+        self.design(self.A, self.B)
+        return self
+
+    def reset(self) -> None:
+        self.history = []
+
+    def __call__(self, k: int, x: np.ndarray) -> np.ndarray:
+        u = np.asarray(self.control(k, np.asarray(x, dtype=float)), dtype=float)
+        self.history.append((np.asarray(x, dtype=float).copy(), u.copy()))
+        return u
+
+    def closed_loop_matrix(self) -> np.ndarray | None:
+        """A - B K for linear state feedback (None when the law is not of that form)."""
+        gain = getattr(self, "K", None)
+        return None if gain is None else self.A - self.B @ gain
+
+    def closed_loop_eigenvalues(self) -> np.ndarray | None:
+        m = self.closed_loop_matrix()
+        return None if m is None else np.linalg.eigvals(m)
+
+    def describe(self) -> dict:
+        """What the design achieved, for run files and tables."""
+        eig = self.closed_loop_eigenvalues()
+        out = {"class": type(self).__name__, "params": self.params}
+        if eig is not None:
+            out["closed_loop_spectral_radius"] = float(np.max(np.abs(eig)))
+            out["gain_norm"] = float(np.linalg.norm(self.K))
+        return out
+
+
+class StateFeedback(Controller):
+    """u = u* - K (x - x*) (paper eq. 26, with DESIGN.md's sign convention)."""
+
+    K: np.ndarray
+
+    def control(self, k: int, x: np.ndarray) -> np.ndarray:
+        return self.u_star - self.K @ (x - self.x_star)
+
+
+def uncontrollable_modes(A: np.ndarray, B: np.ndarray, tol: float = 1e-9) -> list[complex]:
+    """Eigenvalues lambda of A with rank [A - lambda I, B] < n (Popov-Belevitch-Hautus).
+
+    The PBH test is used instead of the rank of [B, AB, ...], whose powers of A make the rank
+    decision meaningless when |eig(A)| is large.
+    """
+    n = A.shape[0]
+    out = []
+    for lam in np.linalg.eigvals(A):
+        s = np.linalg.svd(np.hstack((A - lam * np.eye(n), B)), compute_uv=False)
+        if s[-1] <= tol * s[0]:
+            out.append(complex(lam))
+    return out
+
+
+def check_radius(controller: Controller, radius: float, tol: float = 1e-6) -> None:
+    """Design verification: the closed-loop spectral radius is within ``radius``."""
+    eig = controller.closed_loop_eigenvalues()
+    rho = float(np.max(np.abs(eig)))
+    if rho > radius + tol:
+        raise DesignError(f"{type(controller).__name__}: closed-loop spectral radius {rho:.4g} "
+                          f"exceeds the requested {radius:.4g}")

@@ -1,0 +1,82 @@
+"""Parameter sweeps of gaits: COT versus slope (paper Figure 5) by continuation.
+
+Each slope is solved warm-started from the gait of the neighbouring slope already solved
+(first upward, then downward from the starting slope), so every point is a confirmed,
+optimised fixed point of the active Poincare map.
+"""
+
+from __future__ import annotations
+
+import csv
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .errors import SimulationError
+from .gait_solve import FixedPoint, solve_gait
+from .graph import HybridSystem
+from .metrics import gait_metrics
+from .poincare import PoincareMap
+from .shooting import GaitConstraints
+
+__all__ = ["SweepPoint", "slope_sweep", "write_sweep_csv"]
+
+
+@dataclass(frozen=True)
+class SweepPoint:
+    """One solved point of a sweep: the parameter, the gait and its metrics (None if failed)."""
+
+    slope_deg: float
+    fixed_point: FixedPoint | None
+    metrics: dict | None
+    message: str
+
+
+def slope_sweep(system: HybridSystem, x0: np.ndarray, u0: np.ndarray, slopes_deg,
+                constraints: GaitConstraints, start_slope: float | None = None,
+                progress=None) -> list[SweepPoint]:
+    """Minimum-COT gaits at each slope by continuation from (x0, u0) at ``start_slope``."""
+    progress = progress or (lambda msg: print(msg, file=sys.stderr, flush=True))
+    slopes = sorted(float(s) for s in slopes_deg)
+    start = system.terrain.slope_deg if start_slope is None else start_slope
+    up = [s for s in slopes if s >= start]
+    down = [s for s in reversed(slopes) if s < start]
+    points: dict[float, SweepPoint] = {}
+    for branch in (up, down):
+        guess = (x0, u0)
+        for k, slope in enumerate(branch):
+            sloped = system.with_slope(slope)
+            try:
+                fp = solve_gait(sloped, constraints, initial=guess, progress=lambda m: None)
+            except SimulationError as exc:
+                fp = None
+                message = str(exc)
+            if fp is not None and fp.success:
+                metrics = gait_metrics(PoincareMap(sloped), fp.x, fp.u)
+                points[slope] = SweepPoint(slope, fp, metrics, fp.message)
+                guess = (fp.x, fp.u)
+                progress(f"slope {slope:+.2f} deg: COT {metrics['cot']:.4f} ({fp.message})")
+            else:
+                message = fp.message if fp is not None else message
+                points[slope] = SweepPoint(slope, None, None, message)
+                progress(f"slope {slope:+.2f} deg: failed ({message})")
+    return [points[s] for s in slopes]
+
+
+def write_sweep_csv(path: str | Path, points: list[SweepPoint]) -> None:
+    """slope_deg, cot, speed, stance_time, flight_time, step_length, froude, residual,
+    max_friction_ratio, max_abs_eigenvalue (empty cells where the solve failed)."""
+    keys = ("cot", "speed", "stance_time", "flight_time", "step_length", "froude", "residual",
+            "max_friction_ratio", "max_abs_eigenvalue")
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp")
+    with tmp.open("w", newline="") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(("slope_deg",) + keys)
+        for p in points:
+            writer.writerow([p.slope_deg] + [("" if p.metrics is None else f"{p.metrics[k]:.6g}")
+                                             for k in keys])
+    tmp.replace(path)

@@ -1,0 +1,52 @@
+"""COT versus slope (paper Figure 5): CSV and plot, each point a solved gait.
+
+Usage: python scripts/cot_vs_slope.py [GAIT.json] [-o OUTDIR]
+
+Continuation from the gait file (default gaits/running_level.json) over slopes -5..10 deg.
+"""
+
+import argparse
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+from hybridkit.gait_file import load_gait  # noqa: E402
+from hybridkit.shooting import GaitConstraints  # noqa: E402
+from hybridkit.sweeps import slope_sweep, write_sweep_csv  # noqa: E402
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("gait", nargs="?", default=str(ROOT / "gaits" / "running_level.json"))
+    parser.add_argument("-o", "--output", default=str(ROOT / "report"))
+    parser.add_argument("--slopes", default="-5,-2.5,0,2.5,5,7.5,10")
+    args = parser.parse_args()
+    gait = load_gait(args.gait)
+    system = gait.system
+    slopes = [float(s) for s in args.slopes.split(",")]
+    constraints = GaitConstraints(speed=system.gait.speed, clearance=system.gait.clearance,
+                                  friction=gait.data.get("provenance", {}).get(
+                                      "constraints", {}).get("friction"))
+    points = slope_sweep(system, gait.x, gait.u, slopes, constraints)
+    out = Path(args.output)
+    write_sweep_csv(out / "cot_vs_slope.csv", points)
+    ok = [p for p in points if p.metrics is not None]
+    fig, ax = plt.subplots(figsize=(5, 3.5))
+    ax.plot([p.slope_deg for p in ok], [p.metrics["cot"] for p in ok], "o-")
+    ax.set_xlabel("terrain slope (deg)")
+    ax.set_ylabel("cost of transport")
+    ax.set_title("Minimum COT at 10 m/s (constant torques)")
+    ax.grid(True, alpha=0.3)
+    fig.tight_layout()
+    for ext in ("png", "svg"):
+        fig.savefig(out / f"cot_vs_slope.{ext}", dpi=150)
+    print(f"wrote {out / 'cot_vs_slope.csv'} and cot_vs_slope.png/svg ({len(ok)}/{len(points)} solved)")
+
+
+if __name__ == "__main__":
+    main()

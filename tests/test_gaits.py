@@ -1,0 +1,62 @@
+"""Every shipped gait: a fixed point that re-simulates, with exact = FD Jacobians there."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hybridkit.cli import main
+from hybridkit.gait_file import load_gait
+from hybridkit.linearize import linearize
+from hybridkit.poincare import PoincareMap
+
+ROOT = Path(__file__).resolve().parent.parent
+GAITS = sorted((ROOT / "gaits").glob("*.json"))
+
+
+@pytest.fixture(scope="module", params=GAITS, ids=[p.name for p in GAITS])
+def gait(request):
+    return load_gait(request.param)
+
+
+def test_shipped_gait_is_a_fixed_point(gait):
+    pmap = PoincareMap(gait.system)
+    result = pmap(gait.x, gait.u)
+    assert result.ok, result.message
+    assert np.linalg.norm(result.x_next - gait.x) <= 1e-8
+    metrics = gait.data["metrics"]
+    assert result.cot == pytest.approx(metrics["cot"], rel=1e-6)
+    if gait.system.gait.speed is not None:
+        assert result.speed == pytest.approx(gait.system.gait.speed, abs=1e-8)
+    assert min(result.min_margin.values()) > 0.0
+
+
+def test_exact_jacobian_at_shipped_gait(gait):
+    pmap = PoincareMap(gait.system)
+    exact = linearize(pmap, gait.x, gait.u)
+    a, b = pmap.jacobian_fd(gait.x, gait.u)
+    assert np.linalg.norm(exact.A - a) <= 1e-6 * np.linalg.norm(a)
+    assert np.linalg.norm(exact.B - b) <= 1e-6 * np.linalg.norm(b)
+
+
+def test_gait_check_json(gait, capsys):
+    assert main(["gait", "check", str(gait.path), "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    for key in ("cot", "speed", "stance_time", "flight_time", "step_length", "froude", "residual",
+                "max_friction_ratio", "impulse_friction_ratio", "eigenvalues", "max_abs_eigenvalue",
+                "real_eigenvalues_above_one", "tdfc"):
+        assert key in out
+    eig = np.array([complex(re, im) for re, im in out["eigenvalues"]])
+    assert out["max_abs_eigenvalue"] == pytest.approx(np.abs(eig).max())
+    assert out["real_eigenvalues_above_one"] == int(np.sum((np.abs(eig.imag) < 1e-9) & (eig.real > 1)))
+    assert out["tdfc"]["excluded"] == (out["real_eigenvalues_above_one"] % 2 == 1)
+    assert out["residual"] <= 1e-8
+
+
+@pytest.mark.slow
+def test_cold_solve_finds_a_gait(tmp_path):
+    out = tmp_path / "gait.json"
+    assert main(["gait", "solve", str(ROOT / "gaits" / "running.yaml"), "--starts", "1",
+                 "--seed", "5", "-o", str(out)]) == 0
+    assert load_gait(out).data["metrics"]["residual"] <= 1e-8
