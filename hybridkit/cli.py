@@ -213,6 +213,51 @@ def _gait_check(args: argparse.Namespace) -> int:
     return 0 if ok else 1
 
 
+def _run(args: argparse.Namespace) -> int:
+    from .closed_loop import design_controller, run_closed_loop
+    from .controllers import load_controller
+    from .gait_file import load_gait, write_json_atomic
+
+    gait = load_gait(args.gait)
+    controller, spec = load_controller(args.controller)
+    try:
+        design_controller(controller, gait)
+    except ValueError as exc:                         # DesignError: the design is impossible
+        print(f"{args.controller}: design failed: {exc}", file=sys.stderr)
+        return 1
+    _progress(f"running {args.steps} steps from {args.perturb:+.1%} with {type(controller).__name__}")
+    result = run_closed_loop(gait, controller, args.perturb, args.steps)
+    data = result.to_json(str(args.gait), {"class": spec["class"], "params": spec.get("params", {}),
+                                           "design": controller.describe()}, args.perturb)
+    if args.output:
+        write_json_atomic(args.output, data)
+    if args.json:
+        print(json.dumps({k: data[k] for k in ("status", "settled_at")} |
+                         {"errors": [s["error"] for s in data["steps"]]}))
+    else:
+        errors = ", ".join(f"{s['error']:.3g}" for s in data["steps"])
+        print(f"{data['status']}" + (f" at step {data['settled_at']}" if data["settled_at"] is not None
+                                     else "") + f"; ||x(k) - x*|| = {errors}")
+        last = data["steps"][-1]
+        if last["status"] != "ok":
+            print(f"  step {last['k']}: {last.get('message', last['status'])}")
+    return 1 if data["status"] in ("fell", "diverged") else 0
+
+
+def _table3(args: argparse.Namespace) -> int:
+    from .table3 import PAPER_TABLE3, table3, write_table3
+
+    rows, spread = table3(args.gait, workers=args.workers, steps=args.steps, progress=_progress)
+    if args.output:
+        write_table3(args.output, rows, spread)
+    if args.json:
+        print(json.dumps({"rows": rows, "spread": spread}))
+    else:
+        from .table3 import markdown_table3
+        print(markdown_table3(rows, spread, PAPER_TABLE3))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="hybridkit", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True)
@@ -242,6 +287,23 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("gait", help="gait file (JSON)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_gait_check)
+
+    p = sub.add_parser("run", help="closed-loop run on the full nonlinear hybrid model")
+    p.add_argument("gait", help="gait file (JSON)")
+    p.add_argument("--controller", required=True, help="controller spec (YAML)")
+    p.add_argument("--perturb", type=float, default=0.05, help="x(0) = x* (1 + p) (default 0.05)")
+    p.add_argument("--steps", type=int, default=15, help="steps to run (default 15)")
+    p.add_argument("-o", "--output", help="run file to write")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=_run)
+
+    p = sub.add_parser("table3", help="the paper's Table 3 sweep")
+    p.add_argument("gait", help="gait file (JSON)")
+    p.add_argument("-o", "--output", help="CSV file (a Markdown table is written beside it)")
+    p.add_argument("--steps", type=int, default=50, help="steps per run (default 50)")
+    p.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=_table3)
     return parser
 
 

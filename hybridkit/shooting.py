@@ -53,7 +53,7 @@ class GaitConstraints:
     friction: float | None = None
     samples: int = 32
     min_normal_force: float = 1.0
-    min_impulse: float = 0.0
+    min_impulse: float = 1.0
     min_impact_speed: float = 0.05
     min_release_rate: float = 100.0
     min_duration: float = 0.01

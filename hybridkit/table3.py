@@ -1,0 +1,154 @@
+"""The paper's Table 3: steps to settle versus the largest closed-loop pole.
+
+For r in {0, 0.1, ..., 0.9}: pole placement with poles spread in [0, r] (eq. 26), linear and
+nonlinear generalised OGY with spectral radius r (eqs. 30, 33), each from 5 % and 10 %
+perturbed starts, 50 steps at most; "Divergent" when the run does not settle (the paper's
+word for anything but settled). The OGY cells use the manifold of median gain among nine
+(``select: median_gain``); ``spread`` reports all nine per cell: best, median, fraction
+settled. Runs are independent and go to a process pool.
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["RADII", "PAPER_TABLE3", "table3", "write_table3", "markdown_table3"]
+
+RADII = tuple(round(0.1 * k, 1) for k in range(10))
+PERTURBATIONS = (0.05, 0.10)
+CANDIDATES = 9
+COLUMNS = ("state_feedback_5", "linear_ogy_5", "nonlinear_ogy_5",
+           "state_feedback_10", "linear_ogy_10", "nonlinear_ogy_10")
+D = "Divergent"
+PAPER_TABLE3 = {
+    0.0: (7, 5, 10, D, D, D), 0.1: (6, 6, 12, D, D, D), 0.2: (6, 6, D, 8, 6, D),
+    0.3: (7, 6, 10, 7, 8, D), 0.4: (7, 6, 9, 8, 7, D), 0.5: (7, 6, 9, 11, 7, 15),
+    0.6: (9, 6, 10, 11, 8, D), 0.7: (11, 11, 12, D, 12, D), 0.8: (D, 23, 18, D, D, D),
+    0.9: (D, D, 37, D, D, D)}
+
+
+def _run_one(task):
+    """Worker: design one controller on the gait and run it; returns settled_at or None."""
+    from .closed_loop import design_controller, run_closed_loop
+    from .controllers import DesignError, controller_from
+    from .gait_file import load_gait
+
+    gait_path, cls, params, perturb, steps = task
+    gait = load_gait(gait_path)
+    controller = controller_from(cls, params)
+    try:
+        design_controller(controller, gait)
+    except DesignError as exc:
+        return {"task": task, "settled_at": None, "status": f"design failed: {exc}"}
+    result = run_closed_loop(gait, controller, perturb, steps)
+    return {"task": task, "settled_at": result.settled_at, "status": result.status}
+
+
+def table3(gait_path, *, workers: int | None = None, steps: int = 50, progress=None):
+    """(rows, spread): rows[r] = six cells (int steps or "Divergent"); spread per OGY cell."""
+    tasks = []
+    for r in RADII:
+        for p in PERTURBATIONS:
+            tasks.append((str(gait_path), "PolePlacement", {"radius": r}, p, steps))
+            for cls in ("LinearOGY", "NonlinearOGY"):
+                for i in range(CANDIDATES):
+                    tasks.append((str(gait_path), cls, {"radius": r, "candidates": CANDIDATES,
+                                                        "select": "index", "index": i}, p, steps))
+    workers = workers or os.cpu_count() or 1
+    results = {}
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        for n, res in enumerate(pool.map(_run_one, tasks, chunksize=4), start=1):
+            results[_key(res["task"])] = res
+            if progress and (n % 20 == 0 or n == len(tasks)):
+                progress(f"table3: {n}/{len(tasks)} runs")
+    rows, spread = {}, {}
+    for r in RADII:
+        cells = []
+        for p in PERTURBATIONS:
+            pp = results[_key((str(gait_path), "PolePlacement", {"radius": r}, p, steps))]
+            cells.append(_cell(pp["settled_at"]))
+            for cls in ("LinearOGY", "NonlinearOGY"):
+                runs = [results[_key((str(gait_path), cls, {"radius": r, "candidates": CANDIDATES,
+                                                            "select": "index", "index": i}, p, steps))]
+                        for i in range(CANDIDATES)]
+                median_index = _median_gain_index(gait_path, cls, r)
+                cells.append(_cell(runs[median_index]["settled_at"]))
+                settled = [x["settled_at"] for x in runs if x["settled_at"] is not None]
+                spread[f"{cls}_{r}_{p}"] = {
+                    "best": min(settled) if settled else None,
+                    "median": float(np.median(settled)) if settled else None,
+                    "fraction_settled": len(settled) / CANDIDATES}
+        rows[r] = [cells[0], cells[1], cells[2], cells[3], cells[4], cells[5]]
+    return rows, spread
+
+
+_GAIN_CACHE: dict = {}
+
+
+def _median_gain_index(gait_path, cls, r):
+    """Index of the median-gain manifold among the nine (the tabulated one)."""
+    key = (str(gait_path), r)
+    if key not in _GAIN_CACHE:
+        from .closed_loop import design_controller
+        from .controllers import LinearOGY
+        from .gait_file import load_gait
+        c = LinearOGY(radius=r, candidates=CANDIDATES, select="median_gain")
+        design_controller(c, load_gait(gait_path))
+        norms = [np.linalg.norm(k) for _, k in c.candidates]
+        _GAIN_CACHE[key] = int(np.argsort(norms)[len(norms) // 2])
+    return _GAIN_CACHE[key]
+
+
+def _key(task):
+    path, cls, params, p, steps = task
+    return (path, cls, tuple(sorted(params.items())), p, steps)
+
+
+def _cell(settled_at):
+    return settled_at if settled_at is not None else D
+
+
+def write_table3(path, rows, spread) -> None:
+    """CSV (header, one row per r, the paper's column order) and a Markdown table beside it."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp")
+    with tmp.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        extra = [f"{c}_{p}" for p in ("5", "10") for c in ("linear_ogy_settled_fraction",
+                                                           "nonlinear_ogy_settled_fraction")]
+        w.writerow(("r",) + COLUMNS + tuple(extra))
+        for r, cells in rows.items():
+            fr = [spread[f"{cls}_{r}_{p}"]["fraction_settled"] for p in PERTURBATIONS
+                  for cls in ("LinearOGY", "NonlinearOGY")]
+            w.writerow([r] + list(cells) + [f"{f:.3f}" for f in fr])
+    tmp.replace(path)
+    md = path.with_suffix(".md")
+    md.write_text(markdown_table3(rows, spread, PAPER_TABLE3) + "\n")
+
+
+def markdown_table3(rows, spread, paper) -> str:
+    """Ours beside the paper's, 'ours (paper)' per cell, plus the OGY spread."""
+    head = ("| r | SF 5 % | lin. OGY 5 % | nonlin. OGY 5 % | SF 10 % | lin. OGY 10 % | "
+            "nonlin. OGY 10 % | OGY settled (lin/nonlin, 5 % / 10 %) |")
+    lines = [head, "|" + "---|" * 8]
+    for r, cells in rows.items():
+        both = [f"{_short(c)} ({_short(pv)})" for c, pv in zip(cells, paper[r])]
+        fr = " / ".join(f"{spread[f'LinearOGY_{r}_{p}']['fraction_settled']:.2f}-"
+                        f"{spread[f'NonlinearOGY_{r}_{p}']['fraction_settled']:.2f}"
+                        for p in PERTURBATIONS)
+        lines.append(f"| {r:.1f} | " + " | ".join(both) + f" | {fr} |")
+    lines.append("")
+    lines.append("Cells: ours (paper). 'Div.' = Divergent (not settled within 50 steps). OGY cells "
+                 "use the median-gain manifold of nine; the last column is the fraction of the "
+                 "nine manifolds that settle.")
+    return "\n".join(lines)
+
+
+def _short(cell):
+    return "Div." if cell == D else str(cell)
