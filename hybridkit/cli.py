@@ -126,8 +126,9 @@ def _gait_solve(args: argparse.Namespace) -> int:
         initial = (warm.x, _resample_controls(warm, system))
     _progress(f"solving {system.path} at slope {system.terrain.slope_deg:g} deg, speed {speed} "
               f"m/s, {system.n_controls} controls, {args.starts if initial is None else 1} start(s)")
+    accept = _robustness_check(system, args.robust, args.robust_controller) if args.robust else None
     fp = solve_gait(system, constraints, starts=args.starts, seed=args.seed, initial=initial,
-                    progress=_progress)
+                    progress=_progress, accept=accept)
     summary = {"success": fp.success, "residual": fp.residual, "message": fp.message,
                "cot": fp.cot if fp.result.ok else None, "seconds": fp.seconds}
     if not fp.success:
@@ -143,7 +144,10 @@ def _gait_solve(args: argparse.Namespace) -> int:
                       "command": " ".join(args.command_line),
                       "seed": args.seed, "starts": fp.starts, "seconds": round(fp.seconds, 2),
                       "constraints": {"speed": constraints.speed, "clearance": constraints.clearance,
-                                      "friction": constraints.friction}}
+                                      "friction": constraints.friction},
+                      "robust": None if not args.robust else {
+                          "perturb": args.robust,
+                          "controller": args.robust_controller or "controllers/pole_placement.yaml"}}
         save_gait(args.output, system, fp.x, fp.u, _json_metrics(pmap_metrics), provenance)
         summary["output"] = str(args.output)
     if args.json:
@@ -156,6 +160,36 @@ def _gait_solve(args: argparse.Namespace) -> int:
               f"{m['froude']:.2f}, max |eig| {m['max_abs_eigenvalue']:.3f}, friction "
               f"{m['max_friction_ratio']:.3f}" + (f"; written to {args.output}" if args.output else ""))
     return 0
+
+
+def _robustness_check(system, perturb: float, spec: str | None):
+    """accept(fp): the controller of ``spec`` (default pole placement, poles in [0, 0.2])
+    settles within 15 steps from x* (1 + p) and x* (1 - p) on the full model."""
+    from pathlib import Path
+
+    from . import controllers
+    from .closed_loop import design_controller, run_closed_loop
+    from .controllers import load_controller
+    from .gait_file import Gait
+
+    spec = spec or str(Path(controllers.__file__).parent / "pole_placement.yaml")
+
+    def accept(fp):
+        controller, _ = load_controller(spec)
+        gait = Gait(path=None, system=system, x=fp.x, u=fp.u, period=1, data={})
+        try:
+            design_controller(controller, gait)
+        except ValueError as exc:
+            return False, f"design failed ({exc})"
+        outcomes = []
+        for sign in (1.0, -1.0):
+            run = run_closed_loop(gait, controller, sign * perturb, 15)
+            outcomes.append(f"{sign * perturb:+.0%}: {run.status}"
+                            + (f" at {run.settled_at}" if run.settled_at is not None else ""))
+            if run.status != "settled":
+                return False, "; ".join(outcomes)
+        return True, "; ".join(outcomes)
+    return accept
 
 
 def _resample_controls(gait, system):
@@ -280,6 +314,10 @@ def build_parser() -> argparse.ArgumentParser:
     for mode in ("stance", "flight"):
         p.add_argument(f"--{mode}-intervals", type=int, help=f"torque intervals in {mode}")
         p.add_argument(f"--{mode}-dt", type=float, help=f"interval duration in {mode}, s")
+    p.add_argument("--robust", type=float, metavar="P", help="keep only gaits that the "
+                   "robustness controller brings back from x* (1 +- P)")
+    p.add_argument("--robust-controller", metavar="SPEC.yaml", help="controller of --robust "
+                   "(default controllers/pole_placement.yaml)")
     p.add_argument("-o", "--output", help="gait file to write (atomically; only on success)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_gait_solve)

@@ -29,6 +29,9 @@ from .simulate import Tolerances
 
 __all__ = ["FixedPoint", "solve_gait", "polish_fixed_point", "random_start"]
 
+POLISH_VIOLATION = 1e-4
+"""Largest constraint violation (scaled units) of an IPOPT point that Newton polishing may fix."""
+
 
 @dataclass(frozen=True)
 class FixedPoint:
@@ -202,12 +205,13 @@ def polish_fixed_point(pmap: PoincareMap, x: np.ndarray, u: np.ndarray,
 def solve_gait(system: HybridSystem, constraints: GaitConstraints = GaitConstraints(), *,
                starts: int = 8, seed: int = 0, initial: tuple | None = None,
                max_iter: int = 400, tolerances: Tolerances = Tolerances(),
-               progress=None) -> FixedPoint:
+               progress=None, accept=None) -> FixedPoint:
     """Minimum-COT fixed point of the active Poincare map of ``system``.
 
     ``initial`` = (x, u) warm-starts a single solve; otherwise ``starts`` random starts are
     tried and the lowest COT among the confirmed gaits is returned. ``progress(msg)`` gets a
-    line per start (default: stderr).
+    line per start (default: stderr). ``accept(fixed_point) -> (bool, str)`` can veto
+    confirmed gaits (e.g. those a controller cannot bring back from a perturbed start).
     """
     progress = progress or (lambda msg: print(msg, file=sys.stderr, flush=True))
     pmap = PoincareMap(system, tolerances)
@@ -226,9 +230,16 @@ def solve_gait(system: HybridSystem, constraints: GaitConstraints = GaitConstrai
             progress(f"start {k + 1}/{len(candidates)}: {exc}")
             continue
         fp = _solve_from(system, pmap, shooting, problem, z0, constraints, max_iter)
+        verdict = ""
+        if fp.success and accept is not None:
+            accepted, verdict = accept(fp)
+            if not accepted:
+                fp = FixedPoint(fp.x, fp.u, fp.residual, fp.result, False,
+                                f"{fp.message}; rejected: {verdict}", fp.iterations)
         history.append((fp.success, fp.residual, fp.cot))
         progress(f"start {k + 1}/{len(candidates)}: {fp.message}; residual {fp.residual:.2e}, "
-                 f"COT {fp.cot:.4f}, {fp.iterations} iterations")
+                 f"COT {fp.cot:.4f}, {fp.iterations} iterations"
+                 + (f"; {verdict}" if verdict and fp.success else ""))
         if fp.success and (best is None or not best.success or fp.cot < best.cot):
             best = fp
         elif best is None or (not best.success and fp.residual < best.residual):
@@ -286,6 +297,13 @@ def _ipopt(shooting, problem, z0, max_iter):
 def _confirm(pmap, shooting, z, constraints, status, iterations) -> FixedPoint:
     """Polish (x, u) to a fixed point and confirm it by event-driven re-simulation."""
     x, u, _, _, _ = shooting.unpack(z)
+    try:
+        e = shooting.evaluate(z)
+        violation = max(np.max(np.abs(e["g_eq"])), -min(0.0, np.min(e["g_in"], initial=0.0)))
+    except SimulationError:
+        violation = np.inf
+    if not violation <= POLISH_VIOLATION:             # polish only what IPOPT made feasible
+        return _failed(pmap, x, u, f"{status}; constraint violation {violation:.2e}", iterations)
     x, u = polish_fixed_point(pmap, x, u, constraints.speed)
     result = pmap(x, u)
     if not result.ok:
