@@ -119,7 +119,9 @@ def _gait_solve(args: argparse.Namespace) -> int:
     constraints = GaitConstraints(
         speed=speed,
         clearance=system.gait.clearance if args.clearance is None else args.clearance,
-        friction=system.gait.friction if args.friction is None else args.friction)
+        friction=system.gait.friction if args.friction is None else args.friction,
+        entry_force=args.entry_force, robust_perturb=args.robust or 0.0,
+        max_torque=args.max_torque)
     initial = None
     if args.warm_start:
         warm = load_gait(args.warm_start)
@@ -144,7 +146,10 @@ def _gait_solve(args: argparse.Namespace) -> int:
                       "command": " ".join(args.command_line),
                       "seed": args.seed, "starts": fp.starts, "seconds": round(fp.seconds, 2),
                       "constraints": {"speed": constraints.speed, "clearance": constraints.clearance,
-                                      "friction": constraints.friction},
+                                      "friction": constraints.friction,
+                                      "entry_force": constraints.entry_force,
+                                      "robust_perturb": constraints.robust_perturb,
+                                      "max_torque": constraints.max_torque},
                       "robust": None if not args.robust else {
                           "perturb": args.robust,
                           "controller": args.robust_controller or "controllers/pole_placement.yaml"}}
@@ -308,14 +313,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--slope", type=float, help="terrain slope, signed degrees (graph default)")
     p.add_argument("--clearance", type=float, help="foot clearance margin, m (graph default)")
     p.add_argument("--friction", type=float, help="bound on |T|/N at the stance foot")
+    p.add_argument("--entry-force", type=float, default=0.0, metavar="W",
+                   help="least normal force at touchdown, in body weights (default 0)")
+    p.add_argument("--max-torque", type=float, metavar="NM",
+                   help="tighter bound on every motor torque (N m; default: URDF efforts)")
     p.add_argument("--starts", type=int, default=8, help="random starts (default 8)")
     p.add_argument("--seed", type=int, default=0, help="random seed of the starts")
     p.add_argument("--warm-start", metavar="GAIT.json", help="start from this gait instead")
     for mode in ("stance", "flight"):
         p.add_argument(f"--{mode}-intervals", type=int, help=f"torque intervals in {mode}")
         p.add_argument(f"--{mode}-dt", type=float, help=f"interval duration in {mode}, s")
-    p.add_argument("--robust", type=float, metavar="P", help="keep only gaits that the "
-                   "robustness controller brings back from x* (1 +- P)")
+    p.add_argument("--robust", type=float, metavar="P", help="require a positive touchdown "
+                   "force at x* (1 +- P) and keep only gaits that the robustness controller "
+                   "brings back from there")
     p.add_argument("--robust-controller", metavar="SPEC.yaml", help="controller of --robust "
                    "(default controllers/pole_placement.yaml)")
     p.add_argument("-o", "--output", help="gait file to write (atomically; only on success)")

@@ -40,9 +40,14 @@ class GaitConstraints:
     ``speed`` (m/s) fixes the horizontal centre-of-mass velocity at the section (None: free).
     ``clearance`` (m) is added to each limited frame's least height at the sampled instants;
     for a foot that has just left the ground (or is about to land) the margin ramps from zero
-    over the first (last) eighth of the phase, where extra samples are taken. ``friction`` bounds |T| / N at the stance samples.
+    over the first (last) eighth of the phase, where extra samples are taken. ``friction`` bounds |T| / N at the stance samples but those of the last eighth, where N
+    falls to zero at take-off (the reported ratio likewise ignores N below 5 % of its peak).
     ``samples`` is the number of path samples per phase; ``min_normal_force`` (N) the least
-    normal force at stance samples (take-off only at the guard). At an impact the normal
+    normal force at stance samples (take-off only at the guard); ``entry_force`` (body
+    weights) the least normal force at the start of a contact mode, a robustness margin
+    against perturbed touchdowns; with ``robust_perturb`` p > 0 the perturbed starts
+    x* (1 +- p) of the paper's controller experiments must also begin with that force.
+    ``max_torque`` (N m) tightens the motors' effort limits of the URDF. At an impact the normal
     impulse is at least ``min_impulse`` (N s) and the foot arrives moving down at least at
     ``min_impact_speed`` (m/s); the normal force falls through zero at take-off at least at
     ``min_release_rate`` (N/s); every phase lasts at least ``min_duration`` (s).
@@ -53,6 +58,9 @@ class GaitConstraints:
     friction: float | None = None
     samples: int = 32
     min_normal_force: float = 1.0
+    entry_force: float = 0.0
+    robust_perturb: float = 0.0
+    max_torque: float | None = None
     min_impulse: float = 1.0
     min_impact_speed: float = 0.05
     min_release_rate: float = 100.0
@@ -136,7 +144,10 @@ class MultipleShooting:
         for phase in self.system.phases:
             for _ in range(phase.intervals):
                 effort += [self.system.robot.motor(m).effort or np.inf for m in self.system.motors]
-        lb[self.iu], ub[self.iu] = -np.array(effort), np.array(effort)
+        effort = np.array(effort)
+        if self.spec.max_torque is not None:
+            effort = np.minimum(effort, self.spec.max_torque)
+        lb[self.iu], ub[self.iu] = -effort, effort
         for j, mode in enumerate(self.cycle):
             lb[self.it[j]], ub[self.it[j]] = self.spec.min_duration, self.system.modes[mode].max_duration
         lb[self.iw] = 0.0
@@ -222,9 +233,11 @@ class MultipleShooting:
                 if dyn.contact_frame is not None:
                     lam, dlam = self._reaction(dyn, ys, torques[interval], dys,
                                                u_cols[interval * n_motors:(interval + 1) * n_motors])
-                    ineq.append((normal @ lam - spec.min_normal_force) / weight)
+                    least = spec.min_normal_force if s > 0.0 else max(
+                        spec.min_normal_force, spec.entry_force * weight)
+                    ineq.append((normal @ lam - least) / weight)
                     dineq.append(normal @ dlam / weight)
-                    if spec.friction is not None:
+                    if spec.friction is not None and s <= 1.0 - RAMP:   # N -> 0 at take-off
                         for sign in (1.0, -1.0):
                             cone = spec.friction * normal - sign * tangent
                             ineq.append(cone @ lam / weight)
@@ -279,6 +292,13 @@ class MultipleShooting:
                 deq.extend(block / y_unit[rows][:, None])
                 step, dstep = self._anchor(q_plus, dy_plus[:nq])
             previous_contact = dyn.contact_frame
+        for sign in ((1.0, -1.0) if spec.robust_perturb else ()):
+            # the paper's perturbed starts x* (1 +- p) must begin with a positive normal force
+            force, dforce = self._entry_force(x * (1.0 + sign * spec.robust_perturb), u)
+            ineq.append(force / weight - spec.entry_force)
+            row = dforce / weight
+            row[self.ix] *= 1.0 + sign * spec.robust_perturb
+            dineq.append(row)
         if spec.speed is not None:
             speed, dspeed = self._speed(x)
             eq.append(speed - spec.speed)
@@ -320,6 +340,23 @@ class MultipleShooting:
         jac = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)[list(PLANE_AXES)]
         normal = self.system.terrain.normal
         return float(normal @ p), normal @ jac
+
+    def _entry_force(self, x: np.ndarray, u: np.ndarray):
+        """Normal force at the section state x under the first controls, gradient in (x, u)."""
+        mode = self.system.section.mode
+        dyn = self.sim.dynamics[mode]
+        dyn.set_anchor(np.zeros(3))
+        phase, sl = self.system.phase(mode)
+        n_motors = self.sim.n_motors
+        torque = u[sl][:n_motors] if phase is not None else np.zeros(n_motors)
+        q, v = self.pmap.section_map.to_full(x)
+        y = np.concatenate((q, v))
+        dy = np.zeros((self.ny, self.nz))
+        dy[:, self.ix] = section_tangent(self.pmap, x)
+        cols = self.iu[sl][:n_motors] if phase is not None else self.iu[:0]
+        lam, dlam = self._reaction(dyn, y, torque, dy, cols)
+        normal = self.system.terrain.normal
+        return float(normal @ lam), normal @ dlam
 
     def _release_rate(self, dyn, y: np.ndarray, torque: np.ndarray):
         """dN/dt = dN/dq v + dN/dv a along the flow (analytic), and its gradients in y and u.
