@@ -1,8 +1,8 @@
 """Parameter sweeps of gaits: COT versus slope (paper Figure 5) by continuation.
 
 Each slope is solved warm-started from the gait of the neighbouring slope already solved
-(first upward, then downward from the starting slope), so every point is a confirmed,
-optimised fixed point of the active Poincare map.
+(first upward, then downward from the starting slope), halving the slope step when a solve
+fails, so every point is a confirmed, optimised fixed point of the active Poincare map.
 """
 
 from __future__ import annotations
@@ -45,24 +45,39 @@ def slope_sweep(system: HybridSystem, x0: np.ndarray, u0: np.ndarray, slopes_deg
     down = [s for s in reversed(slopes) if s < start]
     points: dict[float, SweepPoint] = {}
     for branch in (up, down):
-        guess = (x0, u0)
-        for k, slope in enumerate(branch):
-            sloped = system.with_slope(slope)
-            try:
-                fp = solve_gait(sloped, constraints, initial=guess, progress=lambda m: None)
-            except SimulationError as exc:
-                fp = None
-                message = str(exc)
-            if fp is not None and fp.success:
+        guess, at = (x0, u0), start
+        for slope in branch:
+            fp, message = _continue(system, constraints, guess, at, slope, halvings=3)
+            if fp is not None:
+                sloped = system.with_slope(slope)
                 metrics = gait_metrics(PoincareMap(sloped), fp.x, fp.u)
                 points[slope] = SweepPoint(slope, fp, metrics, fp.message)
-                guess = (fp.x, fp.u)
+                guess, at = (fp.x, fp.u), slope
                 progress(f"slope {slope:+.2f} deg: COT {metrics['cot']:.4f} ({fp.message})")
             else:
-                message = fp.message if fp is not None else message
                 points[slope] = SweepPoint(slope, None, None, message)
                 progress(f"slope {slope:+.2f} deg: failed ({message})")
     return [points[s] for s in slopes]
+
+
+def _continue(system, constraints, guess, at: float, slope: float, halvings: int):
+    """Solve at ``slope`` from the gait ``guess`` solved at ``at``; on failure, solve the
+    midpoint first (up to ``halvings`` times). Returns (fixed point or None, message)."""
+    try:
+        fp = solve_gait(system.with_slope(slope), constraints, initial=guess,
+                        progress=lambda m: None)
+    except SimulationError as exc:
+        fp, message = None, str(exc)
+    if fp is not None and fp.success:
+        return fp, fp.message
+    message = fp.message if fp is not None else message
+    if halvings == 0:
+        return None, message
+    mid = 0.5 * (at + slope)
+    half, _ = _continue(system, constraints, guess, at, mid, halvings - 1)
+    if half is None:
+        return None, message
+    return _continue(system, constraints, (half.x, half.u), mid, slope, halvings - 1)
 
 
 def write_sweep_csv(path: str | Path, points: list[SweepPoint]) -> None:

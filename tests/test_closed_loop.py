@@ -1,0 +1,73 @@
+"""Closed-loop runs on the full nonlinear hybrid model and the run file (DESIGN.md 6)."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hybridkit.cli import main
+from hybridkit.closed_loop import SETTLE_TOLERANCE, _settled, design_controller, run_closed_loop
+from hybridkit.controllers import load_controller
+from hybridkit.gait_file import load_gait
+
+ROOT = Path(__file__).resolve().parent.parent
+GAIT = ROOT / "gaits" / "running_level.json"
+
+
+@pytest.fixture(scope="module")
+def gait():
+    return load_gait(GAIT)
+
+
+@pytest.mark.parametrize("spec", ["pole_placement", "deadbeat", "ogy_linear"])
+def test_controller_settles_on_the_nonlinear_model(gait, spec):
+    """From 0.1 % off the fixed point the designed controller brings the hybrid model back
+    (this gait's basin is small: see the issue notes); the error must fall below 1e-2 and stay."""
+    controller, _ = load_controller(ROOT / "controllers" / f"{spec}.yaml")
+    design_controller(controller, gait)
+    run = run_closed_loop(gait, controller, 0.001, 12)
+    assert run.status == "settled", [s["error"] for s in run.steps]
+    assert run.settled_at <= 8
+    errors = [s["error"] for s in run.steps]
+    assert errors[-1] < 1e-4 and errors[-1] < errors[0] * 1e-2
+
+
+def test_open_loop_fixed_point_stays(gait):
+    controller, _ = load_controller(ROOT / "controllers" / "pole_placement.yaml")
+    design_controller(controller, gait)
+    run = run_closed_loop(gait, controller, 0.0, 3)
+    assert run.status == "settled" and run.settled_at == 0
+    assert max(s["error"] for s in run.steps) <= 1e-7
+
+
+def test_settling_rule():
+    assert _settled([0.5, 0.009, 0.02, 0.005, 0.001]) == 3
+    assert _settled([0.5, 0.2]) is None
+    assert _settled([0.001, 0.001]) == 0
+    assert SETTLE_TOLERANCE == 0.01
+
+
+def test_run_command_writes_a_run_file(tmp_path, capsys):
+    out = tmp_path / "run.json"
+    code = main(["run", str(GAIT), "--controller", str(ROOT / "controllers" / "pole_placement.yaml"),
+                 "--perturb", "0.001", "--steps", "6", "-o", str(out)])
+    assert code == 0
+    data = json.loads(out.read_text())
+    assert data["format"] == "hybridkit.run/1" and data["perturb"] == 0.001
+    assert len(data["steps"]) == 7 and data["steps"][-1]["u"] is None
+    assert all(len(s["u"]) == 6 for s in data["steps"][:-1])
+    x_star = load_gait(GAIT).x
+    np.testing.assert_allclose(data["steps"][0]["x"], x_star * 1.001)
+    assert data["steps"][0]["error"] == pytest.approx(np.linalg.norm(x_star * 0.001))
+    assert data["status"] == "settled" and isinstance(data["settled_at"], int)
+
+
+def test_failed_step_ends_the_run(gait):
+    controller, _ = load_controller(ROOT / "controllers" / "pole_placement.yaml")
+    design_controller(controller, gait)
+    run = run_closed_loop(gait, controller, 0.05, 10)
+    assert run.status in ("fell", "diverged")
+    if run.status == "fell":
+        last = run.steps[-1]
+        assert last["status"] != "ok" and "message" in last
