@@ -126,11 +126,12 @@ def _gait_solve(args: argparse.Namespace) -> int:
     if args.warm_start:
         warm = load_gait(args.warm_start)
         initial = (warm.x, _resample_controls(warm, system))
+    n_starts = args.starts if initial is None or args.jitter > 0 else 1
     _progress(f"solving {system.path} at slope {system.terrain.slope_deg:g} deg, speed {speed} "
-              f"m/s, {system.n_controls} controls, {args.starts if initial is None else 1} start(s)")
+              f"m/s, {system.n_controls} controls, {n_starts} start(s)")
     accept = _robustness_check(system, args.robust, args.robust_controller) if args.robust else None
     fp = solve_gait(system, constraints, starts=args.starts, seed=args.seed, initial=initial,
-                    progress=_progress, accept=accept)
+                    progress=_progress, accept=accept, jitter=args.jitter)
     summary = {"success": fp.success, "residual": fp.residual, "message": fp.message,
                "cot": fp.cot if fp.result.ok else None, "seconds": fp.seconds}
     if not fp.success:
@@ -320,6 +321,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--starts", type=int, default=8, help="random starts (default 8)")
     p.add_argument("--seed", type=int, default=0, help="random seed of the starts")
     p.add_argument("--warm-start", metavar="GAIT.json", help="start from this gait instead")
+    p.add_argument("--jitter", type=float, default=0.0, metavar="S", help="with --warm-start: "
+                   "--starts - 1 more starts around it, entries scaled by 1 + S N(0, 1)")
     for mode in ("stance", "flight"):
         p.add_argument(f"--{mode}-intervals", type=int, help=f"torque intervals in {mode}")
         p.add_argument(f"--{mode}-dt", type=float, help=f"interval duration in {mode}, s")

@@ -139,6 +139,17 @@ class _CasadiProblem:
         return jac * self.scale
 
 
+def _jittered(pmap: PoincareMap, initial, jitter: float, rng, tries: int = 50):
+    """(x, u) scaled entry by entry by 1 + jitter N(0, 1), such that one step completes."""
+    x0, u0 = (np.asarray(a, dtype=float) for a in initial)
+    for _ in range(tries):
+        x = x0 * (1.0 + jitter * rng.normal(size=x0.shape))
+        u = u0 * (1.0 + jitter * rng.normal(size=u0.shape))
+        if pmap(x, u).ok:
+            return x, u
+    return x0, u0
+
+
 def random_start(pmap: PoincareMap, rng: np.random.Generator, speed: float | None,
                  tries: int = 4000):
     """A random touchdown state and torques for which one simulated step completes."""
@@ -205,13 +216,15 @@ def polish_fixed_point(pmap: PoincareMap, x: np.ndarray, u: np.ndarray,
 def solve_gait(system: HybridSystem, constraints: GaitConstraints = GaitConstraints(), *,
                starts: int = 8, seed: int = 0, initial: tuple | None = None,
                max_iter: int = 400, tolerances: Tolerances = Tolerances(),
-               progress=None, accept=None) -> FixedPoint:
+               progress=None, accept=None, jitter: float = 0.0) -> FixedPoint:
     """Minimum-COT fixed point of the active Poincare map of ``system``.
 
     ``initial`` = (x, u) warm-starts a single solve; otherwise ``starts`` random starts are
     tried and the lowest COT among the confirmed gaits is returned. ``progress(msg)`` gets a
     line per start (default: stderr). ``accept(fixed_point) -> (bool, str)`` can veto
     confirmed gaits (e.g. those a controller cannot bring back from a perturbed start).
+    With ``initial`` and ``jitter`` > 0, ``starts`` - 1 further starts are drawn around it
+    (every entry scaled by 1 + jitter N(0, 1)): a local multi-start among nearby minima.
     """
     progress = progress or (lambda msg: print(msg, file=sys.stderr, flush=True))
     pmap = PoincareMap(system, tolerances)
@@ -221,7 +234,11 @@ def solve_gait(system: HybridSystem, constraints: GaitConstraints = GaitConstrai
     t_start = time.perf_counter()
     best: FixedPoint | None = None
     history = []
-    candidates = [initial] if initial is not None else [None] * starts
+    if initial is None:
+        candidates = [None] * starts
+    else:
+        candidates = [initial] + [_jittered(pmap, initial, jitter, rng)
+                                  for _ in range(starts - 1 if jitter > 0 else 0)]
     for k, start in enumerate(candidates):
         try:
             x0, u0 = start if start is not None else random_start(pmap, rng, constraints.speed)
