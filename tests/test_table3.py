@@ -1,0 +1,34 @@
+"""Table 3 machinery on a reduced grid (the full sweep is a slow reproduction)."""
+
+import csv
+from pathlib import Path
+
+import pytest
+
+import hybridkit.table3 as t3
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def test_reduced_table3(tmp_path, monkeypatch):
+    monkeypatch.setattr(t3, "RADII", (0.2,))
+    monkeypatch.setattr(t3, "CANDIDATES", 3)
+    gait = ROOT / "gaits" / "running_level.json"
+    rows, spread = t3.table3(gait, workers=1, steps=4)
+    assert list(rows) == [0.2] and len(rows[0.2]) == 6
+    for cell in rows[0.2]:
+        assert cell == "Divergent" or (isinstance(cell, int) and 0 <= cell <= 4)
+    for key, s in spread.items():
+        assert 0.0 <= s["fraction_settled"] <= 1.0
+    out = tmp_path / "table3.csv"
+    t3.write_table3(out, rows, {k: v for k, v in spread.items()})
+    table = list(csv.reader(out.open()))
+    assert table[0][:7] == ["r", *t3.COLUMNS] and len(table) == 2
+    md = out.with_suffix(".md").read_text()
+    assert "| 0.2 |" in md and "(6)" in md          # the paper's 0.2 row: 6 steps (SF 5 %)
+
+
+@pytest.mark.slow
+def test_full_table3(tmp_path):
+    rows, _ = t3.table3(ROOT / "gaits" / "running_level.json", steps=50)
+    assert len(rows) == 10
