@@ -14,6 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+import pinocchio as pin
 from scipy.integrate import DOP853
 from scipy.optimize import brentq
 
@@ -21,7 +22,7 @@ from .dynamics import ModeDynamics, frame_position, impact
 from .graph import HybridSystem, Transition
 from .results import HybridTrajectory, Segment, Status, TransitionRecord
 from .section import SectionMap
-from .terrain import to_plane
+from .terrain import PLANE_AXES, to_plane
 
 __all__ = ["Tolerances", "StepRecord", "Simulator", "simulate"]
 
@@ -156,7 +157,7 @@ class Simulator:
         else:
             torques, dt = u[sl].reshape(phase.intervals, self.n_motors), phase.dt
         n_int = len(torques)
-        events = self._events(dyn)
+        events, event_values = self._events(dyn)
         t_limit = t0 + spec.max_duration
         samples_t, samples_y, samples_i = [], [], []
         y = np.concatenate((q, v))
@@ -178,7 +179,7 @@ class Simulator:
             t_end = t_limit if i == n_int - 1 else min(t0 + (i + 1) * dt, t_limit)
             if t_end <= t:
                 continue
-            result = self._integrate(dyn, y, t, t_end, tau, abs_u, events, t0, record,
+            result = self._integrate(dyn, y, t, t_end, tau, abs_u, events, event_values, t0, record,
                                      samples_t, samples_y, samples_i, i)
             status, message, t, y, fired = result
             if not status.ok or fired is not None:
@@ -201,22 +202,45 @@ class Simulator:
     def _release_transition(spec):
         return next((tr for tr in spec.transitions if tr.guard.kind == "contact_release"), None)
 
-    def _events(self, dyn: ModeDynamics) -> list:
-        """(kind, payload, function(q, v, tau) -> value, min_time); crossing from > 0 to <= 0."""
-        events = []
+    def _events(self, dyn: ModeDynamics):
+        """Event list [(kind, payload, min_time)] and ``values(q, v, tau)`` of all of them.
+
+        Each value crosses from > 0 to <= 0 at its event: guards (normal force, or height of
+        the touching frame) and limits (height above terrain minus the allowed minimum).
+        Frame heights share one forward-kinematics pass.
+        """
+        events, frames, offsets, rows = [], [], [], []
+        release = None
         for tr in dyn.mode.transitions:
             if tr.guard.kind == "contact_release":
-                events.append(("guard", tr, dyn.normal_force, tr.guard.min_time))
+                release = len(events)
             else:
-                frame = tr.guard.frame
-                events.append(("guard", tr, lambda q, v, tau, f=frame: self.height(f, q),
-                               tr.guard.min_time))
+                rows.append(len(events))
+                frames.append(self.system.robot.frame_id(tr.guard.frame))
+                offsets.append(0.0)
+            events.append(("guard", tr, tr.guard.min_time))
         for frame, minimum in dyn.mode.min_height:
-            events.append(("limit", (frame, minimum),
-                           lambda q, v, tau, f=frame, m=minimum: self.height(f, q) - m, 0.0))
-        return events
+            rows.append(len(events))
+            frames.append(self.system.robot.frame_id(frame))
+            offsets.append(minimum)
+            events.append(("limit", (frame, minimum), 0.0))
+        model, data = self.model, self.data
+        normal = np.zeros(3)
+        normal[list(PLANE_AXES)] = self.system.terrain.normal
+        offsets = np.array(offsets)
 
-    def _integrate(self, dyn, y, t, t_end, tau, abs_u, events, t0, record, samples_t,
+        def values(q, v, tau):
+            out = np.empty(len(events))
+            if frames:
+                pin.framesForwardKinematics(model, data, q)
+                out[rows] = [normal @ data.oMf[f].translation for f in frames] - offsets
+            if release is not None:
+                out[release] = dyn.normal_force(q, v, tau)
+            return out
+
+        return events, values
+
+    def _integrate(self, dyn, y, t, t_end, tau, abs_u, events, event_values, t0, record, samples_t,
                    samples_y, samples_i, interval):
         nq = self.nq
 
@@ -225,8 +249,7 @@ class Simulator:
             return np.concatenate((v, dyn.acceleration(q, v, tau)))
 
         def values(yy):
-            q, v = yy[:nq], yy[nq:]
-            return np.array([ev[2](q, v, tau) for ev in events])
+            return event_values(yy[:nq], yy[nq:], tau)
 
         tol = self.tolerances
         solver = DOP853(rhs, t, y, t_end, rtol=tol.rtol, atol=tol.atol)
@@ -246,7 +269,7 @@ class Simulator:
             t_new, y_new = solver.t, solver.y
             g_new = values(y_new)
             crossed = [j for j, ev in enumerate(events)
-                       if g_old[j] > 0.0 >= g_new[j] and t_new - t0 >= ev[3]]
+                       if g_old[j] > 0.0 >= g_new[j] and t_new - t0 >= ev[2]]
             dense = None
             if crossed:
                 dense = solver.dense_output()
@@ -254,7 +277,7 @@ class Simulator:
                 for j in crossed:
                     def fun(s, j=j):
                         return (values(dense(s))[j])
-                    lo = max(t_old, t0 + events[j][3])
+                    lo = max(t_old, t0 + events[j][2])
                     t_root = t_new if fun(lo) <= 0.0 and lo == t_new else \
                         (lo if fun(lo) <= 0.0 else brentq(fun, lo, t_new, xtol=EVENT_TIME_TOLERANCE,
                                                          rtol=4 * np.finfo(float).eps))
@@ -303,7 +326,7 @@ class Simulator:
 
     @staticmethod
     def _margins(record: StepRecord, events, values) -> None:
-        for (kind, obj, _, _), g in zip(events, values):
+        for (kind, obj, _), g in zip(events, values):
             if kind == "limit":
                 frame = obj[0]
                 record.min_margin[frame] = min(record.min_margin.get(frame, np.inf), float(g))

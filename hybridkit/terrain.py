@@ -11,6 +11,7 @@ The terrain is the line Y = X tan(phi) through the origin (paper section 2.4), p
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -35,13 +36,13 @@ class Terrain:
     def slope_rad(self) -> float:
         return float(np.deg2rad(self.slope_deg))
 
-    @property
+    @cached_property
     def normal(self) -> np.ndarray:
         """Unit normal (paper X, Y) pointing out of the ground: (-sin phi, cos phi)."""
         phi = self.slope_rad
         return np.array([-np.sin(phi), np.cos(phi)])
 
-    @property
+    @cached_property
     def tangent(self) -> np.ndarray:
         """Unit tangent (paper X, Y) pointing uphill-forward: (cos phi, sin phi)."""
         phi = self.slope_rad
