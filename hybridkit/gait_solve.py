@@ -31,6 +31,11 @@ __all__ = ["FixedPoint", "solve_gait", "polish_fixed_point", "random_start"]
 
 POLISH_VIOLATION = 1e-4
 """Largest constraint violation (scaled units) of an IPOPT point that Newton polishing may fix."""
+REFINEMENTS = 3
+"""Times the path samples are refined (and the COT stage re-run) when a dense check finds a
+constraint broken between samples."""
+WARM_VIOLATION = 1e-6
+"""A start this close to feasible goes straight to the minimum-COT stage, warm-started."""
 
 
 @dataclass(frozen=True)
@@ -268,22 +273,42 @@ def solve_gait(system: HybridSystem, constraints: GaitConstraints = GaitConstrai
 
 
 def _solve_from(system, pmap, shooting, problem, z0, constraints, max_iter) -> FixedPoint:
-    """Two stages from z0: a feasible gait (no objective), then minimum COT from there."""
-    shooting.feasibility_only = True
-    z_feasible, status, iterations = _ipopt(shooting, problem, z0, max_iter)
+    """Two stages from z0: a feasible gait (no objective), then minimum COT from there.
+
+    A start that is already feasible (a known gait) skips the first stage; the second stage
+    is then warm-started (IPOPT keeps the point where it is instead of pushing it off the
+    bounds)."""
+    if _violation(shooting, z0) <= WARM_VIOLATION:
+        z_feasible, status, iterations = z0, "Solve_Succeeded", 0
+    else:
+        shooting.feasibility_only = True
+        z_feasible, status, iterations = _ipopt(shooting, problem, z0, max_iter)
     feasible = _confirm(pmap, shooting, z_feasible, constraints, status, iterations)
     if not feasible.success:
         return feasible
     shooting.feasibility_only = False
-    z_best, status, more = _ipopt(shooting, problem, z_feasible, max_iter)
-    best = _confirm(pmap, shooting, z_best, constraints, status, iterations + more)
+    for _ in range(REFINEMENTS + 1):
+        z_best, status, more = _ipopt(shooting, problem, z_feasible, max_iter, warm=True)
+        iterations += more
+        best = _confirm(pmap, shooting, z_best, constraints, status, iterations)
+        if best.success or shooting.refine_samples(z_best) == 0:
+            break
     if best.success and best.cot <= feasible.cot:
         return best
     return FixedPoint(feasible.x, feasible.u, feasible.residual, feasible.result, True,
-                      f"feasible gait only (COT stage: {best.message})", iterations + more)
+                      f"feasible gait only (COT stage: {best.message})", iterations)
 
 
-def _ipopt(shooting, problem, z0, max_iter):
+def _violation(shooting, z) -> float:
+    """Largest constraint violation at z (scaled units), inf if z cannot be evaluated."""
+    try:
+        e = shooting.evaluate(z)
+    except SimulationError:
+        return np.inf
+    return float(max(np.max(np.abs(e["g_eq"])), -min(0.0, np.min(e["g_in"], initial=0.0))))
+
+
+def _ipopt(shooting, problem, z0, max_iter, warm=False):
     """One IPOPT run from z0: (z, return status, iterations)."""
     lbz, ubz = shooting.bounds()
     e0 = shooting.evaluate(z0)
@@ -298,6 +323,9 @@ def _ipopt(shooting, problem, z0, max_iter):
             "ipopt.print_level": int(os.environ.get("HYBRIDKIT_IPOPT_PRINT", "0")),
             "ipopt.sb": "yes", "print_time": False,
             "ipopt.mu_strategy": "adaptive", "ipopt.nlp_scaling_method": "gradient-based"}
+    if warm:
+        opts.update({"ipopt.warm_start_init_point": "yes", "ipopt.bound_push": 1e-9,
+                     "ipopt.bound_frac": 1e-9, "ipopt.mu_init": 1e-5})
     solver = ca.nlpsol("gait", "ipopt", {"x": z, "f": f_cb(z), "g": g_cb(z)}, opts)
     lbg = np.zeros(n_eq + n_in)
     ubg = np.concatenate((np.zeros(n_eq), np.full(n_in, np.inf)))
@@ -314,11 +342,7 @@ def _ipopt(shooting, problem, z0, max_iter):
 def _confirm(pmap, shooting, z, constraints, status, iterations) -> FixedPoint:
     """Polish (x, u) to a fixed point and confirm it by event-driven re-simulation."""
     x, u, _, _, _ = shooting.unpack(z)
-    try:
-        e = shooting.evaluate(z)
-        violation = max(np.max(np.abs(e["g_eq"])), -min(0.0, np.min(e["g_in"], initial=0.0)))
-    except SimulationError:
-        violation = np.inf
+    violation = _violation(shooting, z)
     if not violation <= POLISH_VIOLATION:             # polish only what IPOPT made feasible
         return _failed(pmap, x, u, f"{status}; constraint violation {violation:.2e}", iterations)
     x, u = polish_fixed_point(pmap, x, u, constraints.speed)

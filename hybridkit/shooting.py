@@ -317,6 +317,47 @@ class MultipleShooting:
                 "g_in": np.array(ineq), "dg_in": np.array(dineq).reshape(len(ineq), nz),
                 "variation": variations, "step": step}
 
+    def refine_samples(self, z: np.ndarray, grid: int = 512) -> int:
+        """Add sample fractions where a dense check of z breaks a path constraint.
+
+        The sampled constraints can miss a foot dipping between samples (the event-driven
+        re-simulation then sees an early touchdown or a scuff). This checks each phase on a
+        ``grid``-point grid and adds the fraction of the deepest violation of each limited
+        frame (a semi-infinite-programming exchange step). Returns how many were added.
+        """
+        x, u, durations, states, _ = self.unpack(z)
+        q0, v0 = self.pmap.section_map.to_full(x)
+        dense = tuple(np.linspace(0.0, 1.0, grid + 1)[1:-1])
+        added = set()
+        previous_contact = None
+        n_motors = self.sim.n_motors
+        for k, mode in enumerate(self.cycle):
+            y = np.concatenate((q0, v0)) if k == 0 else states[k - 1]
+            dyn = self.sim.dynamics[mode]
+            spec_mode = self.system.modes[mode]
+            transition = spec_mode.transitions[0]
+            if dyn.contact_frame is not None:
+                dyn.set_anchor(np.zeros(3))
+            phase, sl = self.system.phase(mode)
+            torques = (u[sl].reshape(phase.intervals, n_motors) if phase is not None
+                       else np.zeros((1, n_motors)))
+            flow = phase_flow(dyn, y, torques, None if phase is None else phase.dt, durations[k],
+                              fractions=dense)
+            for frame, minimum in spec_mode.min_height:
+                worst = None
+                for s, (ys, _) in zip(dense, flow.samples):
+                    margin = self.spec.clearance * self._ramp(frame, s, transition, previous_contact)
+                    slack = self._height(frame, ys[:self.sim.nq])[0] - minimum - margin
+                    if slack < 0 and (worst is None or slack < worst[0]):
+                        worst = (slack, s)
+                if worst is not None:
+                    added.add(round(worst[1], 6))
+            previous_contact = dyn.contact_frame
+        new = added - set(self.fractions)
+        self.fractions = tuple(sorted(set(self.fractions) | new))
+        self._cache_key = None
+        return len(new)
+
     # -- pieces -----------------------------------------------------------------------
     @staticmethod
     def _ramp(frame, s, transition, previous_contact) -> float:

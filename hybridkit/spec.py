@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from .errors import SpecError, UrdfError
+from .errors import UrdfError
 from .graph import (GUARD_KINDS, RESET_KINDS, ControlPhase, GaitDefaults, Guard, HybridSystem, Mode, Reset,
                     Section, Transition)
 from .robot import Robot
