@@ -76,3 +76,11 @@ def test_atomic_write_keeps_the_old_file_on_failure(tmp_path):
         write_json_atomic(path, {"a": object()})          # not serialisable mid-write
     assert json.loads(path.read_text()) == {"a": 1}
     assert [p.name for p in tmp_path.iterdir()] == ["gait.json"]   # no temporary left behind
+
+
+def test_shipped_data_is_found_from_the_package():
+    from hybridkit.data import data_path
+    gait = load_gait(data_path("gaits", "running_level.json"))
+    assert gait.system.robot.total_mass == pytest.approx(80.0)
+    with pytest.raises(FileNotFoundError, match="gaits/nope.json"):
+        data_path("gaits", "nope.json")
