@@ -5,12 +5,15 @@ nonlinear generalised OGY with spectral radius r (eqs. 30, 33), each from 5 % an
 perturbed starts, 50 steps at most; "Divergent" when the run does not settle (the paper's
 word for anything but settled). The OGY cells use the manifold of median gain among nine
 (``select: median_gain``); ``spread`` reports all nine per cell: best, median, fraction
-settled. Runs are independent and go to a process pool.
+settled. Extra columns to the right: the OGY settled fractions and a DLQR extension
+(``DLQR_EXTENSION``), one result per perturbation. Runs are independent and go to a process
+pool.
 """
 
 from __future__ import annotations
 
 import csv
+import json
 import os
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -25,6 +28,8 @@ CANDIDATES = 9
 COLUMNS = ("state_feedback_5", "linear_ogy_5", "nonlinear_ogy_5",
            "state_feedback_10", "linear_ogy_10", "nonlinear_ogy_10")
 D = "Divergent"
+DLQR_EXTENSION = {"Q": [1, 1, 1, 1, 0.01, 0.01, 0.01, 0.01], "R": 0.01}
+"""The DLQR extension's weights (as controllers/dlqr.yaml): one result per perturbation."""
 PAPER_TABLE3 = {
     0.0: (7, 5, 10, D, D, D), 0.1: (6, 6, 12, D, D, D), 0.2: (6, 6, D, 8, 6, D),
     0.3: (7, 6, 10, 7, 8, D), 0.4: (7, 6, 9, 8, 7, D), 0.5: (7, 6, 9, 11, 7, 15),
@@ -59,6 +64,7 @@ def table3(gait_path, *, workers: int | None = None, steps: int = 50, progress=N
                 for i in range(CANDIDATES):
                     tasks.append((str(gait_path), cls, {"radius": r, "candidates": CANDIDATES,
                                                         "select": "index", "index": i}, p, steps))
+    tasks += [(str(gait_path), "DLQR", DLQR_EXTENSION, p, steps) for p in PERTURBATIONS]
     workers = workers or os.cpu_count() or 1
     results = {}
     with ProcessPoolExecutor(max_workers=workers) as pool:
@@ -84,6 +90,9 @@ def table3(gait_path, *, workers: int | None = None, steps: int = 50, progress=N
                     "median": float(np.median(settled)) if settled else None,
                     "fraction_settled": len(settled) / CANDIDATES}
         rows[r] = [cells[0], cells[1], cells[2], cells[3], cells[4], cells[5]]
+    for p in PERTURBATIONS:
+        res = results[_key((str(gait_path), "DLQR", DLQR_EXTENSION, p, steps))]
+        spread[f"DLQR_{p}"] = {"settled_at": res["settled_at"], "status": res["status"]}
     return rows, spread
 
 
@@ -106,7 +115,7 @@ def _median_gain_index(gait_path, cls, r):
 
 def _key(task):
     path, cls, params, p, steps = task
-    return (path, cls, tuple(sorted(params.items())), p, steps)
+    return (path, cls, json.dumps(params, sort_keys=True), p, steps)
 
 
 def _cell(settled_at):
@@ -122,11 +131,13 @@ def write_table3(path, rows, spread) -> None:
         w = csv.writer(fh)
         extra = [f"{c}_{p}" for p in ("5", "10") for c in ("linear_ogy_settled_fraction",
                                                            "nonlinear_ogy_settled_fraction")]
+        extra += ["dlqr_5", "dlqr_10"]
         w.writerow(("r",) + COLUMNS + tuple(extra))
         for r, cells in rows.items():
             fr = [spread[f"{cls}_{r}_{p}"]["fraction_settled"] for p in PERTURBATIONS
                   for cls in ("LinearOGY", "NonlinearOGY")]
-            w.writerow([r] + list(cells) + [f"{f:.3f}" for f in fr])
+            dlqr = [_cell(spread[f"DLQR_{p}"]["settled_at"]) for p in PERTURBATIONS]
+            w.writerow([r] + list(cells) + [f"{f:.3f}" for f in fr] + dlqr)
     tmp.replace(path)
     md = path.with_suffix(".md")
     md.write_text(markdown_table3(rows, spread, PAPER_TABLE3) + "\n")
@@ -143,6 +154,11 @@ def markdown_table3(rows, spread, paper) -> str:
                         f"{spread[f'NonlinearOGY_{r}_{p}']['fraction_settled']:.2f}"
                         for p in PERTURBATIONS)
         lines.append(f"| {r:.1f} | " + " | ".join(both) + f" | {fr} |")
+    lines.append("")
+    lines.append("Extension, DLQR with Q = diag(1, 1, 1, 1, 0.01, 0.01, 0.01, 0.01), R = 0.01 "
+                 "(no r): " + ", ".join(
+                     f"{int(p * 100)} %: {_short(_cell(spread[f'DLQR_{p}']['settled_at']))}"
+                     for p in PERTURBATIONS))
     lines.append("")
     lines.append("Cells: ours (paper). 'Div.' = Divergent (not settled within 50 steps). OGY cells "
                  "use the median-gain manifold of nine; the last column is the fraction of the "

@@ -33,6 +33,17 @@ def test_controller_settles_on_the_nonlinear_model(gait, spec):
     assert errors[-1] < 1e-4 and errors[-1] < errors[0] * 1e-2
 
 
+@pytest.mark.parametrize("perturb", [0.05, -0.05])
+def test_dlqr_settles_from_the_papers_5_percent(gait, perturb):
+    """The shipped DLQR spec brings the shipped level gait back from x* (1 +- 5 %) on the full
+    nonlinear hybrid model (the paper's controller experiment)."""
+    controller, _ = load_controller(ROOT / "controllers" / "dlqr.yaml")
+    design_controller(controller, gait)
+    run = run_closed_loop(gait, controller, perturb, 40)
+    assert run.status == "settled" and run.settled_at <= 30, [s["error"] for s in run.steps]
+    assert run.steps[-1]["error"] < 1e-3
+
+
 def test_open_loop_fixed_point_stays(gait):
     controller, _ = load_controller(ROOT / "controllers" / "pole_placement.yaml")
     design_controller(controller, gait)

@@ -19,11 +19,15 @@ def test_reduced_table3(tmp_path, monkeypatch):
     for cell in rows[0.2]:
         assert cell == "Divergent" or (isinstance(cell, int) and 0 <= cell <= 4)
     for key, s in spread.items():
-        assert 0.0 <= s["fraction_settled"] <= 1.0
+        if key.startswith("DLQR"):
+            assert s["status"] in ("settled", "not_settled", "diverged", "fell")
+        else:
+            assert 0.0 <= s["fraction_settled"] <= 1.0
     out = tmp_path / "table3.csv"
     t3.write_table3(out, rows, {k: v for k, v in spread.items()})
     table = list(csv.reader(out.open()))
     assert table[0][:7] == ["r", *t3.COLUMNS] and len(table) == 2
+    assert table[0][-2:] == ["dlqr_5", "dlqr_10"] and len(table[1]) == len(table[0])
     md = out.with_suffix(".md").read_text()
     assert "| 0.2 |" in md and "(6)" in md          # the paper's 0.2 row: 6 steps (SF 5 %)
 
