@@ -119,6 +119,29 @@ class ModeDynamics:
         da_dq = da_dq - da_dtau @ self.spring_stiffness_matrix
         return a, da_dq, np.array(da_dv), np.array(da_dtau), dn
 
+    def flow(self, tau_motor: np.ndarray):
+        """A lean ``f(t, y) -> dy/dt`` for constant motor torque (the integrator's hot path)."""
+        nq, model, data = self.nq, self.model, self.data
+        tau_const = tau_motor + self.spring_offset
+        stiffness = self.spring_stiffness_matrix
+        out = np.empty(2 * nq)
+        if self.constraints is None:
+            def f(_t, y):
+                q, v = y[:nq], y[nq:]
+                out[:nq] = v
+                out[nq:] = pin.aba(model, data, q, v, tau_const - stiffness @ q)
+                return out.copy()
+        else:
+            cms, cds, prox = self.constraints, self.constraint_data, self.prox
+
+            def f(_t, y):
+                q, v = y[:nq], y[nq:]
+                out[:nq] = v
+                out[nq:] = pin.constraintDynamics(model, data, q, v, tau_const - stiffness @ q,
+                                                  cms, cds, prox)
+                return out.copy()
+        return f
+
     def rhs(self, y: np.ndarray, tau_motor: np.ndarray) -> np.ndarray:
         """dy/dt for y = [q, v]."""
         q, v = y[:self.nq], y[self.nq:]

@@ -244,9 +244,7 @@ class Simulator:
                    samples_y, samples_i, interval):
         nq = self.nq
 
-        def rhs(_t, yy):
-            q, v = yy[:nq], yy[nq:]
-            return np.concatenate((v, dyn.acceleration(q, v, tau)))
+        rhs = dyn.flow(tau)
 
         def values(yy):
             return event_values(yy[:nq], yy[nq:], tau)
