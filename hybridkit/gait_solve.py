@@ -251,7 +251,7 @@ def solve_gait(system: HybridSystem, constraints: GaitConstraints = GaitConstrai
         except SimulationError as exc:
             progress(f"start {k + 1}/{len(candidates)}: {exc}")
             continue
-        fp = _solve_from(system, pmap, shooting, problem, z0, constraints, max_iter)
+        fp = _solve_from(pmap, shooting, problem, z0, constraints, max_iter)
         verdict = ""
         if fp.success and accept is not None:
             accepted, verdict = accept(fp)
@@ -272,7 +272,7 @@ def solve_gait(system: HybridSystem, constraints: GaitConstraints = GaitConstrai
                       best.iterations, time.perf_counter() - t_start, len(candidates), tuple(history))
 
 
-def _solve_from(system, pmap, shooting, problem, z0, constraints, max_iter) -> FixedPoint:
+def _solve_from(pmap, shooting, problem, z0, constraints, max_iter) -> FixedPoint:
     """Two stages from z0: a feasible gait (no objective), then minimum COT from there.
 
     A start that is already feasible (a known gait) skips the first stage; the second stage

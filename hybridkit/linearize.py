@@ -110,7 +110,7 @@ def linearize(pmap: PoincareMap, x: np.ndarray, u: np.ndarray) -> LinearMap:
         dt_row = np.zeros(ncol)
         if not tr.at_switch:
             guard = next(t.guard for t in dyn.mode.transitions if t.target == tr.target)
-            g_y, g_u = _guard_gradient(sim, dyn, guard, q_m, n_motors)
+            g_y, g_u = _guard_gradient(sim, guard, q_m, n_motors)
             if dn is not None and guard.kind == "contact_release":
                 normal = system.terrain.normal
                 g_y = np.concatenate((normal @ dn[0], normal @ dn[1]))
@@ -127,7 +127,7 @@ def linearize(pmap: PoincareMap, x: np.ndarray, u: np.ndarray) -> LinearMap:
     return LinearMap(phi[rows, :n], phi[rows, n:], result)
 
 
-def _guard_gradient(sim, dyn: ModeDynamics, guard, q: np.ndarray, n_motors: int):
+def _guard_gradient(sim, guard, q: np.ndarray, n_motors: int):
     """g_y and g_u of a touchdown guard g = n . p_frame(q)."""
     fid = sim.system.robot.frame_id(guard.frame)
     pin.computeJointJacobians(sim.model, sim.data, q)

@@ -40,8 +40,9 @@ class GaitConstraints:
     ``speed`` (m/s) fixes the horizontal centre-of-mass velocity at the section (None: free).
     ``clearance`` (m) is added to each limited frame's least height at the sampled instants;
     for a foot that has just left the ground (or is about to land) the margin ramps from zero
-    over the first (last) eighth of the phase, where extra samples are taken. ``friction`` bounds |T| / N at the stance samples but those of the last eighth, where N
-    falls to zero at take-off (the reported ratio likewise ignores N below 5 % of its peak).
+    over the first (last) eighth of the phase, where extra samples are taken. ``friction``
+    bounds |T| / N at the stance samples but those of the last eighth, where N falls to zero
+    at take-off (the reported ratio ignores N below 5 % of its peak, which it reaches later).
     ``samples`` is the number of path samples per phase; ``min_normal_force`` (N) the least
     normal force at stance samples (take-off only at the guard); ``entry_force`` (body
     weights) the least normal force at the start of a contact mode, a robustness margin
