@@ -102,6 +102,7 @@ def _phases_from_args(system, args):
 
 def _gait_solve(args: argparse.Namespace) -> int:
     import casadi
+    import numpy as np
 
     from .gait_file import load_gait, save_gait
     from .gait_solve import solve_gait
@@ -132,7 +133,8 @@ def _gait_solve(args: argparse.Namespace) -> int:
     accept = _robustness_check(system, args.robust, args.robust_controller) if args.robust else None
     fp = solve_gait(system, constraints, starts=args.starts, seed=args.seed, initial=initial,
                     progress=_progress, accept=accept, jitter=args.jitter)
-    summary = {"success": fp.success, "residual": fp.residual, "message": fp.message,
+    summary = {"success": fp.success,
+               "residual": fp.residual if np.isfinite(fp.residual) else None, "message": fp.message,
                "cot": fp.cot if fp.result.ok else None, "seconds": fp.seconds}
     if not fp.success:
         text = (f"no fixed point found: best residual {fp.residual:.3e} ({fp.message}); "
