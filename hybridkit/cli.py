@@ -170,9 +170,13 @@ def _gait_solve(args: argparse.Namespace) -> int:
     return 0
 
 
+ROBUST_STEPS = 50
+"""Steps within which the robustness controller must settle (Table 3's horizon)."""
+
+
 def _robustness_check(system, perturb: float, spec: str | None):
     """accept(fp): the controller of ``spec`` (default pole placement, poles in [0, 0.2])
-    settles within 15 steps from x* (1 + p) and x* (1 - p) on the full model."""
+    settles within ROBUST_STEPS from x* (1 + p) and x* (1 - p) on the full model."""
     from pathlib import Path
 
     from . import controllers
@@ -191,7 +195,7 @@ def _robustness_check(system, perturb: float, spec: str | None):
             return False, f"design failed ({exc})"
         outcomes = []
         for sign in (1.0, -1.0):
-            run = run_closed_loop(gait, controller, sign * perturb, 15)
+            run = run_closed_loop(gait, controller, sign * perturb, ROBUST_STEPS)
             outcomes.append(f"{sign * perturb:+.0%}: {run.status}"
                             + (f" at {run.settled_at}" if run.settled_at is not None else ""))
             if run.status != "settled":

@@ -156,12 +156,17 @@ def _jittered(pmap: PoincareMap, initial, jitter: float, rng, tries: int = 50):
 
 
 def random_start(pmap: PoincareMap, rng: np.random.Generator, speed: float | None,
-                 tries: int = 4000):
-    """A random touchdown state and torques for which one simulated step completes."""
+                 tries: int = 4000, pool: int = 24):
+    """A random touchdown state and torques for which one simulated step completes.
+
+    Of the first ``pool`` such candidates (with the section speed within 60 % of the target)
+    the one closest to periodic is returned: least ||P(x, u) - x|| / ||x|| plus the relative
+    speed gap, a cheap screen that makes the first IPOPT stage start nearer a gait.
+    """
     system = pmap.system
     n = system.n_state
     k = n // 2
-    best = None
+    best, found = None, 0
     for _ in range(tries):
         x = np.concatenate((rng.uniform(-1.0, 1.0, k) + _rest_posture(system),
                             rng.uniform(-12.0, 12.0, k)))
@@ -169,14 +174,16 @@ def random_start(pmap: PoincareMap, rng: np.random.Generator, speed: float | Non
         if speed is not None and abs(pmap.speed(x) - speed) > 0.6 * abs(speed):
             continue
         r = pmap(x, u)
-        if r.ok and min(r.min_margin.values(), default=1.0) > 0.0:
-            if speed is None:
-                return x, u
-            gap = abs(r.speed - speed)
-            if best is None or gap < best[0]:
-                best = (gap, x, u)
-            if gap < 0.25 * abs(speed):
-                return x, u
+        if not (r.ok and min(r.min_margin.values(), default=1.0) > 0.0):
+            continue
+        score = np.linalg.norm(r.x_next - x) / np.linalg.norm(x)
+        if speed is not None:
+            score += abs(r.speed - speed) / abs(speed)
+        if best is None or score < best[0]:
+            best = (score, x, u)
+        found += 1
+        if found >= pool:
+            break
     if best is None:
         raise SimulationError(f"{system.path}: no random start completed a step in {tries} tries")
     return best[1], best[2]
