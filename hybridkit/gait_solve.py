@@ -286,11 +286,17 @@ def _solve_from(pmap, shooting, problem, z0, constraints, max_iter) -> FixedPoin
     is then warm-started (IPOPT keeps the point where it is instead of pushing it off the
     bounds)."""
     if _violation(shooting, z0) <= WARM_VIOLATION:
-        z_feasible, status, iterations = z0, "Solve_Succeeded", 0
+        z_feasible, iterations = z0, 0
+        feasible = _confirm(pmap, shooting, z0, constraints, "Solve_Succeeded", 0)
     else:
         shooting.feasibility_only = True
-        z_feasible, status, iterations = _ipopt(shooting, problem, z0, max_iter)
-    feasible = _confirm(pmap, shooting, z_feasible, constraints, status, iterations)
+        iterations = 0
+        for _ in range(REFINEMENTS + 1):
+            z_feasible, status, more = _ipopt(shooting, problem, z0, max_iter)
+            iterations += more
+            feasible = _confirm(pmap, shooting, z_feasible, constraints, status, iterations)
+            if feasible.success or shooting.refine_samples(z_feasible) == 0:
+                break
     if not feasible.success:
         return feasible
     shooting.feasibility_only = False
