@@ -203,25 +203,40 @@ def _rest_posture(system: HybridSystem) -> np.ndarray:
 
 def polish_fixed_point(pmap: PoincareMap, x: np.ndarray, u: np.ndarray,
                        speed: float | None, iterations: int = 8, target: float = 1e-11):
-    """Newton on P(x, u) - x = 0 (and speed(x) = V) with minimum-norm steps in (x, u)."""
+    """Newton on P(x, u) - x = 0 (and speed(x) = V) with minimum-norm steps in (x, u).
+
+    A step is halved (up to five times) until the step completes and the residual falls;
+    otherwise the point is returned as it is, so polishing never makes a gait worse.
+    """
     shooting_speed = MultipleShooting(pmap, GaitConstraints(speed=speed, samples=1))
-    for _ in range(iterations):
-        r = pmap(x, u)
+
+    def residual(xx, uu):
+        r = pmap(xx, uu)
         if not r.ok:
+            return None
+        res = r.x_next - xx
+        if speed is not None:
+            res = np.concatenate((res, [shooting_speed._speed(xx)[0] - speed]))
+        return res
+
+    res = residual(x, u)
+    for _ in range(iterations):
+        if res is None or np.linalg.norm(res) < target:
             break
-        residual = r.x_next - x
-        rows = [residual]
         lin = linearize(pmap, x, u)
         jac = np.hstack((lin.A - np.eye(len(x)), lin.B))
         if speed is not None:
-            s, ds = shooting_speed._speed(x)
-            rows.append([s - speed])
-            jac = np.vstack((jac, np.concatenate((ds, np.zeros(len(u))))))
-        res = np.concatenate(rows)
-        if np.linalg.norm(res) < target:
-            break
+            jac = np.vstack((jac, np.concatenate((shooting_speed._speed(x)[1], np.zeros(len(u))))))
         step = np.linalg.lstsq(jac, -res, rcond=None)[0]
-        x, u = x + step[:len(x)], u + step[len(x):]
+        for _halving in range(6):
+            x_new, u_new = x + step[:len(x)], u + step[len(x):]
+            res_new = residual(x_new, u_new)
+            if res_new is not None and np.linalg.norm(res_new) < np.linalg.norm(res):
+                x, u, res = x_new, u_new, res_new
+                break
+            step = 0.5 * step
+        else:
+            break
     return x, u
 
 
