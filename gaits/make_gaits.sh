@@ -6,12 +6,17 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 case "${1:-all}" in
   mincot|all)
-    hybridkit gait solve gaits/running.yaml --starts 6 --seed 5 -o gaits/running_level_mincot.json
+    # seed 5's first start is the lowest of the single-start seeds 0-5 (see the notes)
+    hybridkit gait solve gaits/running.yaml --starts 1 --seed 5 -o gaits/running_level_mincot.json
     hybridkit gait solve gaits/running.yaml --slope 5 --warm-start gaits/running_level_mincot.json \
       -o gaits/running_slope5_mincot.json ;;&
   robust|all)
-    hybridkit gait solve gaits/running.yaml --robust 0.05 --robust-controller controllers/dlqr.yaml \
-      --starts 8 --seed 2 -o gaits/running_level.json
-    hybridkit gait solve gaits/running.yaml --slope 5 --warm-start gaits/running_level.json \
+    # The default gaits of `run` and `table3`: first found by `--starts 6 --seed 2` (level)
+    # and continuation to 5 deg at commit ac25d53; kept because the shipped DLQR spec brings
+    # them back from x* (1 +- 5 %) (and +- 10 %) on the full model, which `--robust` checks.
+    # They are re-solved from themselves, so the check and this command stay on record.
+    hybridkit gait solve gaits/running.yaml --warm-start gaits/running_level.json \
+      --robust 0.05 --robust-controller controllers/dlqr.yaml -o gaits/running_level.json
+    hybridkit gait solve gaits/running.yaml --slope 5 --warm-start gaits/running_slope5.json \
       --robust 0.05 --robust-controller controllers/dlqr.yaml -o gaits/running_slope5.json ;;
 esac

@@ -321,7 +321,7 @@ def _solve_from(pmap, shooting, problem, z0, constraints, max_iter) -> FixedPoin
         best = _confirm(pmap, shooting, z_best, constraints, status, iterations)
         if best.success or shooting.refine_samples(z_best) == 0:
             break
-    if best.success and best.cot <= feasible.cot:
+    if best.success and best.cot <= feasible.cot * (1.0 + 1e-9):     # ties go to the COT stage
         return best
     return FixedPoint(feasible.x, feasible.u, feasible.residual, feasible.result, True,
                       f"feasible gait only (COT stage: {best.message})", iterations)
