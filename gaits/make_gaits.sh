@@ -1,15 +1,10 @@
 #!/usr/bin/env bash
-# Regenerates the shipped gait files with the project's own command (run from the repo root).
-# Each file's provenance repeats its command. Chains: minimum COT (any basin), and robust
-# (a gait that the shipped DLQR spec brings back from x* (1 +- 5 %) within 50 steps).
+# Regenerates the shipped gait files with the project's own command (run from the repo root):
+#   bash gaits/make_gaits.sh [robust|mincot|all]
+# Each file's provenance repeats its command.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 case "${1:-all}" in
-  mincot|all)
-    # seed 5's first start is the lowest of the single-start seeds 0-5 (see the notes)
-    hybridkit gait solve gaits/running.yaml --starts 1 --seed 5 -o gaits/running_level_mincot.json
-    hybridkit gait solve gaits/running.yaml --slope 5 --warm-start gaits/running_level_mincot.json \
-      -o gaits/running_slope5_mincot.json ;;&
   robust|all)
     # The default gaits of `run` and `table3`: first found by `--starts 6 --seed 2` (level)
     # and continuation to 5 deg at commit ac25d53; kept because the shipped DLQR spec brings
@@ -18,5 +13,12 @@ case "${1:-all}" in
     hybridkit gait solve gaits/running.yaml --warm-start gaits/running_level.json \
       --robust 0.05 --robust-controller controllers/dlqr.yaml -o gaits/running_level.json
     hybridkit gait solve gaits/running.yaml --slope 5 --warm-start gaits/running_slope5.json \
-      --robust 0.05 --robust-controller controllers/dlqr.yaml -o gaits/running_slope5.json ;;
+      --robust 0.05 --robust-controller controllers/dlqr.yaml -o gaits/running_slope5.json ;;&
+  mincot|all)
+    # Lowest COT found: seed 5's first cold start (the best of the single-start seeds 0-5).
+    hybridkit gait solve gaits/running.yaml --starts 1 --seed 5 -o gaits/running_level_mincot.json
+    # At 5 deg the lowest found is the robust 5 deg gait itself (the 0.84 level gait does not
+    # complete a step on the slope; cold starts and other continuations gave 3.2-3.5).
+    hybridkit gait solve gaits/running.yaml --slope 5 --warm-start gaits/running_slope5.json \
+      -o gaits/running_slope5_mincot.json ;;
 esac
