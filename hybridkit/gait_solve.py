@@ -35,7 +35,7 @@ REFINEMENTS = 3
 """Times the path samples are refined (and the COT stage re-run) when a dense check finds a
 constraint broken between samples."""
 WARM_VIOLATION = 1e-6
-"""A start this close to feasible goes straight to the minimum-COT stage, warm-started."""
+"""A start this close to feasible goes straight to the minimum-COT stage."""
 
 
 @dataclass(frozen=True)
@@ -297,9 +297,9 @@ def solve_gait(system: HybridSystem, constraints: GaitConstraints = GaitConstrai
 def _solve_from(pmap, shooting, problem, z0, constraints, max_iter) -> FixedPoint:
     """Two stages from z0: a feasible gait (no objective), then minimum COT from there.
 
-    A start that is already feasible (a known gait) skips the first stage; the second stage
-    is then warm-started (IPOPT keeps the point where it is instead of pushing it off the
-    bounds)."""
+    A start that is already feasible (a known gait) skips the first stage. (IPOPT's own
+    warm-start options, tried for the second stage, ended in Error_In_Step_Computation far
+    more often along slope continuations, so they are not used.)"""
     if _violation(shooting, z0) <= WARM_VIOLATION:
         z_feasible, iterations = z0, 0
         feasible = _confirm(pmap, shooting, z0, constraints, "Solve_Succeeded", 0)
@@ -316,7 +316,7 @@ def _solve_from(pmap, shooting, problem, z0, constraints, max_iter) -> FixedPoin
         return feasible
     shooting.feasibility_only = False
     for _ in range(REFINEMENTS + 1):
-        z_best, status, more = _ipopt(shooting, problem, z_feasible, max_iter, warm=True)
+        z_best, status, more = _ipopt(shooting, problem, z_feasible, max_iter)
         iterations += more
         best = _confirm(pmap, shooting, z_best, constraints, status, iterations)
         if best.success or shooting.refine_samples(z_best) == 0:
@@ -336,7 +336,7 @@ def _violation(shooting, z) -> float:
     return float(max(np.max(np.abs(e["g_eq"])), -min(0.0, np.min(e["g_in"], initial=0.0))))
 
 
-def _ipopt(shooting, problem, z0, max_iter, warm=False):
+def _ipopt(shooting, problem, z0, max_iter):
     """One IPOPT run from z0: (z, return status, iterations)."""
     lbz, ubz = shooting.bounds()
     e0 = shooting.evaluate(z0)
@@ -351,9 +351,6 @@ def _ipopt(shooting, problem, z0, max_iter, warm=False):
             "ipopt.print_level": int(os.environ.get("HYBRIDKIT_IPOPT_PRINT", "0")),
             "ipopt.sb": "yes", "print_time": False,
             "ipopt.mu_strategy": "adaptive", "ipopt.nlp_scaling_method": "gradient-based"}
-    if warm:
-        opts.update({"ipopt.warm_start_init_point": "yes", "ipopt.bound_push": 1e-9,
-                     "ipopt.bound_frac": 1e-9, "ipopt.mu_init": 1e-5})
     solver = ca.nlpsol("gait", "ipopt", {"x": z, "f": f_cb(z), "g": g_cb(z)}, opts)
     lbg = np.zeros(n_eq + n_in)
     ubg = np.concatenate((np.zeros(n_eq), np.full(n_in, np.inf)))
