@@ -70,11 +70,9 @@ def friction_ratios(pmap: PoincareMap, x: np.ndarray, u: np.ndarray, samples: in
 def gait_metrics(pmap: PoincareMap, x: np.ndarray, u: np.ndarray) -> dict:
     """The ``metrics`` block of a gait file (DESIGN.md section 3), recomputed."""
     system = pmap.system
-    result = pmap(x, u)
-    if not result.ok:
-        raise SimulationError(f"the gait does not complete a step: {result.message}")
+    lin = linearize(pmap, x, u)         # simulates the step once; raises if it fails
+    result = lin.result
     section = system.section.mode
-    lin = linearize(pmap, x, u)
     eig = lin.eigenvalues
     eig = eig[np.argsort(-np.abs(eig))]
     max_friction, impulse_friction = friction_ratios(pmap, x, u)

@@ -83,7 +83,9 @@ class PoincareMap:
 
     def speed(self, x: np.ndarray) -> float:
         """Horizontal velocity of the centre of mass at the section (m/s)."""
-        q, v = self.section_map.to_full(x)
+        return self._speed(*self.section_map.to_full(x))
+
+    def _speed(self, q: np.ndarray, v: np.ndarray) -> float:
         pin.centerOfMass(self.model, self.data, q, v)
         return float(to_plane(self.data.vcom[0])[0])
 
@@ -94,8 +96,7 @@ class PoincareMap:
         q0, v0 = self.section_map.to_full(x)
         record = StepRecord()
         status, message, q1, v1, _ = sim.step(q0, v0, u, 0.0, record)
-        pin.centerOfMass(self.model, self.data, q0, v0)
-        speed = float(to_plane(self.data.vcom[0])[0])
+        speed = self._speed(q0, v0)
         leg_length = float(np.linalg.norm(sim.position(self.base_frame, q0)
                                            - sim.position(self.anchor, q0)))
         common = dict(durations=dict(record.durations), speed=speed, leg_length=leg_length,
