@@ -7,12 +7,18 @@ Built-ins: :class:`PolePlacement` (eq. 26, deadbeat included), :class:`DLQR` (eq
     class: PolePlacement
     params: {radius: 0.2}
 
-:func:`load_controller` reads a spec; errors name the file and key.
+:func:`load_controller` reads a spec; errors name the file and key. ``module`` of a
+``module:Class`` is imported from sys.path, else from the spec file's folder, else from the
+current directory (that folder is then appended to sys.path, so worker processes that call
+:func:`controller_from` with the same ``search`` find it too).
 """
 
 from __future__ import annotations
 
 import importlib
+import importlib.util
+import os
+import sys
 from pathlib import Path
 
 from hybridkit.errors import SpecError
@@ -25,22 +31,26 @@ from .ogy import LinearOGY, NonlinearOGY
 from .pole_placement import PolePlacement
 
 __all__ = ["Controller", "StateFeedback", "DesignError", "PolePlacement", "DLQR", "LinearOGY",
-           "NonlinearOGY", "DelayedFeedback", "BUILT_IN", "load_controller", "controller_from"]
+           "NonlinearOGY", "DelayedFeedback", "BUILT_IN", "load_controller", "controller_from",
+           "controller_search"]
 
 BUILT_IN = {cls.__name__: cls for cls in (PolePlacement, DLQR, LinearOGY, NonlinearOGY,
                                            DelayedFeedback)}
 SPEC_FORMAT = "hybridkit.controller/1"
 
 
-def controller_from(name: str, params: dict, *, file: str = "<spec>") -> Controller:
-    """Instantiate a built-in class or ``module:Class`` (a Controller subclass)."""
+def controller_from(name: str, params: dict, *, file: str = "<spec>",
+                    search: tuple[str, ...] = ()) -> Controller:
+    """Instantiate a built-in class or ``module:Class`` (a Controller subclass); ``module`` is
+    looked up on sys.path, then in the folders ``search`` (see the module docstring)."""
     if name in BUILT_IN:
         cls = BUILT_IN[name]
     elif ":" in name:
         module, _, attr = name.partition(":")
         try:
+            _make_importable(module, search)
             cls = getattr(importlib.import_module(module), attr)
-        except (ImportError, AttributeError) as exc:
+        except (ImportError, AttributeError, ValueError) as exc:
             raise SpecError(file, "class", f"cannot import '{name}' ({exc})") from None
         if not (isinstance(cls, type) and issubclass(cls, Controller)):
             raise SpecError(file, "class", f"'{name}' is not a hybridkit Controller subclass")
@@ -48,6 +58,25 @@ def controller_from(name: str, params: dict, *, file: str = "<spec>") -> Control
         raise SpecError(file, "class", f"unknown controller '{name}'; expected one of "
                         f"{', '.join(BUILT_IN)} or module:Class")
     return cls(**params)
+
+
+def _make_importable(module: str, search) -> None:
+    """Append the first folder of ``search`` holding ``module`` to sys.path, unless importable."""
+    top = module.split(".")[0]
+    if importlib.util.find_spec(top) is not None:
+        return
+    for folder in search:
+        folder = str(Path(folder).resolve())
+        if (Path(folder) / f"{top}.py").is_file() or (Path(folder) / top / "__init__.py").is_file():
+            if folder not in sys.path:
+                sys.path.append(folder)
+            importlib.invalidate_caches()
+            return
+
+
+def controller_search(spec_path: str | Path) -> tuple[str, ...]:
+    """Folders where a spec's ``module:Class`` may live: the spec's folder, then the cwd."""
+    return (str(Path(spec_path).resolve().parent), os.getcwd())
 
 
 def load_controller(path: str | Path) -> tuple[Controller, dict]:
@@ -66,4 +95,5 @@ def load_controller(path: str | Path) -> tuple[Controller, dict]:
     params = doc.get("params", {}) or {}
     if not isinstance(params, dict):
         raise src.error(("params",), "expected a mapping of parameters")
-    return controller_from(doc["class"], params, file=src.file), doc
+    return controller_from(doc["class"], params, file=src.file,
+                           search=controller_search(path)), doc
