@@ -12,6 +12,7 @@ import sys
 
 from .errors import HybridkitError, SpecError
 from .spec import load_graph
+from .viz.cli import add_play_parser
 
 __all__ = ["main"]
 
@@ -132,7 +133,8 @@ def _gait_solve(args: argparse.Namespace) -> int:
               f"m/s, {system.n_controls} controls, {n_starts} start(s)")
     accept = _robustness_check(system, args.robust, args.robust_controller) if args.robust else None
     fp = solve_gait(system, constraints, starts=args.starts, seed=args.seed, initial=initial,
-                    progress=_progress, accept=accept, jitter=args.jitter)
+                    progress=_progress, accept=accept, jitter=args.jitter,
+                    max_iter=args.max_iter)
     summary = {"success": fp.success,
                "residual": fp.residual if np.isfinite(fp.residual) else None, "message": fp.message,
                "cot": fp.cot if fp.result.ok else None, "seconds": fp.seconds}
@@ -272,11 +274,17 @@ def _run(args: argparse.Namespace) -> int:
         print(f"{args.controller}: design failed: {exc}", file=sys.stderr)
         return 1
     _progress(f"running {args.steps} steps from {args.perturb:+.1%} with {type(controller).__name__}")
-    result = run_closed_loop(gait, controller, args.perturb, args.steps)
+    result = run_closed_loop(gait, controller, args.perturb, args.steps, record=bool(args.html))
     data = result.to_json(str(args.gait), {"class": spec["class"], "params": spec.get("params", {}),
                                            "design": controller.describe()}, args.perturb)
     if args.output:
         write_json_atomic(args.output, data)
+    if args.html:
+        from .viz.cli import write_run_html
+        from .viz.trajectory import playback_from_records
+        size = write_run_html(args.html, playback_from_records(args.gait, gait.system, result.records,
+                                                               data["steps"][-1]["status"]))
+        _progress(f"animation written to {args.html} ({size / 1e6:.2f} MB)")
     if args.json:
         print(json.dumps({k: data[k] for k in ("status", "settled_at")} |
                          {"errors": [s["error"] for s in data["steps"]]}))
@@ -291,9 +299,13 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _table3(args: argparse.Namespace) -> int:
+    from .executor import make_executor
     from .table3 import PAPER_TABLE3, table3, write_table3
 
-    rows, spread = table3(args.gait, workers=args.workers, steps=args.steps, progress=_progress)
+    with make_executor(args.scheduler, args.workers) as executor:
+        _progress(f"table3 on {executor!r}")
+        rows, spread = table3(args.gait, steps=args.steps, progress=_progress, executor=executor,
+                              controllers=args.controller or ())
     if args.output:
         write_table3(args.output, rows, spread)
     if args.json:
@@ -327,6 +339,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--starts", type=int, default=8, help="random starts (default 8)")
     p.add_argument("--seed", type=int, default=0, help="random seed of the starts")
     p.add_argument("--warm-start", metavar="GAIT.json", help="start from this gait instead")
+    p.add_argument("--max-iter", type=int, default=400, metavar="N",
+                   help="IPOPT iterations per stage and refinement (default 400)")
     p.add_argument("--jitter", type=float, default=0.0, metavar="S", help="with --warm-start: "
                    "--starts - 1 more starts around it, entries scaled by 1 + S N(0, 1)")
     for mode in ("stance", "flight"):
@@ -351,16 +365,29 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--perturb", type=float, default=0.05, help="x(0) = x* (1 + p) (default 0.05)")
     p.add_argument("--steps", type=int, default=15, help="steps to run (default 15)")
     p.add_argument("-o", "--output", help="run file to write")
+    p.add_argument("--html", metavar="OUT.html", help="also write a self-contained HTML animation")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_run)
+
+    add_play_parser(sub)
 
     p = sub.add_parser("table3", help="the paper's Table 3 sweep")
     p.add_argument("gait", help="gait file (JSON)")
     p.add_argument("-o", "--output", help="CSV file (a Markdown table is written beside it)")
     p.add_argument("--steps", type=int, default=50, help="steps per run (default 50)")
     p.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler (tcp://host:port) "
+                   "instead of local processes; an unreachable one exits 1")
+    p.add_argument("--controller", action="append", metavar="SPEC.yaml", help="extra "
+                   "controller (e.g. a user's module:Class), one column per perturbation")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_table3)
+
+    from .basin import register as register_basin
+    register_basin(sub)
+
+    from .figures.cli import add_plot_parser
+    add_plot_parser(sub)
     return parser
 
 

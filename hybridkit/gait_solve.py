@@ -36,6 +36,12 @@ REFINEMENTS = 3
 constraint broken between samples."""
 WARM_VIOLATION = 1e-6
 """A start this close to feasible goes straight to the minimum-COT stage."""
+SETTLE_STEPS = 40
+"""Steps of the map that a cold start of a system without controls follows first."""
+SETTLED = 1e-4
+"""Relative distance to periodic, ||P(x) - x|| / ||x||, of a settled passive start."""
+FEASIBLE_VIOLATION = 1e-7
+"""An IPOPT iterate this close to feasible (scaled units) counts as a gait candidate."""
 
 
 @dataclass(frozen=True)
@@ -113,7 +119,9 @@ class _CasadiProblem:
     """Adapter: f (objective) and g = [g_eq; g_in] for CasADi in scaled unknowns zeta = z / s.
 
     A failed evaluation (a phase that cannot be integrated) returns NaN, which makes IPOPT
-    shorten its step instead of aborting.
+    shorten its step instead of aborting. Every evaluated point within ``FEASIBLE_VIOLATION``
+    of feasibility is a candidate: ``best_feasible`` keeps the one with the least objective, so
+    a run that stops on its iteration limit still returns the best gait it passed through.
     """
 
     def __init__(self, shooting: MultipleShooting):
@@ -122,13 +130,19 @@ class _CasadiProblem:
         self.scale = shooting.scales()
         self.evaluations = 0
         self.n_out = None
+        self.best_feasible: tuple[float, np.ndarray] | None = None
 
     def _eval(self, zeta):
         self.evaluations += 1
+        z = zeta * self.scale
         try:
-            return self.shooting.evaluate(zeta * self.scale)
+            e = self.shooting.evaluate(z)
         except (SimulationError, np.linalg.LinAlgError, ValueError):
             return None
+        if (_violation_of(e) <= FEASIBLE_VIOLATION
+                and (self.best_feasible is None or e["f"] < self.best_feasible[0])):
+            self.best_feasible = (float(e["f"]), z.copy())
+        return e
 
     def value(self, key, zeta):
         e = self._eval(zeta)
@@ -156,12 +170,15 @@ def _jittered(pmap: PoincareMap, initial, jitter: float, rng, tries: int = 50):
 
 
 def random_start(pmap: PoincareMap, rng: np.random.Generator, speed: float | None,
-                 tries: int = 4000, pool: int = 24):
+                 tries: int = 4000, pool: int = 24, settle: int = 0):
     """A random touchdown state and torques for which one simulated step completes.
 
     Of the first ``pool`` such candidates (with the section speed within 60 % of the target)
     the one closest to periodic is returned: least ||P(x, u) - x|| / ||x|| plus the relative
-    speed gap, a cheap screen that makes the first IPOPT stage start nearer a gait.
+    speed gap, a cheap screen that makes the first IPOPT stage start nearer a gait. With
+    ``settle`` > 0 each candidate is first followed for up to that many steps of the map (a
+    passive walker settles on its attracting cycle); one within ``SETTLED`` of periodic is
+    returned at once.
     """
     system = pmap.system
     n = system.n_state
@@ -176,11 +193,18 @@ def random_start(pmap: PoincareMap, rng: np.random.Generator, speed: float | Non
         r = pmap(x, u)
         if not (r.ok and min(r.min_margin.values(), default=1.0) > 0.0):
             continue
+        for _ in range(settle):
+            r_next = pmap(r.x_next, u)
+            if not (r_next.ok and min(r_next.min_margin.values(), default=1.0) > 0.0):
+                break
+            x, r = r.x_next, r_next
         score = np.linalg.norm(r.x_next - x) / np.linalg.norm(x)
         if speed is not None:
             score += abs(r.speed - speed) / abs(speed)
         if best is None or score < best[0]:
             best = (score, x, u)
+        if settle and score <= SETTLED:
+            break
         found += 1
         if found >= pool:
             break
@@ -268,7 +292,8 @@ def solve_gait(system: HybridSystem, constraints: GaitConstraints = GaitConstrai
                                   for _ in range(starts - 1 if jitter > 0 else 0)]
     for k, start in enumerate(candidates):
         try:
-            x0, u0 = start if start is not None else random_start(pmap, rng, constraints.speed)
+            x0, u0 = start if start is not None else random_start(
+                pmap, rng, constraints.speed, settle=SETTLE_STEPS if pmap.n_controls == 0 else 0)
             z0 = shooting.initial_guess(x0, u0)
         except SimulationError as exc:
             progress(f"start {k + 1}/{len(candidates)}: {exc}")
@@ -288,6 +313,8 @@ def solve_gait(system: HybridSystem, constraints: GaitConstraints = GaitConstrai
             best = fp
         elif best is None or (not best.success and fp.residual < best.residual):
             best = fp
+        if best.success and shooting.nu == 0:
+            break                    # no controls, no objective: nothing to compare starts by
     if best is None:
         raise SimulationError(f"{system.path}: no start could be simulated")
     return FixedPoint(best.x, best.u, best.residual, best.result, best.success, best.message,
@@ -312,7 +339,7 @@ def _solve_from(pmap, shooting, problem, z0, constraints, max_iter) -> FixedPoin
             feasible = _confirm(pmap, shooting, z_feasible, constraints, status, iterations)
             if feasible.success or shooting.refine_samples(z_feasible) == 0:
                 break
-    if not feasible.success:
+    if not feasible.success or shooting.nu == 0:     # no controls: no cost of transport
         return feasible
     shooting.feasibility_only = False
     for _ in range(REFINEMENTS + 1):
@@ -333,7 +360,13 @@ def _violation(shooting, z) -> float:
         e = shooting.evaluate(z)
     except SimulationError:
         return np.inf
-    return float(max(np.max(np.abs(e["g_eq"])), -min(0.0, np.min(e["g_in"], initial=0.0))))
+    return _violation_of(e)
+
+
+def _violation_of(e: dict) -> float:
+    """Largest constraint violation of one evaluation of the shooting NLP."""
+    return float(max(np.max(np.abs(e["g_eq"]), initial=0.0),
+                     -min(0.0, np.min(e["g_in"], initial=0.0))))
 
 
 def _ipopt(shooting, problem, z0, max_iter):
@@ -355,13 +388,18 @@ def _ipopt(shooting, problem, z0, max_iter):
     lbg = np.zeros(n_eq + n_in)
     ubg = np.concatenate((np.zeros(n_eq), np.full(n_in, np.inf)))
     start = np.clip(z0, lbz, ubz)
+    problem.best_feasible = None
     try:
         sol = solver(x0=start / scale, lbx=lbz / scale, ubx=ubz / scale, lbg=lbg, ubg=ubg)
     except RuntimeError as exc:
         return z0, f"IPOPT stopped: {exc}", 0
     stats = solver.stats()
-    return (np.array(sol["x"]).ravel() * scale, stats.get("return_status", "?"),
-            stats.get("iter_count", 0))
+    status, z = stats.get("return_status", "?"), np.array(sol["x"]).ravel() * scale
+    if status != "Solve_Succeeded" and problem.best_feasible is not None and not (
+            _violation(shooting, z) <= FEASIBLE_VIOLATION
+            and shooting.evaluate(z)["f"] <= problem.best_feasible[0]):
+        status, z = f"{status}, best feasible iterate", problem.best_feasible[1]
+    return z, status, stats.get("iter_count", 0)
 
 
 def _confirm(pmap, shooting, z, constraints, status, iterations) -> FixedPoint:

@@ -32,3 +32,24 @@ def test_nlp_jacobians_match_finite_differences(running):
     assert np.linalg.norm(exact - fd) <= 1e-6 * np.linalg.norm(fd)
     rows = np.linalg.norm(exact - fd, axis=1) / (np.linalg.norm(fd, axis=1) + 1e-12)
     assert rows.max() <= 1e-6
+
+
+def test_solver_keeps_its_best_feasible_iterate():
+    """An IPOPT run that stops on its iteration limit still returns the best gait it passed:
+    the CasADi adapter records the feasible evaluation with the least COT."""
+    from pathlib import Path
+
+    from hybridkit.gait_file import load_gait
+    from hybridkit.gait_solve import FEASIBLE_VIOLATION, _CasadiProblem, _violation_of
+
+    gait = load_gait(Path(__file__).resolve().parent.parent / "gaits" / "running_level.json")
+    shooting = MultipleShooting(PoincareMap(gait.system), GaitConstraints(speed=10.0))
+    problem = _CasadiProblem(shooting)
+    z = shooting.initial_guess(gait.x, gait.u)
+    assert _violation_of(shooting.evaluate(z)) <= FEASIBLE_VIOLATION
+    problem.value("f", z / problem.scale)
+    assert abs(problem.best_feasible[0] - shooting.evaluate(z)["f"]) <= 1e-12
+    worse = z.copy()
+    worse[shooting.ix[4]] *= 1.01                      # no longer periodic: not a candidate
+    problem.value("g", worse / problem.scale)
+    assert np.allclose(problem.best_feasible[1], z, rtol=1e-14, atol=0.0)
