@@ -3,19 +3,17 @@
 Usage: python scripts/cot_vs_slope.py [GAIT.json] [-o OUTDIR]
 
 Continuation from the gait file (default gaits/running_level.json) over slopes -5..10 deg.
+The figure alone, from an existing CSV: hybridkit plot cot-slope OUTDIR/cot_vs_slope.csv -o
+OUTDIR/cot_vs_slope.
 """
 
 import argparse
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-
-from hybridkit.gait_file import load_gait  # noqa: E402
-from hybridkit.shooting import GaitConstraints  # noqa: E402
-from hybridkit.sweeps import slope_sweep, write_sweep_csv  # noqa: E402
+from hybridkit.figures import cot_slope_plot, save_figure
+from hybridkit.gait_file import load_gait
+from hybridkit.shooting import GaitConstraints
+from hybridkit.sweeps import slope_sweep, write_sweep_csv
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -36,15 +34,7 @@ def main():
     out = Path(args.output)
     write_sweep_csv(out / "cot_vs_slope.csv", points)
     ok = [p for p in points if p.metrics is not None]
-    fig, ax = plt.subplots(figsize=(5, 3.5))
-    ax.plot([p.slope_deg for p in ok], [p.metrics["cot"] for p in ok], "o-")
-    ax.set_xlabel("terrain slope (deg)")
-    ax.set_ylabel("cost of transport")
-    ax.set_title("Minimum COT at 10 m/s (constant torques)")
-    ax.grid(True, alpha=0.3)
-    fig.tight_layout()
-    for ext in ("png", "svg"):
-        fig.savefig(out / f"cot_vs_slope.{ext}", dpi=150)
+    save_figure(cot_slope_plot(out / "cot_vs_slope.csv").figure, out / "cot_vs_slope")
     print(f"wrote {out / 'cot_vs_slope.csv'} and cot_vs_slope.png/svg ({len(ok)}/{len(points)} solved)")
 
 

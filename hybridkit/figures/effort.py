@@ -1,0 +1,76 @@
+"""Control effort: the torque of each motor against time (paper Figures 4, 6a-c, 7b, 10).
+
+Torques are piecewise constant (DESIGN.md section 2): each control interval's value holds
+from its start (counted from the phase's start) to the next interval or the phase's end.
+The step function is read from the simulator's samples, which start every interval anew.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .output import new_axes
+from .trajectory import trajectory_of
+
+__all__ = ["MOTOR_LABELS", "EffortData", "effort_data", "effort_plot"]
+
+MOTOR_LABELS = {"hip_motor": "u1 hip (q3 - q1)", "knee_1_motor": "u2 knee B (q2)",
+                "knee_2_motor": "u3 knee C (q4)"}
+"""Legend text of the running biped's motors, as labelled in the paper's Table 1."""
+
+
+@dataclass(frozen=True)
+class EffortData:
+    """``torque[j]`` (N m) holds from ``t[j]`` to ``t[j + 1]`` (the last row repeats the one
+    before it, at the end time); ``contact`` lists the (start, end) times of contact phases."""
+
+    motors: tuple[str, ...]
+    t: np.ndarray
+    torque: np.ndarray
+    contact: tuple[tuple[float, float], ...]
+    steps: int
+
+
+def effort_data(source, *, steps: int | None = None) -> EffortData:
+    """Torques over a gait's step (``steps`` steps from x*, default 1) or over a whole run."""
+    traj = trajectory_of(source, steps=steps)
+    system = traj.system
+    t, torque, contact = [], [], []
+    for st in traj.steps:
+        for seg in st.segments:
+            change = np.flatnonzero(np.any(np.diff(seg.motor_torque, axis=0) != 0.0, axis=1)) + 1
+            starts = np.concatenate(([0], change))
+            t += list(seg.t[starts])
+            torque += list(seg.motor_torque[starts])
+            if system.modes[seg.mode].contact is not None:
+                contact.append((float(seg.t[0]), float(seg.t[-1])))
+    if not t:
+        raise ValueError("the trajectory has no simulated samples (its first step failed at once)")
+    end = traj.steps[-1].t_end if traj.steps[-1].segments else t[-1]
+    t.append(end)
+    torque.append(torque[-1])
+    return EffortData(tuple(system.motors), np.array(t), np.array(torque), tuple(contact),
+                      len(traj.steps))
+
+
+def effort_plot(source, ax=None, *, steps: int | None = None):
+    """Draw :func:`effort_data` as step functions on ``ax`` (new figure if None); returns it.
+
+    Each motor's line has gid ``torque-<motor>``; contact phases are shaded (gid ``contact``).
+    """
+    d = source if isinstance(source, EffortData) else effort_data(source, steps=steps)
+    ax = new_axes(ax, figsize=(7.0, 3.8) if d.steps > 1 else (6.0, 3.8))
+    for i, (start, end) in enumerate(d.contact):
+        ax.axvspan(start, end, color="0.9", gid="contact", label="stance" if i == 0 else None)
+    for j, motor in enumerate(d.motors):
+        ax.plot(d.t, d.torque[:, j], drawstyle="steps-post", lw=1.2, gid=f"torque-{motor}",
+                label=MOTOR_LABELS.get(motor, motor))
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("motor torque (N m)")
+    ax.set_title(f"Control effort over {d.steps} step{'s' if d.steps != 1 else ''}")
+    ax.set_xlim(d.t[0], d.t[-1])
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize="x-small", loc="upper center", bbox_to_anchor=(0.5, -0.18), ncols=4)
+    return ax
