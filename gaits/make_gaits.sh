@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Regenerates the shipped gait files with the project's own command (run from the repo root):
-#   bash gaits/make_gaits.sh [robust|mincot|all]
+#   bash gaits/make_gaits.sh [robust|mincot|compass|all]
 # Each file's provenance repeats its command.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -20,5 +20,8 @@ case "${1:-all}" in
     # At 5 deg the lowest found is the robust 5 deg gait itself (the 0.84 level gait does not
     # complete a step on the slope; cold starts and other continuations gave 3.2-3.5).
     hybridkit gait solve gaits/running.yaml --slope 5 --warm-start gaits/running_slope5.json \
-      -o gaits/running_slope5_mincot.json ;;
+      -o gaits/running_slope5_mincot.json ;;&
+  compass|all)
+    # The passive compass-gait walker at 0.0525 rad downhill: no controls, no objective.
+    hybridkit gait solve gaits/compass_gait.yaml --slope -3.008 -o gaits/compass_gait.json ;;
 esac

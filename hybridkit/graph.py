@@ -27,13 +27,18 @@ class Guard:
 
     - ``contact_release``: the normal ground reaction N of the mode's contact (paper 2.2).
     - ``touchdown``: the height of ``frame`` above the terrain line, moving down (paper 2.4).
-      ``min_time`` (s) ignores crossings before that time in the mode (foot scuffing of
-      walkers near mid-stance).
+      ``min_time`` (s) ignores crossings before that time in the mode; ``ahead_of`` (a
+      frame) ignores crossings where ``frame`` is not more than ``min_ahead`` (m) ahead of
+      that frame along the terrain (+X). The swing foot of a straight-legged walker touches
+      the terrain where it passes the stance foot near mid-stance (foot scuffing, ignored as
+      is standard); only the heel strike in front counts.
     """
 
     kind: str
     frame: str | None = None
     min_time: float = 0.0
+    ahead_of: str | None = None
+    min_ahead: float = 0.0
 
 
 @dataclass(frozen=True)

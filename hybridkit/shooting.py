@@ -262,6 +262,10 @@ class MultipleShooting:
                 h, dh = self._height(transition.guard.frame, y_end[:nq])
                 eq.append(h)
                 deq.append(np.concatenate((dh, np.zeros(nq))) @ dy_end)
+                if transition.guard.ahead_of is not None:   # the crossing that counts
+                    d, dd = self._ahead(transition.guard, y_end[:nq])
+                    ineq.append(d - transition.guard.min_ahead)
+                    dineq.append(np.concatenate((dd, np.zeros(nq))) @ dy_end)
             for frame, minimum in transition.require_height:
                 h, dh = self._height(frame, y_end[:nq])
                 ineq.append(h - minimum - 1e-6)
@@ -382,6 +386,19 @@ class MultipleShooting:
         jac = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)[list(PLANE_AXES)]
         normal = self.system.terrain.normal
         return float(normal @ p), normal @ jac
+
+    def _ahead(self, guard, q: np.ndarray):
+        """How far the guard's frame is ahead of its ``ahead_of`` frame along the terrain (m),
+        and the gradient with respect to q."""
+        model, data = self.sim.model, self.sim.data
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        ids = [self.system.robot.frame_id(f) for f in (guard.frame, guard.ahead_of)]
+        p = [to_plane(data.oMf[i].translation) for i in ids]
+        jac = [pin.getFrameJacobian(model, data, i, pin.LOCAL_WORLD_ALIGNED)[list(PLANE_AXES)]
+               for i in ids]
+        tangent = self.system.terrain.tangent
+        return float(tangent @ (p[0] - p[1])), tangent @ (jac[0] - jac[1])
 
     def _entry_force(self, x: np.ndarray, u: np.ndarray):
         """Normal force at the section state x under the first controls, gradient in (x, u)."""

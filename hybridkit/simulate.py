@@ -86,6 +86,14 @@ class Simulator:
         """Height of a frame above the terrain line (m)."""
         return self.system.terrain.height(self.position(frame, q))
 
+    def ahead(self, guard, q: np.ndarray) -> bool:
+        """Whether a guard's frame is more than ``min_ahead`` ahead of its ``ahead_of`` frame
+        along the terrain (or the guard has no ``ahead_of``): crossings elsewhere do not fire."""
+        if guard.ahead_of is None:
+            return True
+        offset = self.position(guard.frame, q) - self.position(guard.ahead_of, q)
+        return self.system.terrain.along(offset) > guard.min_ahead
+
     # -- public API -------------------------------------------------------------------
     def run(self, x0: np.ndarray, u: np.ndarray, steps: int = 1, *,
             record: bool = True) -> HybridTrajectory:
@@ -268,10 +276,9 @@ class Simulator:
             g_new = values(y_new)
             crossed = [j for j, ev in enumerate(events)
                        if g_old[j] > 0.0 >= g_new[j] and t_new - t0 >= ev[2]]
-            dense = None
+            dense, best = None, None
             if crossed:
                 dense = solver.dense_output()
-                best = None
                 for j in crossed:
                     def fun(s, j=j):
                         return (values(dense(s))[j])
@@ -279,8 +286,12 @@ class Simulator:
                     t_root = t_new if fun(lo) <= 0.0 and lo == t_new else \
                         (lo if fun(lo) <= 0.0 else brentq(fun, lo, t_new, xtol=EVENT_TIME_TOLERANCE,
                                                          rtol=4 * np.finfo(float).eps))
+                    if events[j][0] == "guard" and not self.ahead(events[j][1].guard,
+                                                                  dense(t_root)[:nq]):
+                        continue                     # behind the reference frame: a scuff
                     if best is None or t_root < best[0]:
                         best = (t_root, j)
+            if best is not None:
                 t_ev, j = best
                 y_ev = dense(t_ev)
                 record.work += self._work(abs_u, (t_old, y), (t_ev, y_ev), dense)

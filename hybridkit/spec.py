@@ -183,9 +183,14 @@ class _GraphReader:
         return Transition(guard, resets, target, require)
 
     def read_guard(self, value: Any, path: tuple, contact: str | None) -> Guard:
-        doc = self.mapping(value, path, {"type", "frame", "min_time"}, {"type"})
+        doc = self.mapping(value, path, {"type", "frame", "min_time", "ahead_of", "min_ahead"},
+                           {"type"})
         kind = self.name(doc["type"], path + ("type",), GUARD_KINDS, "guard type")
         min_time = self.number(doc.get("min_time", 0.0), path + ("min_time",), minimum=0.0)
+        for key in ("ahead_of", "min_ahead"):
+            if key in doc and (kind == "contact_release" or "ahead_of" not in doc):
+                raise self.src.error(path + (key,), f"{key} applies to touchdown guards with "
+                                     f"'ahead_of: <frame>'; expected no '{key}' here")
         if kind == "contact_release":
             if contact is None:
                 raise self.src.error(path + ("type",), "contact_release needs a mode with a contact; "
@@ -196,7 +201,15 @@ class _GraphReader:
             return Guard(kind, contact, min_time)
         if "frame" not in doc:
             raise self.src.error(path, "missing key 'frame' (the frame that touches down)")
-        return Guard(kind, self.frame(doc["frame"], path + ("frame",)), min_time)
+        frame = self.frame(doc["frame"], path + ("frame",))
+        ahead_of = doc.get("ahead_of")
+        if ahead_of is not None:
+            ahead_of = self.frame(ahead_of, path + ("ahead_of",))
+            if ahead_of == frame:
+                raise self.src.error(path + ("ahead_of",), f"expected a frame other than the "
+                                     f"touching frame '{frame}'")
+        min_ahead = self.number(doc.get("min_ahead", 0.0), path + ("min_ahead",), minimum=0.0)
+        return Guard(kind, frame, min_time, ahead_of, min_ahead)
 
     def read_reset(self, value: Any, path: tuple) -> Reset:
         doc = self.mapping(value, path, {"type", "frame", "swap"}, {"type"})
