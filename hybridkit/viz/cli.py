@@ -1,0 +1,131 @@
+"""``hybridkit play FILE`` and the ``--html`` export of ``hybridkit run`` (DESIGN.md section 4)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+
+from .trajectory import DEFAULT_GAIT_STEPS
+
+__all__ = ["add_play_parser", "write_run_html"]
+
+DEFAULT_FPS = 200.0
+"""Frames per second of simulated time."""
+DEVIATION_WARNING = 1e-6
+"""Re-simulated section states farther than this from a run file's are reported."""
+
+
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+    return value
+
+
+def _positive(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}") from None
+    if not value > 0 or not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
+    return value
+
+
+def add_play_parser(sub) -> None:
+    """Register the ``play`` subcommand on the top-level subparsers ``sub``."""
+    p = sub.add_parser("play", help="play a run or gait file in meshcat (127.0.0.1 only), "
+                       "or export a standalone HTML animation")
+    p.add_argument("file", help="run file (hybridkit run -o) or gait file (JSON)")
+    p.add_argument("--rate", type=_positive, default=1.0,
+                   help="playback speed, 1 = real time (default 1; 0.25 = four times slower)")
+    p.add_argument("--html", metavar="OUT.html", help="write a self-contained HTML animation "
+                   "(no server; opens from disk) instead of live playback")
+    p.add_argument("--steps", type=_positive_int, help=f"gait files: periods to play "
+                   f"(default {DEFAULT_GAIT_STEPS})")
+    p.add_argument("--fps", type=_positive, default=DEFAULT_FPS,
+                   help=f"frames per second of simulated time (default {DEFAULT_FPS:g})")
+    p.add_argument("--no-wait", action="store_true",
+                   help="live: start playing without waiting for a browser to connect")
+    p.add_argument("--loop", action="store_true", help="live: repeat until Ctrl-C")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=_play)
+
+
+def _progress(message: str) -> None:
+    print(message, file=sys.stderr, flush=True)
+
+
+def _play(args: argparse.Namespace) -> int:
+    from .scene import build_scene
+    from .trajectory import load_playback
+
+    path = Path(args.file)
+    playback = load_playback(path, steps=args.steps)
+    if not playback.segments:
+        print(f"{path}: nothing to play: {playback.message or 'no samples'}", file=sys.stderr)
+        return 1
+    frames = playback.frames(args.fps)
+    scene = build_scene(playback, frames)
+    summary = {"file": str(path), "steps": playback.steps, "status": playback.status,
+               "duration_s": playback.duration, "frames": len(frames.t), "fps": args.fps,
+               "rate": args.rate, "deviation": playback.deviation}
+    if playback.deviation is not None and playback.deviation > DEVIATION_WARNING:
+        _progress(f"{path}: warning: the re-simulated section states differ from the file's "
+                  f"by up to {playback.deviation:.3g}")
+    if args.html:
+        from .meshcat_player import write_html
+        summary["html"] = str(args.html)
+        summary["html_bytes"] = write_html(args.html, scene, args.rate, title=path.name)
+    else:
+        summary["url"] = _play_live(scene, args)
+    if args.json:
+        print(json.dumps(summary))
+        return 0
+    ended = "" if playback.status == "ok" else f", ended by {playback.status} ({playback.message})"
+    print(f"{path}: {playback.steps} steps, {playback.duration:.3f} s simulated{ended}; "
+          f"{len(frames.t)} frames at {args.fps:g} fps, rate {args.rate:g}")
+    if args.html:
+        print(f"  animation written to {args.html} ({summary['html_bytes'] / 1e6:.2f} MB)")
+    else:
+        print(f"  played at {summary['url']}")
+    return 0
+
+
+def _play_live(scene, args) -> str:
+    """Serve on 127.0.0.1, stream the scene (again and again with --loop); the viewer URL."""
+    from meshcat import Visualizer
+
+    from .meshcat_player import LoopbackServer, MeshcatPlayer
+
+    with LoopbackServer() as server:
+        visualizer = Visualizer(zmq_url=server.zmq_url)
+        player = MeshcatPlayer(visualizer)
+        player.load(scene)
+        _progress(f"meshcat viewer at {server.web_url}")
+        if not args.no_wait:
+            _progress("waiting for a browser to open it (Ctrl-C to stop)")
+            visualizer.wait()
+        try:
+            while True:
+                player.play(scene, args.rate)
+                if not args.loop:
+                    break
+        except KeyboardInterrupt:
+            _progress("stopped")
+        return server.web_url
+
+
+def write_run_html(path, playback, rate: float = 1.0) -> int:
+    """Write the HTML animation of a playback (``hybridkit run --html``); its size in bytes."""
+    from .meshcat_player import write_html
+    from .scene import build_scene
+
+    scene = build_scene(playback, playback.frames(DEFAULT_FPS))
+    return write_html(path, scene, rate, title=Path(path).name)
