@@ -1,0 +1,327 @@
+"""Figures (hybridkit.figures, ``hybridkit plot``): the plotted data against the simulation.
+
+Checks that the figures show the right numbers: snapshots 10 ms apart with the stance foot
+pinned, a ballistic centre of mass in flight, P-Q-R-S events equal to the transition records
+and to a run's section states, torques equal to the controls applied, eigenvalues equal to
+those of A and A - B K; and that bad input exits 2 naming the file.
+"""
+
+import json
+import xml.etree.ElementTree as ET
+
+import numpy as np
+import pytest
+
+from hybridkit.cli import main
+from hybridkit.closed_loop import design_controller, run_closed_loop
+from hybridkit.controllers import load_controller
+from hybridkit.figures import (
+    cot_intervals_plot,
+    cot_slope_plot,
+    effort_data,
+    effort_plot,
+    eigen_data,
+    eigenvalue_plot,
+    phase_data,
+    phase_portrait,
+    stick_data,
+    stick_diagram,
+    trajectory_of,
+)
+from hybridkit.gait_file import Gait, load_gait, write_json_atomic
+from hybridkit.graph import ControlPhase
+from hybridkit.linearize import linearize
+from hybridkit.poincare import PoincareMap
+
+from .conftest import ROOT
+
+GAIT = ROOT / "gaits" / "running_level.json"
+SLOPE_GAIT = ROOT / "gaits" / "running_slope5.json"
+RUN_STEPS = 3
+
+
+@pytest.fixture(scope="module")
+def gait():
+    return load_gait(GAIT)
+
+
+@pytest.fixture(scope="module")
+def run_file(tmp_path_factory, gait):
+    """A 3-step DLQR run from +5 %, written as ``hybridkit run`` writes it."""
+    controller, spec = load_controller(ROOT / "controllers" / "dlqr.yaml")
+    design_controller(controller, gait)
+    result = run_closed_loop(gait, controller, 0.05, RUN_STEPS)
+    path = tmp_path_factory.mktemp("run") / "run.json"
+    write_json_atomic(path, result.to_json(str(GAIT), {"class": spec["class"],
+                                                       "params": spec["params"]}, 0.05))
+    return path
+
+
+def lines(ax, gid):
+    return [ln for ln in ax.lines if ln.get_gid() == gid]
+
+
+def sorted_eig(values):
+    values = np.asarray(values)
+    return values[np.lexsort((values.imag, values.real))]
+
+
+# -- stick diagram ---------------------------------------------------------------------------
+def test_stick_snapshots_are_10_ms_apart_with_the_stance_foot_pinned(gait):
+    traj = trajectory_of(gait)
+    take_off, touchdown = (tr.time for tr in traj.steps[0].transitions)
+    d = stick_data(gait)
+    assert d.times[0] == 0.0
+    np.testing.assert_allclose(np.diff(d.times), 0.01, atol=1e-12)
+    assert 0.0 <= touchdown - d.times[-1] < 0.01
+    assert d.modes == tuple("stance" if t <= take_off else "flight" for t in d.times)
+    stance = np.array(d.modes) == "stance"
+    np.testing.assert_allclose(d.points[stance, 0], 0.0, atol=1e-9)   # A at the origin
+    assert np.all(np.linalg.norm(d.points[~stance, 0], axis=1) > 1e-3)  # lifted in flight
+    for j in (1, 3):                         # thigh 0.45 m and shank 0.5 m in every snapshot
+        np.testing.assert_allclose(np.linalg.norm(d.points[:, j] - d.points[:, 2], axis=1), 0.45)
+    np.testing.assert_allclose(np.linalg.norm(d.points[:, 0] - d.points[:, 1], axis=1), 0.5)
+    np.testing.assert_allclose(np.linalg.norm(d.points[:, 4] - d.points[:, 3], axis=1), 0.5)
+
+    ax = stick_diagram(d)
+    stance_lines = lines(ax, "stance-leg")
+    assert len(stance_lines) == len(d.times) == len(lines(ax, "swing-leg"))
+    for ln, pts in zip(stance_lines, d.points):
+        np.testing.assert_array_equal(np.column_stack(ln.get_data()), pts[:3])
+    (terrain,) = lines(ax, "terrain")
+    np.testing.assert_allclose(terrain.get_ydata(), 0.0)
+
+
+def test_stick_centre_of_mass_is_ballistic_in_flight_and_red(gait):
+    d = stick_data(gait)
+    t, com = d.com_times[d.com_airborne], d.com[d.com_airborne]
+    fit_y = np.polyfit(t, com[:, 1], 2, full=True)
+    assert fit_y[0][0] == pytest.approx(-9.81 / 2, rel=1e-6)
+    assert np.sqrt(fit_y[1][0] / len(t)) < 1e-8
+    fit_x = np.polyfit(t, com[:, 0], 1, full=True)
+    assert np.sqrt(fit_x[1][0] / len(t)) < 1e-8
+    ax = stick_diagram(d)
+    (flight,) = lines(ax, "com-flight")
+    assert flight.get_color() == "red"
+    np.testing.assert_array_equal(flight.get_ydata(), com[:, 1])
+
+
+def test_stick_of_a_run_step_on_its_own_terrain(run_file):
+    d = stick_data(run_file, step=2)
+    stance = np.array(d.modes) == "stance"
+    foot = d.points[stance, 0]
+    np.testing.assert_allclose(foot - foot[0], 0.0, atol=1e-9)      # pinned where it landed
+    assert foot[0, 0] > 2.0                                         # two steps down the track
+    assert abs(foot[0, 1]) < 1e-9
+    slope = stick_data(SLOPE_GAIT)
+    ax = stick_diagram(slope)
+    (terrain,) = lines(ax, "terrain")
+    x, y = terrain.get_data()
+    np.testing.assert_allclose(y, np.asarray(x) * np.tan(np.deg2rad(5.0)))
+
+
+# -- phase portrait --------------------------------------------------------------------------
+def test_phase_events_match_the_transition_records(gait):
+    robot = gait.system.robot
+    hip_1, hip_2 = robot.coordinate("hip_1"), robot.coordinate("hip_2")
+    traj = trajectory_of(gait, steps=2)
+    off_0, td_0 = traj.steps[0].transitions
+    off_1, td_1 = traj.steps[1].transitions
+    d = phase_data(gait)
+    assert [e.letter for e in d.events] == ["P", "Q", "R", "S", "P"]
+    expected = [(0.0, gait.x[0], gait.x[4]),
+                (off_0.time, off_0.q_after[hip_1], off_0.v_after[hip_1]),   # BH leaves the ground
+                (td_0.time, td_0.q_after[hip_2], td_0.v_after[hip_2]),      # relabelled: BH swings
+                (off_1.time, off_1.q_after[hip_2], off_1.v_after[hip_2]),
+                (td_1.time, td_1.q_after[hip_1], td_1.v_after[hip_1])]      # BH stands again
+    for ev, (t, theta, rate) in zip(d.events, expected):
+        assert (ev.time, ev.theta, ev.theta_dot) == (t, theta, rate)
+    np.testing.assert_allclose([d.events[-1].theta, d.events[-1].theta_dot],
+                               [d.events[0].theta, d.events[0].theta_dot], atol=1e-8)  # closed
+    assert d.jumps == ((td_0.q_before[hip_1], td_0.v_before[hip_1], td_0.v_after[hip_2]),
+                       (td_1.q_before[hip_2], td_1.v_before[hip_2], td_1.v_after[hip_1]))
+    assert [(c.k, c.mode, c.standing) for c in d.curves] == [
+        (0, "stance", True), (0, "flight", True), (1, "stance", False), (1, "flight", False)]
+
+    ax = phase_portrait(d)
+    for letter in "PQRS":
+        marked = [(ln.get_xdata()[0], ln.get_ydata()[0]) for ln in lines(ax, f"event-{letter}")]
+        assert marked == [(e.theta, e.theta_dot) for e in d.events if e.letter == letter]
+    jumps = lines(ax, "touchdown")
+    assert [tuple(ln.get_xdata()) for ln in jumps] == [(j[0], j[0]) for j in d.jumps]  # vertical
+
+
+def test_phase_of_a_run_overlays_every_step_on_the_limit_cycle(run_file):
+    run = json.loads(run_file.read_text())
+    d = phase_data(run_file)
+    assert sorted({c.k for c in d.curves}) == list(range(RUN_STEPS))
+    starts = [e for e in d.events if e.letter in "PR"]
+    for k, ev in enumerate(starts):                   # x(k) of the run file: BH stance at even k
+        x = run["steps"][k]["x"]
+        assert ev.letter == ("P" if k % 2 == 0 else "R")
+        i = 0 if k % 2 == 0 else 2
+        assert (ev.theta, ev.theta_dot) == pytest.approx((x[i], x[i + 4]), abs=1e-9)
+    ref = d.reference
+    assert [e.letter for e in ref.events] == ["P", "Q", "R", "S", "P"]
+    ax = phase_portrait(d)
+    assert len(lines(ax, "phase-reference")) == 4
+    assert len(lines(ax, "phase-stance")) == RUN_STEPS
+
+
+def test_run_replay_reproduces_the_recorded_states(run_file):
+    traj = trajectory_of(run_file)
+    assert len(traj.steps) == RUN_STEPS
+    assert traj.replay_error < 1e-9
+
+
+# -- control effort --------------------------------------------------------------------------
+def test_effort_equals_the_controls_applied_in_each_step(run_file):
+    run = json.loads(run_file.read_text())
+    traj = trajectory_of(run_file)
+    d = effort_data(run_file)
+    assert d.steps == RUN_STEPS and len(d.contact) == RUN_STEPS
+    for st, entry in zip(traj.steps, run["steps"]):
+        u = np.array(entry["u"])
+        take_off = st.transitions[0].time
+        for t_mid, expected in (((st.t0 + take_off) / 2, u[:3]), ((take_off + st.t_end) / 2, u[3:])):
+            j = np.searchsorted(d.t, t_mid, side="right") - 1
+            np.testing.assert_array_equal(d.torque[j], expected)
+        assert (st.t0, take_off) in d.contact
+    ax = effort_plot(d)
+    for j, motor in enumerate(d.motors):
+        (ln,) = lines(ax, f"torque-{motor}")
+        assert ln.get_drawstyle() == "steps-post"
+        np.testing.assert_array_equal(ln.get_ydata(), d.torque[:, j])
+
+
+def test_effort_switches_at_the_interval_boundaries(gait):
+    system = gait.system.with_phases((ControlPhase("stance", 2, 0.02), ControlPhase("flight", 1, None)))
+    u_s, u_f = gait.u[:3], gait.u[3:]
+    u = np.concatenate((u_s, u_s + [0.0, 5.0, 0.0], u_f))
+    d = effort_data(Gait(GAIT, system, gait.x, u, 1, {}))
+    take_off = trajectory_of(Gait(GAIT, system, gait.x, u, 1, {})).steps[0].transitions[0].time
+    assert d.t[:3].tolist() == [0.0, 0.02, take_off]
+    np.testing.assert_array_equal(d.torque[:3], [u_s, u_s + [0.0, 5.0, 0.0], u_f])
+
+
+# -- eigenvalues -----------------------------------------------------------------------------
+def test_eigenvalues_of_A_and_of_the_closed_loop(gait):
+    lin = linearize(PoincareMap(gait.system), gait.x, gait.u)
+    from_metrics = eigen_data(gait)
+    np.testing.assert_allclose(sorted_eig(from_metrics.open_loop), sorted_eig(lin.eigenvalues),
+                               atol=1e-6)
+    spec = ROOT / "controllers" / "pole_placement.yaml"
+    d = eigen_data(gait, spec)
+    controller, _ = load_controller(spec)
+    controller.attach(gait.x, gait.u, lin.A, lin.B)
+    np.testing.assert_allclose(sorted_eig(d.closed_loop),
+                               sorted_eig(np.linalg.eigvals(lin.A - lin.B @ controller.K)), atol=1e-9)
+    assert np.max(np.abs(d.closed_loop)) <= 0.2 + 1e-6
+    assert d.closed_label == "A - B K"
+    ax = eigenvalue_plot(d)
+    (a,) = lines(ax, "eig-A")
+    np.testing.assert_array_equal(a.get_xdata() + 1j * a.get_ydata(), d.open_loop)
+    (closed,) = lines(ax, "eig-closed")
+    np.testing.assert_array_equal(closed.get_xdata() + 1j * closed.get_ydata(), d.closed_loop)
+    (circle,) = lines(ax, "unit-circle")
+    np.testing.assert_allclose(np.hypot(*circle.get_data()), 1.0)
+
+
+def test_eigenvalues_of_a_run_use_its_controller(run_file, gait):
+    d = eigen_data(run_file)
+    assert d.closed_loop is not None and np.max(np.abs(d.closed_loop)) < 1.0
+    np.testing.assert_allclose(sorted_eig(d.open_loop), sorted_eig(eigen_data(gait).open_loop),
+                               atol=1e-6)
+
+
+# -- COT curves ------------------------------------------------------------------------------
+def test_cot_slope_plots_the_solved_points_in_order(tmp_path):
+    csv = tmp_path / "slope.csv"
+    csv.write_text("slope_deg,cot,speed\n5,3.0,10\n-5,2.2,10\n0,2.6,10\n10,,\n")
+    ax = cot_slope_plot(csv)
+    (ln,) = lines(ax, "cot")
+    assert list(ln.get_xdata()) == [-5.0, 0.0, 5.0]
+    assert list(ln.get_ydata()) == [2.2, 2.6, 3.0]
+    assert "not solved: 10 deg" in [t.get_text() for t in ax.texts]
+    (paper,) = lines(ax, "paper")
+    assert list(zip(paper.get_xdata(), paper.get_ydata())) == [(0.0, 1.98), (5.0, 2.29)]
+
+
+def test_cot_slope_of_the_shipped_sweep():
+    rows = [r.split(",") for r in (ROOT / "docs/results/cot_vs_slope.csv").read_text().split()[1:]]
+    (ln,) = lines(cot_slope_plot(ROOT / "docs/results/cot_vs_slope.csv"), "cot")
+    assert list(ln.get_ydata()) == [float(r[1]) for r in rows if r[1]]
+
+
+def test_cot_intervals_from_a_synthetic_csv(tmp_path):
+    csv = tmp_path / "intervals.csv"
+    csv.write_text("interval_s,stance_intervals,flight_intervals,cot,flight_dt\n"
+                   "0.0403,1,1,2.62,\n0.01,8,8,1.9,0.02\n0.02,4,4,2.1,0.04\n0.005,16,16,,0.01\n")
+    ax = cot_intervals_plot(csv)
+    (ln,) = lines(ax, "cot")
+    np.testing.assert_allclose(ln.get_xdata(), [10.0, 20.0, 40.3])    # ms
+    assert list(ln.get_ydata()) == [1.9, 2.1, 2.62]
+    assert sorted(t.get_text() for t in ax.texts) == ["1+1", "4+4", "8+8", "not solved: 5 ms"]
+
+
+# -- command line ----------------------------------------------------------------------------
+def test_cli_writes_png_and_svg_atomically_and_reproducibly(tmp_path, capsys):
+    csv = tmp_path / "intervals.csv"
+    csv.write_text("interval_s,stance_intervals,flight_intervals,cot\n0.01,8,8,1.9\n0.02,4,4,2.1\n")
+    out = tmp_path / "fig" / "cot"
+    assert main(["plot", "cot-intervals", str(csv), "-o", str(out), "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["png"] == f"{out}.png" and summary["svg"] == f"{out}.svg"
+    assert sorted(p.name for p in out.parent.iterdir()) == ["cot.png", "cot.svg"]  # no temp left
+    assert out.with_suffix(".png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    svg = out.with_suffix(".svg").read_bytes()
+    ET.fromstring(svg)
+    assert main(["plot", "cot-intervals", str(csv), "-o", f"{out}.svg"]) == 0  # suffix dropped
+    assert out.with_suffix(".svg").read_bytes() == svg
+
+
+def test_cli_stick_of_a_gait(tmp_path, capsys):
+    out = tmp_path / "stick"
+    assert main(["plot", "stick", str(GAIT), "-o", str(out)]) == 0
+    assert "14 snapshots 10 ms apart" in capsys.readouterr().out
+    assert out.with_suffix(".png").stat().st_size > 0 and out.with_suffix(".svg").is_file()
+
+
+def _exit_2(capsys, argv, path, *words):
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith(str(path)), err
+    for w in words:
+        assert w in err, err
+
+
+def test_cli_bad_input_exits_2_naming_the_file(tmp_path, capsys, run_file):
+    out = str(tmp_path / "x")
+    csv = tmp_path / "bad.csv"
+    csv.write_text("interval_s,stance_intervals,cot\n0.01,8,1.9\n")
+    _exit_2(capsys, ["plot", "cot-intervals", str(csv), "-o", out], csv, "column 'flight_intervals'",
+            "missing")
+    csv.write_text("slope_deg,cot\n0,2.6\n5,high\n")
+    _exit_2(capsys, ["plot", "cot-slope", str(csv), "-o", out], csv, f"{csv}:3", "column 'cot'",
+            "expected a number, got 'high'")
+    _exit_2(capsys, ["plot", "stick", str(csv), "-o", out], csv, "not valid JSON")
+    other = tmp_path / "other.json"
+    other.write_text(json.dumps({"format": "hybridkit.table/1"}))
+    _exit_2(capsys, ["plot", "phase", str(other), "-o", out], other, "format",
+            "'hybridkit.gait/1'", "'hybridkit.run/1'")
+    run = json.loads(run_file.read_text())
+    run["steps"][1]["x"] = run["steps"][1]["x"][:7]
+    broken = tmp_path / "broken_run.json"
+    broken.write_text(json.dumps(run))
+    _exit_2(capsys, ["plot", "effort", str(broken), "-o", out], broken, "steps[1].x",
+            "expected a list of 8 finite numbers")
+    run = json.loads(run_file.read_text())
+    run["gait"] = "nowhere/missing_gait.json"
+    broken.write_text(json.dumps(run))
+    _exit_2(capsys, ["plot", "phase", str(broken), "-o", out], broken, "gait:",
+            "'nowhere/missing_gait.json' not found")
+    _exit_2(capsys, ["plot", "stick", str(run_file), "--step", str(RUN_STEPS), "-o", out], run_file,
+            f"--step {RUN_STEPS}", f"steps 0..{RUN_STEPS - 1}")
+    _exit_2(capsys, ["plot", "stick", str(GAIT), "--controller", "c.yaml", "-o", out], GAIT,
+            "--controller")
+    assert not list(tmp_path.glob("x.*"))
