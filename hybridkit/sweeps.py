@@ -2,7 +2,8 @@
 
 Each slope is solved warm-started from the gait of the neighbouring slope already solved
 (first upward, then downward from the starting slope), halving the slope step when a solve
-fails, so every point is a confirmed, optimised fixed point of the active Poincare map.
+fails, so every point is a confirmed, optimised fixed point of the active Poincare map. The
+two branches are independent: given an executor (hybridkit.executor), they run as two tasks.
 """
 
 from __future__ import annotations
@@ -36,28 +37,46 @@ class SweepPoint:
 
 def slope_sweep(system: HybridSystem, x0: np.ndarray, u0: np.ndarray, slopes_deg,
                 constraints: GaitConstraints, start_slope: float | None = None,
-                progress=None) -> list[SweepPoint]:
-    """Minimum-COT gaits at each slope by continuation from (x0, u0) at ``start_slope``."""
-    progress = progress or (lambda msg: print(msg, file=sys.stderr, flush=True))
+                progress=None, executor=None) -> list[SweepPoint]:
+    """Minimum-COT gaits at each slope by continuation from (x0, u0) at ``start_slope``.
+
+    Without ``executor`` the branches run here, one after the other; with one, each branch is
+    a task (its progress then goes to the worker's stderr, ``progress`` counts branches)."""
+    progress = progress or _stderr
     slopes = sorted(float(s) for s in slopes_deg)
     start = system.terrain.slope_deg if start_slope is None else start_slope
     up = [s for s in slopes if s >= start]
     down = [s for s in reversed(slopes) if s < start]
-    points: dict[float, SweepPoint] = {}
-    for branch in (up, down):
-        guess, at = (x0, u0), start
-        for slope in branch:
-            fp, message = _continue(system, constraints, guess, at, slope, halvings=3)
-            if fp is not None:
-                sloped = system.with_slope(slope)
-                metrics = gait_metrics(PoincareMap(sloped), fp.x, fp.u)
-                points[slope] = SweepPoint(slope, fp, metrics, fp.message)
-                guess, at = (fp.x, fp.u), slope
-                progress(f"slope {slope:+.2f} deg: COT {metrics['cot']:.4f} ({fp.message})")
-            else:
-                points[slope] = SweepPoint(slope, None, None, message)
-                progress(f"slope {slope:+.2f} deg: failed ({message})")
+    tasks = [(system, constraints, x0, u0, start, branch) for branch in (up, down) if branch]
+    if executor is None:
+        done = [_branch(task, progress) for task in tasks]
+    else:
+        done = executor.map(_branch, tasks, progress=progress, label="slope sweep branches")
+    points = {p.slope_deg: p for branch in done for p in branch}
     return [points[s] for s in slopes]
+
+
+def _stderr(message: str) -> None:
+    print(message, file=sys.stderr, flush=True)
+
+
+def _branch(task, progress=_stderr) -> list[SweepPoint]:
+    """One continuation branch: task = (system, constraints, x0, u0, start slope, slopes)."""
+    system, constraints, x0, u0, start, branch = task
+    points = []
+    guess, at = (x0, u0), start
+    for slope in branch:
+        fp, message = _continue(system, constraints, guess, at, slope, halvings=3)
+        if fp is not None:
+            sloped = system.with_slope(slope)
+            metrics = gait_metrics(PoincareMap(sloped), fp.x, fp.u)
+            points.append(SweepPoint(slope, fp, metrics, fp.message))
+            guess, at = (fp.x, fp.u), slope
+            progress(f"slope {slope:+.2f} deg: COT {metrics['cot']:.4f} ({fp.message})")
+        else:
+            points.append(SweepPoint(slope, None, None, message))
+            progress(f"slope {slope:+.2f} deg: failed ({message})")
+    return points
 
 
 def _continue(system, constraints, guess, at: float, slope: float, halvings: int):

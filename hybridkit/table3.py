@@ -6,16 +6,15 @@ perturbed starts, 50 steps at most; "Divergent" when the run does not settle (th
 word for anything but settled). The OGY cells use the manifold of median gain among nine
 (``select: median_gain``); ``spread`` reports all nine per cell: best, median, fraction
 settled. Extra columns to the right: the OGY settled fractions and a DLQR extension
-(``DLQR_EXTENSION``), one result per perturbation. Runs are independent and go to a process
-pool.
+(``DLQR_EXTENSION``), one result per perturbation, and the same for each extra controller
+spec (``controllers``, e.g. a user's ``module:Class``). Runs are independent and go to an
+executor (hybridkit.executor): a local process pool by default, or a Dask cluster.
 """
 
 from __future__ import annotations
 
 import csv
 import json
-import os
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -37,25 +36,57 @@ PAPER_TABLE3 = {
     0.9: (D, D, 37, D, D, D)}
 
 
+def gait_and_map(gait_path: str):
+    """The gait and its Poincare map, built once per worker (hybridkit.executor.worker_cache)."""
+    from .executor import worker_cache
+    from .gait_file import load_gait
+    from .poincare import PoincareMap
+
+    def build():
+        gait = load_gait(gait_path)
+        return gait, PoincareMap(gait.system)
+    return worker_cache(("gait", gait_path), build)
+
+
 def _run_one(task):
-    """Worker: design one controller on the gait and run it; returns settled_at or None."""
+    """Worker: design one controller on the gait and run it; returns settled_at or None.
+
+    ``task`` = (gait path, class, params, perturbation, steps[, module search folders])."""
     from .closed_loop import design_controller, run_closed_loop
     from .controllers import DesignError, controller_from
-    from .gait_file import load_gait
 
-    gait_path, cls, params, perturb, steps = task
-    gait = load_gait(gait_path)
-    controller = controller_from(cls, params)
+    gait_path, cls, params, perturb, steps = task[:5]
+    gait, pmap = gait_and_map(gait_path)
+    controller = controller_from(cls, params, search=tuple(task[5]) if len(task) > 5 else ())
     try:
-        design_controller(controller, gait)
+        design_controller(controller, gait, pmap)
     except DesignError as exc:
         return {"task": task, "settled_at": None, "status": f"design failed: {exc}"}
-    result = run_closed_loop(gait, controller, perturb, steps)
+    result = run_closed_loop(gait, controller, perturb, steps, pmap=pmap)
     return {"task": task, "settled_at": result.settled_at, "status": result.status}
 
 
-def table3(gait_path, *, workers: int | None = None, steps: int = 50, progress=None):
-    """(rows, spread): rows[r] = six cells (int steps or "Divergent"); spread per OGY cell."""
+def extension_name(spec_path) -> str:
+    """The column name of an extra controller: its spec's file stem."""
+    return Path(spec_path).stem
+
+
+def table3(gait_path, *, workers: int | None = None, steps: int = 50, progress=None,
+           executor=None, controllers=()):
+    """(rows, spread): rows[r] = six cells (int steps or "Divergent"); spread per OGY cell.
+
+    ``executor`` (hybridkit.executor; default a LocalExecutor of ``workers`` processes) runs
+    the tasks; ``controllers`` are extra spec paths, each run once per perturbation and
+    reported as ``spread["<spec stem>_<p>"]`` like the DLQR extension."""
+    from .controllers import controller_search, load_controller
+    from .executor import LocalExecutor
+
+    gait_path = str(Path(gait_path).resolve())
+    extensions = []
+    for spec in controllers:
+        _, doc = load_controller(spec)                # validates the spec, imports its class
+        extensions.append((extension_name(spec), doc["class"], doc.get("params") or {},
+                           controller_search(spec)))
     tasks = []
     for r in RADII:
         for p in PERTURBATIONS:
@@ -65,13 +96,14 @@ def table3(gait_path, *, workers: int | None = None, steps: int = 50, progress=N
                     tasks.append((str(gait_path), cls, {"radius": r, "candidates": CANDIDATES,
                                                         "select": "index", "index": i}, p, steps))
     tasks += [(str(gait_path), "DLQR", DLQR_EXTENSION, p, steps) for p in PERTURBATIONS]
-    workers = workers or os.cpu_count() or 1
-    results = {}
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        for n, res in enumerate(pool.map(_run_one, tasks, chunksize=4), start=1):
-            results[_key(res["task"])] = res
-            if progress and (n % 20 == 0 or n == len(tasks)):
-                progress(f"table3: {n}/{len(tasks)} runs")
+    tasks += [(gait_path, cls, params, p, steps, search) for _, cls, params, search in extensions
+              for p in PERTURBATIONS]
+    if executor is None:
+        with LocalExecutor(workers) as local:
+            done = local.map(_run_one, tasks, progress=progress, label="table3 runs")
+    else:
+        done = executor.map(_run_one, tasks, progress=progress, label="table3 runs")
+    results = {_key(res["task"]): res for res in done}
     rows, spread = {}, {}
     for r in RADII:
         cells = []
@@ -93,6 +125,9 @@ def table3(gait_path, *, workers: int | None = None, steps: int = 50, progress=N
     for p in PERTURBATIONS:
         res = results[_key((str(gait_path), "DLQR", DLQR_EXTENSION, p, steps))]
         spread[f"DLQR_{p}"] = {"settled_at": res["settled_at"], "status": res["status"]}
+        for name, cls, params, _ in extensions:
+            res = results[_key((gait_path, cls, params, p, steps))]
+            spread[f"{name}_{p}"] = {"settled_at": res["settled_at"], "status": res["status"]}
     return rows, spread
 
 
@@ -114,7 +149,7 @@ def _median_gain_index(gait_path, cls, r):
 
 
 def _key(task):
-    path, cls, params, p, steps = task
+    path, cls, params, p, steps = task[:5]
     return (path, cls, json.dumps(params, sort_keys=True), p, steps)
 
 
@@ -132,15 +167,20 @@ def write_table3(path, rows, spread) -> None:
         extra = [f"{c}_{p}" for p in ("5", "10") for c in ("linear_ogy_settled_fraction",
                                                            "nonlinear_ogy_settled_fraction")]
         extra += ["dlqr_5", "dlqr_10"]
+        names = _extensions(spread)
+        extra += [f"{name}_{p}" for name in names for p in ("5", "10")]
         w.writerow(("r",) + COLUMNS + tuple(extra))
         for r, cells in rows.items():
             fr = [spread[f"{cls}_{r}_{p}"]["fraction_settled"] for p in PERTURBATIONS
                   for cls in ("LinearOGY", "NonlinearOGY")]
-            dlqr = [_cell(spread[f"DLQR_{p}"]["settled_at"]) for p in PERTURBATIONS]
-            w.writerow([r] + list(cells) + [f"{f:.3f}" for f in fr] + dlqr)
+            ext = [_cell(spread[f"{name}_{p}"]["settled_at"]) for name in ["DLQR", *names]
+                   for p in PERTURBATIONS]
+            w.writerow([r] + list(cells) + [f"{f:.3f}" for f in fr] + ext)
     tmp.replace(path)
     md = path.with_suffix(".md")
-    md.write_text(markdown_table3(rows, spread, PAPER_TABLE3) + "\n")
+    tmp = md.with_name(f".{md.name}.tmp")
+    tmp.write_text(markdown_table3(rows, spread, PAPER_TABLE3) + "\n")
+    tmp.replace(md)
 
 
 def markdown_table3(rows, spread, paper) -> str:
@@ -159,11 +199,21 @@ def markdown_table3(rows, spread, paper) -> str:
                  "(no r): " + ", ".join(
                      f"{int(p * 100)} %: {_short(_cell(spread[f'DLQR_{p}']['settled_at']))}"
                      for p in PERTURBATIONS))
+    for name in _extensions(spread):
+        lines.append(f"Extension, {name}: " + ", ".join(
+            f"{int(p * 100)} %: {_short(_cell(spread[f'{name}_{p}']['settled_at']))}"
+            for p in PERTURBATIONS))
     lines.append("")
     lines.append("Cells: ours (paper). 'Div.' = Divergent (not settled within 50 steps). OGY cells "
                  "use the median-gain manifold of nine; the last column is the fraction of the "
                  "nine manifolds that settle.")
     return "\n".join(lines)
+
+
+def _extensions(spread) -> list[str]:
+    """Names of the extra controllers in ``spread`` (keys "<name>_<p>"), in order."""
+    names = [key.rsplit("_", 1)[0] for key in spread if key.endswith(f"_{PERTURBATIONS[0]}")]
+    return [n for n in names if n != "DLQR" and not n.startswith(("LinearOGY_", "NonlinearOGY_"))]
 
 
 def _short(cell):

@@ -1,0 +1,288 @@
+"""Basin of attraction: closed-loop runs from a grid of perturbed starts (``hybridkit basin``).
+
+Along two section coordinates i and j the start is perturbed relatively, as ``hybridkit run``
+does: x(0) = x* (1 + p) element by element with p_i = a, p_j = b and the other entries zero,
+a and b on an evenly spaced grid over [-range, range] (a coordinate with x*_i = 0 is therefore
+not moved). Default axes: 4 and 7, the two largest section rates of the shipped running gaits
+(dhip_1, dknee_2). Each cell is a run of ``steps`` steps on the full nonlinear model
+(hybridkit.closed_loop.run_closed_loop), reported by steps to settle or its failure (``fell``,
+``diverged``, ``not_settled``). Cells are independent tasks for an executor
+(hybridkit.executor); a worker rebuilds and caches the gait and the designed controller.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .errors import SpecError
+
+__all__ = ["DEFAULT_AXES", "BasinMap", "basin_map", "write_basin", "register"]
+
+DEFAULT_AXES = (4, 7)
+BASIN_FORMAT = "hybridkit.basin/1"
+FAILURE_COLOURS = {"not_settled": (0.78, 0.78, 0.78), "diverged": (0.85, 0.33, 0.1),
+                   "fell": (0.0, 0.0, 0.0)}
+"""Cell colours of runs that did not settle; settled cells use viridis over 0..steps."""
+
+
+@dataclass(frozen=True)
+class BasinMap:
+    """A computed map: ``cells[name]`` lists one dict per grid point, row-major in (b, a)."""
+
+    gait: str
+    axes: tuple[int, int]
+    coordinates: tuple[str, str]
+    x_star: list
+    offsets: list
+    steps: int
+    controllers: list
+    cells: dict
+    seconds: float
+
+    def to_json(self) -> dict:
+        return {"format": BASIN_FORMAT, "gait": self.gait, "axes": list(self.axes),
+                "coordinates": list(self.coordinates), "x_star": self.x_star,
+                "perturbation": "x(0) = x* (1 + p), p[axes[0]] = a, p[axes[1]] = b",
+                "offsets": self.offsets, "steps": self.steps, "seconds": round(self.seconds, 2),
+                "controllers": [c | {"settled_fraction": _settled_fraction(self.cells[c["name"]]),
+                                     "cells": self.cells[c["name"]]} for c in self.controllers]}
+
+
+def section_names(system) -> list[str]:
+    """Names of the section coordinates: the angles, then their rates prefixed with 'd'."""
+    coords = list(system.section.coordinates)
+    return coords + [f"d{c}" for c in coords]
+
+
+def _designed(gait_path: str, spec_path: str):
+    """(gait, Poincare map, designed controller), cached per worker."""
+    from .closed_loop import design_controller
+    from .controllers import load_controller
+    from .executor import worker_cache
+    from .table3 import gait_and_map
+
+    def build():
+        gait, pmap = gait_and_map(gait_path)
+        controller, _ = load_controller(spec_path)
+        design_controller(controller, gait, pmap)
+        return gait, pmap, controller
+    return worker_cache(("basin", gait_path, spec_path), build)
+
+
+def run_cell(task) -> dict:
+    """Worker: one grid point. ``task`` = (gait, spec, name, (i, j), (a, b), steps)."""
+    from .closed_loop import run_closed_loop
+
+    gait_path, spec_path, name, (i, j), (a, b), steps = task
+    gait, pmap, controller = _designed(gait_path, spec_path)
+    p = np.zeros(len(gait.x))
+    p[i], p[j] = a, b
+    run = run_closed_loop(gait, controller, p, steps, pmap=pmap)
+    return {"controller": name, "a": a, "b": b, "status": run.status,
+            "settled_at": run.settled_at, "steps_run": len(run.steps) - 1,
+            "final_error": run.steps[-1]["error"]}
+
+
+def basin_map(gait_path, specs, *, axes=DEFAULT_AXES, span: float = 0.1, grid: int = 11,
+              steps: int = 50, executor=None, workers: int | None = None,
+              progress=None) -> BasinMap:
+    """Run every controller spec of ``specs`` from each of grid x grid perturbed starts.
+
+    Raises SpecError for axes outside the section, DesignError when a design is impossible.
+    """
+    from .closed_loop import design_controller
+    from .controllers import DesignError, load_controller
+    from .executor import LocalExecutor
+    from .gait_file import load_gait
+
+    started = time.perf_counter()
+    gait_path = str(Path(gait_path).resolve())
+    gait = load_gait(gait_path)
+    names = section_names(gait.system)
+    i, j = (int(a) for a in axes)
+    if len({i, j}) != 2 or not all(0 <= k < len(names) for k in (i, j)):
+        raise SpecError(gait_path, "--axes", f"expected two distinct section coordinates in "
+                        f"0..{len(names) - 1} ({', '.join(names)}), got {i} {j}")
+    controllers = []
+    for spec in specs:
+        controller, doc = load_controller(spec)
+        try:
+            design_controller(controller, gait)       # fail early, and describe the design
+        except DesignError as exc:
+            raise DesignError(f"{spec}: design failed: {exc}") from None
+        controllers.append({"name": _unique(Path(spec).stem, controllers),
+                            "spec": str(Path(spec).resolve()), "class": doc["class"],
+                            "params": doc.get("params") or {}, "design": controller.describe()})
+    offsets = [float(v) for v in np.linspace(-span, span, grid)]
+    tasks = [(gait_path, c["spec"], c["name"], (i, j), (a, b), steps)
+             for c in controllers for b in offsets for a in offsets]
+    if executor is None:
+        with LocalExecutor(workers) as local:
+            results = _map(local, tasks, grid, steps, progress)
+    else:
+        results = _map(executor, tasks, grid, steps, progress)
+    cells = {c["name"]: [r for r in results if r["controller"] == c["name"]] for c in controllers}
+    return BasinMap(gait_path, (i, j), (names[i], names[j]), [float(v) for v in gait.x],
+                    offsets, steps, controllers, cells, time.perf_counter() - started)
+
+
+def _map(executor, tasks, grid, steps, progress):
+    if progress:
+        progress(f"basin: {len(tasks) // grid ** 2} controller(s) x {grid}^2 starts, {steps} "
+                 f"steps each, on {executor!r}")
+    return executor.map(run_cell, tasks, progress=progress, label="basin cells")
+
+
+def _unique(name: str, taken: list) -> str:
+    used = {c["name"] for c in taken}
+    out, n = name, 2
+    while out in used:
+        out, n = f"{name}_{n}", n + 1
+    return out
+
+
+def _settled_fraction(cells) -> float:
+    return sum(c["status"] == "settled" for c in cells) / len(cells)
+
+
+def write_basin(outdir, basin: BasinMap) -> list[Path]:
+    """basin.json, basin.csv and basin_<controller>.png/.svg in ``outdir`` (atomically)."""
+    from .gait_file import write_json_atomic
+
+    outdir = Path(outdir)
+    outdir.mkdir(parents=True, exist_ok=True)
+    written = [outdir / "basin.json", outdir / "basin.csv"]
+    write_json_atomic(written[0], basin.to_json())
+    tmp = outdir / ".basin.csv.tmp"
+    with tmp.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["controller", f"a ({basin.coordinates[0]})", f"b ({basin.coordinates[1]})",
+                    "status", "settled_at", "steps_run", "final_error"])
+        for c in basin.controllers:
+            for cell in basin.cells[c["name"]]:
+                w.writerow([c["name"], f"{cell['a']:.6g}", f"{cell['b']:.6g}", cell["status"],
+                            "" if cell["settled_at"] is None else cell["settled_at"],
+                            cell["steps_run"], f"{cell['final_error']:.6g}"])
+    os.replace(tmp, written[1])
+    for c in basin.controllers:
+        written += _plot(outdir, basin, c)
+    return written
+
+
+def _plot(outdir: Path, basin: BasinMap, controller: dict) -> list[Path]:
+    """One image: cells coloured by steps to settle, failures in fixed colours."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Patch
+
+    n = len(basin.offsets)
+    cells = basin.cells[controller["name"]]
+    cmap = plt.get_cmap("viridis")
+    rgb = np.zeros((n, n, 3))
+    for k, cell in enumerate(cells):
+        row, col = divmod(k, n)
+        rgb[row, col] = (cmap(cell["settled_at"] / basin.steps)[:3] if cell["status"] == "settled"
+                         else FAILURE_COLOURS.get(cell["status"], (1.0, 0.0, 1.0)))
+    half = (basin.offsets[1] - basin.offsets[0]) / 2 * 100
+    lo, hi = basin.offsets[0] * 100 - half, basin.offsets[-1] * 100 + half
+    fig, ax = plt.subplots(figsize=(5.6, 4.4))
+    ax.imshow(rgb, origin="lower", extent=(lo, hi, lo, hi), interpolation="nearest")
+    ax.plot(0, 0, "w+", markersize=10)
+    ax.set_xlabel(f"{basin.coordinates[0]}: relative perturbation (%)")
+    ax.set_ylabel(f"{basin.coordinates[1]}: relative perturbation (%)")
+    ax.set_title(f"{controller['name']} ({controller['class']}): "
+                 f"{_settled_fraction(cells):.0%} settle within {basin.steps} steps", fontsize=9)
+    fig.colorbar(plt.cm.ScalarMappable(norm=plt.Normalize(0, basin.steps), cmap=cmap), ax=ax,
+                 label="steps to settle")
+    ax.legend(handles=[Patch(color=c, label=s.replace("_", " ")) for s, c in FAILURE_COLOURS.items()],
+              loc="upper left", bbox_to_anchor=(0.0, -0.14), ncol=3, fontsize=8, frameon=False)
+    fig.tight_layout()
+    out = []
+    for ext in ("png", "svg"):
+        path = outdir / f"basin_{controller['name']}.{ext}"
+        tmp = path.with_name(f".{path.name}.tmp")
+        fig.savefig(tmp, format=ext, dpi=150)
+        os.replace(tmp, path)
+        out.append(path)
+    plt.close(fig)
+    return out
+
+
+def _positive_float(text: str) -> float:
+    import argparse
+    value = float(text)
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"expected a positive number, got {text}")
+    return value
+
+
+def _int_at_least(low: int):
+    import argparse
+
+    def parse(text: str) -> int:
+        value = int(text)
+        if value < low:
+            raise argparse.ArgumentTypeError(f"expected an integer >= {low}, got {text}")
+        return value
+    return parse
+
+
+def _cli(args) -> int:
+    from .controllers import DesignError
+    from .executor import make_executor
+
+    def progress(message):
+        print(message, file=sys.stderr, flush=True)
+
+    with make_executor(args.scheduler, args.workers) as executor:
+        try:
+            basin = basin_map(args.gait, args.controller, axes=args.axes, span=args.range,
+                              grid=args.grid, steps=args.steps, executor=executor,
+                              progress=progress)
+        except DesignError as exc:
+            print(f"{exc}", file=sys.stderr)
+            return 1
+    written = write_basin(args.output, basin)
+    summary = {"output": str(args.output), "seconds": round(basin.seconds, 2),
+               "coordinates": list(basin.coordinates),
+               "settled_fraction": {c["name"]: _settled_fraction(basin.cells[c["name"]])
+                                    for c in basin.controllers}}
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        for name, frac in summary["settled_fraction"].items():
+            print(f"{name}: {frac:.0%} of {args.grid}x{args.grid} starts settle within "
+                  f"{args.steps} steps ({basin.coordinates[0]} x {basin.coordinates[1]}, "
+                  f"+-{args.range:.0%})")
+        print(f"wrote {', '.join(p.name for p in written)} to {args.output} in "
+              f"{basin.seconds:.1f} s")
+    return 0
+
+
+def register(sub) -> None:
+    """Add the ``basin`` verb to the CLI's subparsers."""
+    p = sub.add_parser("basin", help="basin of attraction: closed-loop runs from a grid of starts")
+    p.add_argument("gait", help="gait file (JSON)")
+    p.add_argument("--controller", action="append", required=True,
+                   help="controller spec (YAML); repeat for more maps")
+    p.add_argument("--axes", type=int, nargs=2, default=list(DEFAULT_AXES), metavar=("I", "J"),
+                   help="section coordinates perturbed (default 4 7: dhip_1, dknee_2)")
+    p.add_argument("--range", type=_positive_float, default=0.1,
+                   help="relative perturbations in [-range, range] (default 0.1)")
+    p.add_argument("--grid", type=_int_at_least(2), default=11, help="points per axis (default 11)")
+    p.add_argument("--steps", type=_int_at_least(1), default=50, help="steps per run (default 50)")
+    p.add_argument("-o", "--output", default="basin", help="output folder (default basin/)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler (tcp://host:port); "
+                   "default: local processes")
+    p.add_argument("--workers", type=_int_at_least(1), help="local processes (default: all cores)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=_cli)
