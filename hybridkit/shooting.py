@@ -223,7 +223,7 @@ class MultipleShooting:
             for s, (ys, dys) in zip(self.fractions, flow.samples):
                 dys = chain(dys)
                 interval = 0 if dt is None else min(int(s * durations[k] / dt), len(torques) - 1)
-                for frame, minimum in spec_mode.min_height:
+                for frame, minimum in self._limited_frames(spec_mode, transition):
                     ramp = self._ramp(frame, s, transition, previous_contact)
                     if ramp <= 0.0:
                         continue
@@ -348,7 +348,7 @@ class MultipleShooting:
                        else np.zeros((1, n_motors)))
             flow = phase_flow(dyn, y, torques, None if phase is None else phase.dt, durations[k],
                               fractions=dense)
-            for frame, minimum in spec_mode.min_height:
+            for frame, minimum in self._limited_frames(spec_mode, transition):
                 worst = None
                 for s, (ys, _) in zip(dense, flow.samples):
                     margin = self.spec.clearance * self._ramp(frame, s, transition, previous_contact)
@@ -364,6 +364,17 @@ class MultipleShooting:
         return len(new)
 
     # -- pieces -----------------------------------------------------------------------
+    @staticmethod
+    def _limited_frames(spec_mode, transition) -> tuple:
+        """(frame, least height) pairs held at the path samples: the mode's ``min_height``
+        and the landing frame of a touchdown guard, which must stay above the terrain until
+        the guard (else the event-driven simulation sees an earlier touchdown)."""
+        frames = tuple(spec_mode.min_height)
+        guard = transition.guard
+        if guard.kind == "touchdown" and guard.frame not in {f for f, _ in frames}:
+            frames += ((guard.frame, 0.0),)
+        return frames
+
     @staticmethod
     def _ramp(frame, s, transition, previous_contact) -> float:
         """Share of the clearance margin at phase fraction s: a foot that has just left the
