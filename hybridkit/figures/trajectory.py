@@ -25,7 +25,7 @@ from ..errors import SpecError
 from ..gait_file import Gait, load_gait
 from ..graph import HybridSystem
 from ..results import Segment, Status, TransitionRecord
-from ..simulate import Simulator, StepRecord
+from ..simulate import Simulator, StepRecord, Tolerances
 
 __all__ = [
     "RUN_FORMAT",
@@ -41,6 +41,8 @@ __all__ = [
 ]
 
 RUN_FORMAT = "hybridkit.run/1"
+TOLERANCES = Tolerances()
+"""Integration tolerances of :func:`states_at`: the simulator's shipped ones."""
 REPLAY_TOLERANCE = 1e-6
 """Largest ||x(k) replayed - x(k) recorded|| before a run's replay is reported as not matching."""
 
@@ -231,7 +233,8 @@ def states_at(system: HybridSystem, segment: Segment, times) -> tuple[np.ndarray
         y = np.concatenate((segment.q[i], segment.v[i]))
         if t > segment.t[i]:
             tau = dyn.motor_matrix @ segment.motor_torque[i]
-            solver = DOP853(dyn.flow(tau), segment.t[i], y, t, rtol=1e-11, atol=1e-11)
+            solver = DOP853(dyn.flow(tau), segment.t[i], y, t, rtol=TOLERANCES.rtol,
+                            atol=TOLERANCES.atol)
             while solver.status == "running":
                 solver.step()
             y = solver.y
