@@ -1,15 +1,19 @@
 """COT versus slope (paper Figure 5): CSV and plot, each point a solved gait.
 
-Usage: python scripts/cot_vs_slope.py [GAIT.json] [-o OUTDIR]
+Usage: python scripts/cot_vs_slope.py [GAIT.json] [-o OUTDIR] [--workers N] [--scheduler ADDRESS]
 
-Continuation from the gait file (default gaits/running_level.json) over slopes -5..10 deg.
+Continuation from the gait file (default gaits/running_level.json) over slopes -5..10 deg; the
+upward and downward branches run in parallel (local processes, or a Dask scheduler; an
+unreachable one exits 1 with a one-line message).
 The figure alone, from an existing CSV: hybridkit plot cot-slope OUTDIR/cot_vs_slope.csv -o
 OUTDIR/cot_vs_slope.
 """
 
 import argparse
+import sys
 from pathlib import Path
 
+from hybridkit.executor import SchedulerError, make_executor
 from hybridkit.figures import cot_slope_plot, save_figure
 from hybridkit.gait_file import load_gait
 from hybridkit.shooting import GaitConstraints
@@ -23,6 +27,8 @@ def main():
     parser.add_argument("gait", nargs="?", default=str(ROOT / "gaits" / "running_level.json"))
     parser.add_argument("-o", "--output", default=str(ROOT / "report"))
     parser.add_argument("--slopes", default="-5,-2.5,0,2.5,5,7.5,10")
+    parser.add_argument("--workers", type=int, help="local processes (default: all cores)")
+    parser.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler tcp://host:port")
     args = parser.parse_args()
     gait = load_gait(args.gait)
     system = gait.system
@@ -30,7 +36,11 @@ def main():
     constraints = GaitConstraints(speed=system.gait.speed, clearance=system.gait.clearance,
                                   friction=gait.data.get("provenance", {}).get(
                                       "constraints", {}).get("friction"))
-    points = slope_sweep(system, gait.x, gait.u, slopes, constraints)
+    try:
+        with make_executor(args.scheduler, args.workers) as executor:
+            points = slope_sweep(system, gait.x, gait.u, slopes, constraints, executor=executor)
+    except SchedulerError as exc:
+        sys.exit(f"cot_vs_slope: {exc}")
     out = Path(args.output)
     write_sweep_csv(out / "cot_vs_slope.csv", points)
     ok = [p for p in points if p.metrics is not None]
