@@ -82,14 +82,13 @@ class StepTrajectory:
 
 @dataclass(frozen=True)
 class Trajectory:
-    """Consecutive steps of one system; ``x_star`` the gait's fixed point.
+    """Consecutive steps of one system.
 
     ``replay_error`` is max_k ||x(k) replayed - x(k) recorded|| for a run file (0 for a gait).
     """
 
     system: HybridSystem
     steps: tuple[StepTrajectory, ...]
-    x_star: np.ndarray
     replay_error: float = 0.0
 
 
@@ -160,8 +159,7 @@ def as_source(obj) -> Source:
     raise TypeError(f"expected a gait/run file path, a Gait or a Source, got {type(obj).__name__}")
 
 
-def simulate_steps(system: HybridSystem, x0: np.ndarray, controls, *,
-                   x_star: np.ndarray | None = None) -> Trajectory:
+def simulate_steps(system: HybridSystem, x0: np.ndarray, controls) -> Trajectory:
     """Simulate one step per row of ``controls`` from section state ``x0``, recording all."""
     sim = Simulator(system)
     q, v = sim.section_map.to_full(np.asarray(x0, dtype=float))
@@ -174,8 +172,7 @@ def simulate_steps(system: HybridSystem, x0: np.ndarray, controls, *,
                                     tuple(rec.transitions), status, message))
         if not status.ok:
             break
-    x_star = np.asarray(x0, dtype=float) if x_star is None else x_star
-    return Trajectory(system, tuple(steps), x_star)
+    return Trajectory(system, tuple(steps))
 
 
 def trajectory_of(obj, steps: int | None = None) -> Trajectory:
@@ -190,13 +187,12 @@ def trajectory_of(obj, steps: int | None = None) -> Trajectory:
     if not src.is_run:
         u = gait.u.reshape(gait.period, -1)
         n = 1 if steps is None else steps
-        return simulate_steps(gait.system, gait.x, [u[k % gait.period] for k in range(n)],
-                              x_star=gait.x)
+        return simulate_steps(gait.system, gait.x, [u[k % gait.period] for k in range(n)])
     entries = src.run["steps"]
     controls = [e["u"] for e in entries if e["u"] is not None]
     if steps is not None:
         controls = controls[:steps]
-    traj = simulate_steps(gait.system, entries[0]["x"], controls, x_star=gait.x)
+    traj = simulate_steps(gait.system, entries[0]["x"], controls)
     section_map = Simulator(gait.system).section_map
     error = 0.0
     for step, entry in zip(traj.steps, entries[1:]):
@@ -207,7 +203,7 @@ def trajectory_of(obj, steps: int | None = None) -> Trajectory:
     if error > REPLAY_TOLERANCE:
         warnings.warn(f"{src.path}: the replayed section states differ from the recorded ones "
                       f"by up to {error:.3g} (more than {REPLAY_TOLERANCE:g})", stacklevel=2)
-    return Trajectory(gait.system, traj.steps, gait.x, error)
+    return Trajectory(gait.system, traj.steps, error)
 
 
 def states_at(system: HybridSystem, segment: Segment, times) -> tuple[np.ndarray, np.ndarray]:
