@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import sys
@@ -105,14 +106,15 @@ def _play_live(scene, args) -> str:
     from .meshcat_player import LoopbackServer, MeshcatPlayer
 
     with LoopbackServer() as server:
-        visualizer = Visualizer(zmq_url=server.zmq_url)
+        with contextlib.redirect_stdout(sys.stderr):    # meshcat prints the URL on stdout
+            visualizer = Visualizer(zmq_url=server.zmq_url)
         player = MeshcatPlayer(visualizer)
         player.load(scene)
         _progress(f"meshcat viewer at {server.web_url}")
-        if not args.no_wait:
-            _progress("waiting for a browser to open it (Ctrl-C to stop)")
-            visualizer.wait()
         try:
+            if not args.no_wait:
+                _progress("waiting for a browser to open it (Ctrl-C to stop)")
+                visualizer.wait()
             while True:
                 player.play(scene, args.rate)
                 if not args.loop:

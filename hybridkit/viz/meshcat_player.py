@@ -114,23 +114,25 @@ def write_html(path: str | Path, scene: Scene, rate: float = 1.0, *, title: str 
 
 
 class LoopbackServer:
-    """A meshcat server (ZeroMQ + HTTP/WebSocket) in a subprocess, listening on 127.0.0.1 only.
+    """A meshcat server (ZeroMQ + HTTP/WebSocket) in a subprocess, listening on 127.0.0.1 only;
+    it stops with :meth:`close` or when this process exits.
 
     ``zmq_url`` is where a :class:`meshcat.Visualizer` connects, ``web_url`` what a browser
     opens. Use as a context manager, or call :meth:`close`.
     """
 
-    def __init__(self, timeout: float = 30.0):
+    def __init__(self):
+        self._log = tempfile.TemporaryFile()          # noqa: SIM115 (closed by close())
         self.process = subprocess.Popen([sys.executable, "-u", "-m", "hybridkit.viz.server"],
-                                        stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                        stdout=subprocess.PIPE, stderr=self._log,
                                         start_new_session=True)
         urls = {}
-        deadline = time.monotonic() + timeout
         while len(urls) < 2:
             line = self.process.stdout.readline().decode()
-            if not line or time.monotonic() > deadline:
+            if not line:
                 self.close()
-                err = self.process.stderr.read().decode().strip().splitlines()
+                self._log.seek(0)
+                err = self._log.read().decode().strip().splitlines()
                 raise RuntimeError("the meshcat server did not start"
                                    + (f": {err[-1]}" if err else ""))
             key, _, value = line.strip().partition("=")
@@ -150,6 +152,8 @@ class LoopbackServer:
             except subprocess.TimeoutExpired:
                 self.process.kill()
                 self.process.wait()
+        self.process.stdout.close()
+        self._log.close()
 
     def __enter__(self):
         return self
