@@ -42,7 +42,11 @@ def animation_command(scene: Scene, rate: float = 1.0, *, play: bool = True,
         clip.tracks["quaternion"] = _track("quaternion", "quaternion",
                                            [js_quaternion(m) for m in matrices])
     for p, flags in scene.visible.items():
+        # keys where the value changes, and at the last frame: every clip must last as long
+        # as the others, or the looping mixer would restart the short ones early
         changes = [0] + [int(i) for i in np.flatnonzero(flags[1:] != flags[:-1]) + 1]
+        if changes[-1] != len(flags) - 1:
+            changes.append(len(flags) - 1)
         clip = animation.clips.setdefault(MeshcatPath().append(p), AnimationClip(fps=fps))
         clip.tracks["visible"] = _track("visible", "boolean", [bool(flags[i]) for i in changes], changes)
     return SetAnimation(animation, play=play, repetitions=repetitions)

@@ -19,7 +19,7 @@ import pinocchio as pin
 from ..errors import SimulationError, SpecError
 from ..gait_file import GAIT_FORMAT, Gait, load_gait
 from ..graph import HybridSystem
-from ..results import Segment
+from ..results import Segment, TransitionRecord
 from ..simulate import Simulator, StepRecord
 
 __all__ = [
@@ -65,7 +65,7 @@ class Frames:
 
 @dataclass(frozen=True)
 class Playback:
-    """A re-simulated trajectory: its system, mode segments, how the last step ended.
+    """A re-simulated trajectory: its system, mode segments, mode switches, how it ended.
 
     ``status`` is "ok" or the failure code of the last step (``message`` says why);
     ``deviation`` is max_k ||x_resim(k) - x_file(k)|| for run files, None for gaits.
@@ -74,6 +74,7 @@ class Playback:
     source: Path
     system: HybridSystem
     segments: tuple[Segment, ...]
+    transitions: tuple[TransitionRecord, ...]
     steps: int
     status: str
     message: str = ""
@@ -114,21 +115,22 @@ class Playback:
         return [(s.mode, center_of_mass(model, data, s.q)) for s in self.segments]
 
     def events(self) -> list[Event]:
-        """Take-offs and touchdowns between consecutive mode visits, with the foot positions."""
+        """Touchdowns (into a contact mode; the new contact frame after the resets) and
+        take-offs (out of one; the released frame), with the foot positions."""
         robot = self.system.robot
         model, data = robot.model, robot.model.createData()
         modes = self.system.modes
         out = []
-        for before, after in zip(self.segments, self.segments[1:]):
-            landing, leaving = modes[after.mode].contact, modes[before.mode].contact
+        for tr in self.transitions:
+            landing, leaving = modes[tr.target].contact, modes[tr.source].contact
             if landing is not None:
-                kind, frame, q = "touchdown", landing, after.q[0]
+                kind, frame, q = "touchdown", landing, tr.q_after
             elif leaving is not None:
-                kind, frame, q = "take-off", leaving, before.q[-1]
+                kind, frame, q = "take-off", leaving, tr.q_before
             else:
                 continue
             pin.framesForwardKinematics(model, data, q)
-            out.append(Event(kind, float(after.t[0]), data.oMf[robot.frame_id(frame)].translation.copy()))
+            out.append(Event(kind, tr.time, data.oMf[robot.frame_id(frame)].translation.copy()))
         return out
 
 
@@ -161,8 +163,8 @@ def gait_playback(gait: Gait, steps: int) -> Playback:
     sim = Simulator(gait.system)
     u = np.tile(gait.u.reshape(gait.period, gait.system.n_controls), (steps, 1))
     traj = sim.run(gait.x, u, len(u))
-    return Playback(gait.path, gait.system, traj.segments, len(traj.sections) - 1,
-                    traj.status.value, traj.message)
+    return Playback(gait.path, gait.system, traj.segments, traj.transitions,
+                    len(traj.sections) - 1, traj.status.value, traj.message)
 
 
 def run_playback(path: Path, data: dict) -> Playback:
@@ -184,28 +186,32 @@ def run_playback(path: Path, data: dict) -> Playback:
                             "last entry has \"u\": null)")
     sim = Simulator(system)
     q, v = sim.section_map.to_full(xs[0])
-    t, segments, deviation = 0.0, [], 0.0
+    t, segments, transitions, deviation = 0.0, [], [], 0.0
     status, message, done = "ok", "", 0
     for k, u in enumerate(us):
+        record = StepRecord()
         try:
-            result, message, q, v, t = sim.step(q, v, u, t, StepRecord(), segments)
+            result, message, q, v, t = sim.step(q, v, u, t, record, segments)
             status = result.value
         except (SimulationError, ValueError, np.linalg.LinAlgError) as exc:
             status, message = "integration_failed", str(exc)
+        transitions += record.transitions
         if status != "ok":
             message = f"step {k}: {message}"
             break
         done += 1
         if k + 1 < len(xs):
             deviation = max(deviation, float(np.linalg.norm(sim.section_map.from_full(q, v) - xs[k + 1])))
-    return Playback(path, system, tuple(segments), done, status, message, deviation)
+    return Playback(path, system, tuple(segments), tuple(transitions), done, status, message,
+                    deviation)
 
 
 def playback_from_records(source: Path, system: HybridSystem, records: list, status: str,
                           message: str = "") -> Playback:
     """Playback of a run just made with ``run_closed_loop(..., record=True)``."""
     segments = tuple(s for _, segs in records for s in (segs or ()))
-    return Playback(Path(source), system, segments, len(records), status, message, 0.0)
+    transitions = tuple(tr for rec, _ in records for tr in rec.transitions)
+    return Playback(Path(source), system, segments, transitions, len(records), status, message, 0.0)
 
 
 def _read_json(path: Path) -> dict:
