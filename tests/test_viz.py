@@ -349,5 +349,14 @@ def test_bad_input_exits_2_naming_file_and_key(tmp_path, gait, capsys, case, key
     assert not html.exists()
 
 
+def test_unwritable_html_exits_2(tmp_path, capsys):
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    target = blocker / "gait.html"                       # a folder that is a file
+    assert main(["play", str(GAIT), "--steps", "1", "--html", str(target)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith(f"{target}: cannot write the HTML file") and err.count("\n") == 1
+
+
 def test_html_document_escapes_the_title(scene):
     assert "<title>a&lt;b&gt;</title>" in html_document(scene, title="a<b>")

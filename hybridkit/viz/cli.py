@@ -9,6 +9,7 @@ import math
 import sys
 from pathlib import Path
 
+from ..errors import SpecError
 from .trajectory import DEFAULT_GAIT_STEPS
 
 __all__ = ["add_play_parser", "write_run_html"]
@@ -81,9 +82,8 @@ def _play(args: argparse.Namespace) -> int:
         _progress(f"{path}: warning: the re-simulated section states differ from the file's "
                   f"by up to {playback.deviation:.3g}")
     if args.html:
-        from .meshcat_player import write_html
         summary["html"] = str(args.html)
-        summary["html_bytes"] = write_html(args.html, scene, args.rate, title=path.name)
+        summary["html_bytes"] = _write_html(args.html, scene, args.rate)
     else:
         summary["url"] = _play_live(scene, args)
     if args.json:
@@ -126,8 +126,14 @@ def _play_live(scene, args) -> str:
 
 def write_run_html(path, playback, rate: float = 1.0) -> int:
     """Write the HTML animation of a playback (``hybridkit run --html``); its size in bytes."""
-    from .meshcat_player import write_html
     from .scene import build_scene
 
-    scene = build_scene(playback, playback.frames(DEFAULT_FPS))
-    return write_html(path, scene, rate, title=Path(path).name)
+    return _write_html(path, build_scene(playback, playback.frames(DEFAULT_FPS)), rate)
+
+
+def _write_html(path, scene, rate: float) -> int:
+    from .meshcat_player import write_html
+    try:
+        return write_html(path, scene, rate, title=Path(path).name)
+    except OSError as exc:
+        raise SpecError(path, "", f"cannot write the HTML file ({exc.strerror or exc})") from None

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..errors import HybridkitError
 from .scene import Scene
 
 __all__ = ["LoopbackServer", "MeshcatPlayer", "animation_command", "html_document", "write_html"]
@@ -137,8 +138,8 @@ class LoopbackServer:
                 self.close()
                 self._log.seek(0)
                 err = self._log.read().decode().strip().splitlines()
-                raise RuntimeError("the meshcat server did not start"
-                                   + (f": {err[-1]}" if err else ""))
+                raise HybridkitError("the meshcat server did not start"
+                                     + (f": {err[-1]}" if err else ""))
             key, _, value = line.strip().partition("=")
             if key in ("zmq_url", "web_url"):
                 urls[key] = value
