@@ -28,7 +28,7 @@ class SaturatedDLQR(StateFeedback):
     """
 
     def design(self, A, B):
-        n, m = B.shape
+        n = B.shape[0]
         limit = float(self.params["limit"])
         if limit <= 0:
             raise DesignError(f"limit: expected a positive torque (N m), got {limit:g}")

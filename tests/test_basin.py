@@ -71,7 +71,7 @@ def test_dask_cluster_gives_the_local_cells():
     distributed = pytest.importorskip("distributed")
     from hybridkit.executor import DaskExecutor
 
-    kw = dict(axes=(4, 7), span=0.08, grid=2, steps=3, progress=None)
+    kw = {"axes": (4, 7), "span": 0.08, "grid": 2, "steps": 3, "progress": None}
     with LocalExecutor(2) as local:
         expected = basin_map(GAIT, [DLQR, USER], executor=local, **kw)
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,

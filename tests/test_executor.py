@@ -55,8 +55,8 @@ def test_unreachable_scheduler_is_one_clear_error(capsys):
     code = main(["basin", str(ROOT / "gaits" / "running_level.json"), "--controller",
                  str(ROOT / "controllers" / "dlqr.yaml"), "--scheduler", address])
     err = capsys.readouterr().err.strip().splitlines()
-    assert code == 1 and err == [f"hybridkit: cannot reach the Dask scheduler at {address} "
-                                 "(Connection refused)"]
+    assert code == 1
+    assert err == [f"hybridkit: cannot reach the Dask scheduler at {address} (Connection refused)"]
 
 
 class _Recording(LocalExecutor):
