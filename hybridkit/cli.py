@@ -128,13 +128,21 @@ def _gait_solve(args: argparse.Namespace) -> int:
     if args.warm_start:
         warm = load_gait(args.warm_start)
         initial = (warm.x, _resample_controls(warm, system))
+    if args.period < 1:
+        raise SpecError(system.path, "--period", f"expected a positive integer, got {args.period}")
+    if args.period > 1 and args.robust:
+        raise SpecError(system.path, "--period", "the robustness check is for period-one gaits; "
+                        "expected no --robust with --period > 1")
     n_starts = args.starts if initial is None or args.jitter > 0 else 1
     _progress(f"solving {system.path} at slope {system.terrain.slope_deg:g} deg, speed {speed} "
               f"m/s, {system.n_controls} controls, {n_starts} start(s)")
     accept = _robustness_check(system, args.robust, args.robust_controller) if args.robust else None
-    fp = solve_gait(system, constraints, starts=args.starts, seed=args.seed, initial=initial,
-                    progress=_progress, accept=accept, jitter=args.jitter,
-                    max_iter=args.max_iter)
+    if args.period > 1:
+        fp = _solve_period(system, args.period, speed, initial, args.seed)
+    else:
+        fp = solve_gait(system, constraints, starts=args.starts, seed=args.seed, initial=initial,
+                        progress=_progress, accept=accept, jitter=args.jitter,
+                        max_iter=args.max_iter)
     summary = {"success": fp.success,
                "residual": fp.residual if np.isfinite(fp.residual) else None, "message": fp.message,
                "cot": fp.cot if fp.result.ok else None, "seconds": fp.seconds}
@@ -143,11 +151,12 @@ def _gait_solve(args: argparse.Namespace) -> int:
                 f"{'nothing written' if args.output else 'no output requested'}")
         print(json.dumps(summary) if args.json else text)
         return 1
-    pmap_metrics = gait_metrics(_pmap(system), fp.x, fp.u)
+    pmap_metrics = gait_metrics(_pmap(system), fp.x, fp.u, args.period)
     summary["metrics"] = pmap_metrics
     if args.output:
         provenance = {"solver": f"IPOPT via CasADi {casadi.__version__}, multiple shooting, "
-                                f"exact Jacobians, limited-memory Hessian",
+                                f"exact Jacobians, limited-memory Hessian" if args.period == 1 else
+                                f"Newton's method on the {args.period}-step map, exact Jacobians",
                       "command": " ".join(args.command_line),
                       "seed": args.seed, "starts": fp.starts, "seconds": round(fp.seconds, 2),
                       "constraints": {"speed": constraints.speed, "clearance": constraints.clearance,
@@ -158,7 +167,8 @@ def _gait_solve(args: argparse.Namespace) -> int:
                       "robust": None if not args.robust else {
                           "perturb": args.robust,
                           "controller": args.robust_controller or "controllers/pole_placement.yaml"}}
-        save_gait(args.output, system, fp.x, fp.u, _json_metrics(pmap_metrics), provenance)
+        save_gait(args.output, system, fp.x, fp.u, _json_metrics(pmap_metrics), provenance,
+                  period=args.period)
         summary["output"] = str(args.output)
     if args.json:
         print(json.dumps(summary))
@@ -169,7 +179,34 @@ def _gait_solve(args: argparse.Namespace) -> int:
               f"flight {m['flight_time']:.4f} s, step {m['step_length']:.4f} m, Froude "
               f"{m['froude']:.2f}, max |eig| {m['max_abs_eigenvalue']:.3f}, friction "
               f"{m['max_friction_ratio']:.3f}" + (f"; written to {args.output}" if args.output else ""))
+        if args.period > 1:
+            print(_period_line(m))
     return 0
+
+
+def _solve_period(system, period: int, speed, initial, seed: int):
+    """``--period p`` > 1: Newton's method on the p-step map, from a start that has followed
+    the map (a stable period-p gait draws it in): the warm start's, or a random one."""
+    import numpy as np
+
+    from .periodic import SETTLE_STEPS, follow, periodic_start, solve_periodic
+
+    pmap = _pmap(system)
+    if initial is None:
+        x, u = periodic_start(pmap, np.random.default_rng(seed), period, speed)
+    else:
+        x, u = initial
+        x = next((s for s in (follow(pmap, x, u, SETTLE_STEPS),) if s is not None), x)
+        u = np.tile(u, period)
+    _progress(f"period {period}: Newton's method from a start that followed the map "
+              f"{SETTLE_STEPS} steps")
+    return solve_periodic(pmap, x, u, period, speed=speed)
+
+
+def _period_line(metrics: dict) -> str:
+    return "  steps " + "; ".join(f"{k + 1}: stance {s['stance_time']:.4f} s, flight "
+                                  f"{s['flight_time']:.4f} s, length {s['step_length']:.4f} m"
+                                  for k, s in enumerate(metrics["steps"]))
 
 
 ROBUST_STEPS = 50
@@ -219,7 +256,7 @@ def _resample_controls(gait, system):
             t = 0.0 if phase.dt is None else k * phase.dt
             j = 0 if old.dt is None else min(int(t / old.dt + 1e-9), old.intervals - 1)
             out.append(old_u[j])
-    return np.concatenate(out)
+    return np.concatenate(out) if out else np.zeros(0)
 
 
 def _pmap(system):
@@ -230,7 +267,10 @@ def _pmap(system):
 def _json_metrics(metrics: dict) -> dict:
     keep = ("cot", "speed", "stance_time", "flight_time", "step_length", "froude", "residual",
             "max_friction_ratio", "impulse_friction_ratio", "eigenvalues", "max_abs_eigenvalue")
-    return {k: metrics[k] for k in keep}
+    out = {k: metrics[k] for k in keep}
+    if len(metrics["steps"]) > 1:                  # a period-p gait: each step's times
+        out["steps"] = metrics["steps"]
+    return out
 
 
 def _gait_check(args: argparse.Namespace) -> int:
@@ -238,7 +278,7 @@ def _gait_check(args: argparse.Namespace) -> int:
     from .metrics import gait_metrics, real_eigenvalues_above_one, tdfc_verdict
 
     gait = load_gait(args.gait)
-    metrics = gait_metrics(_pmap(gait.system), gait.x, gait.u)
+    metrics = gait_metrics(_pmap(gait.system), gait.x, gait.u, gait.period)
     eig = [complex(re, im) for re, im in metrics["eigenvalues"]]
     out = _json_metrics(metrics)
     out["real_eigenvalues_above_one"] = real_eigenvalues_above_one(eig)
@@ -248,7 +288,10 @@ def _gait_check(args: argparse.Namespace) -> int:
         print(json.dumps(out))
     else:
         print(f"{gait.path}: residual {out['residual']:.3e} "
-              f"({'periodic' if ok else 'NOT periodic: above 1e-6'})")
+              f"({'periodic' if ok else 'NOT periodic: above 1e-6'}"
+              + (f", period {gait.period})" if gait.period > 1 else ")"))
+        if gait.period > 1:
+            print(_period_line(metrics))
         print(f"  COT {out['cot']:.4f}, speed {out['speed']:.4f} m/s, stance {out['stance_time']:.4f} s, "
               f"flight {out['flight_time']:.4f} s")
         print(f"  step length {out['step_length']:.4f} m, Froude {out['froude']:.3f}")
@@ -339,6 +382,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--starts", type=int, default=8, help="random starts (default 8)")
     p.add_argument("--seed", type=int, default=0, help="random seed of the starts")
     p.add_argument("--warm-start", metavar="GAIT.json", help="start from this gait instead")
+    p.add_argument("--period", type=int, default=1, metavar="P", help="steps of the map whose "
+                   "fixed point is sought (default 1; 2: a period-two gait, by Newton's method "
+                   "from a start that has followed the map)")
     p.add_argument("--max-iter", type=int, default=400, metavar="N",
                    help="IPOPT iterations per stage and refinement (default 400)")
     p.add_argument("--jitter", type=float, default=0.0, metavar="S", help="with --warm-start: "

@@ -7,7 +7,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 from .errors import SimulationError
-from .linearize import linearize
+from .periodic import linearize_period
 from .poincare import PoincareMap
 
 __all__ = ["gait_metrics", "friction_ratios", "real_eigenvalues_above_one", "tdfc_verdict"]
@@ -67,27 +67,41 @@ def friction_ratios(pmap: PoincareMap, x: np.ndarray, u: np.ndarray, samples: in
     return worst, ratio
 
 
-def gait_metrics(pmap: PoincareMap, x: np.ndarray, u: np.ndarray) -> dict:
-    """The ``metrics`` block of a gait file (DESIGN.md section 3), recomputed."""
+def gait_metrics(pmap: PoincareMap, x: np.ndarray, u: np.ndarray, period: int = 1) -> dict:
+    """The ``metrics`` block of a gait file (DESIGN.md section 3), recomputed.
+
+    For a period-p gait (``u`` holds each step's controls in turn) the residual and the
+    eigenvalues are the p-step map's, COT covers the whole period, friction ratios are the
+    worst step's, the other entries the first step's; ``steps`` lists each step's times,
+    length and speed.
+    """
     system = pmap.system
-    lin = linearize(pmap, x, u)         # simulates the step once; raises if it fails
-    result = lin.result
+    lin = linearize_period(pmap, x, u, period)   # simulates each step once; raises if one fails
+    results = lin.results
+    result = results[0]
     section = system.section.mode
     eig = lin.eigenvalues
     eig = eig[np.argsort(-np.abs(eig))]
-    max_friction, impulse_friction = friction_ratios(pmap, x, u)
+    ratios = [friction_ratios(pmap, r.x, r.u) for r in results]
+    max_friction, impulse_friction = (max(r[i] for r in ratios) for i in range(2))
+    distance = sum(r.step_length for r in results)
+    steps = [{"stance_time": r.durations.get(section, 0.0),
+              "flight_time": sum(t for m, t in r.durations.items() if m != section),
+              "step_length": r.step_length, "speed": r.speed} for r in results]
     return {
-        "cot": result.cot,
+        "cot": (result.cot if period == 1 else sum(r.work for r in results)
+                / (system.robot.total_mass * system.gravity * distance)),
         "speed": result.speed,
         "stance_time": result.durations.get(section, 0.0),
         "flight_time": sum(t for m, t in result.durations.items() if m != section),
         "step_length": result.step_length,
         "froude": result.froude(system.gravity),
-        "residual": float(np.linalg.norm(result.x_next - x)),
+        "residual": float(np.linalg.norm(results[-1].x_next - x)),
         "max_friction_ratio": max_friction,
         "impulse_friction_ratio": impulse_friction,
         "eigenvalues": [[float(e.real), float(e.imag)] for e in eig],
         "max_abs_eigenvalue": float(np.max(np.abs(eig))),
-        "work": result.work,
-        "min_margin": result.min_margin,
+        "work": sum(r.work for r in results),
+        "min_margin": {f: min(r.min_margin[f] for r in results) for f in result.min_margin},
+        "steps": steps,
     }

@@ -368,10 +368,12 @@ class MultipleShooting:
     def _limited_frames(spec_mode, transition) -> tuple:
         """(frame, least height) pairs held at the path samples: the mode's ``min_height``
         and the landing frame of a touchdown guard, which must stay above the terrain until
-        the guard (else the event-driven simulation sees an earlier touchdown)."""
+        the guard (else the event-driven simulation sees an earlier touchdown), unless the
+        guard has ``ahead_of`` (crossings elsewhere, foot scuffing, do not fire it)."""
         frames = tuple(spec_mode.min_height)
         guard = transition.guard
-        if guard.kind == "touchdown" and guard.frame not in {f for f, _ in frames}:
+        if guard.kind == "touchdown" and guard.ahead_of is None \
+                and guard.frame not in {f for f, _ in frames}:
             frames += ((guard.frame, 0.0),)
         return frames
 

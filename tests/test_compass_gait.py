@@ -167,3 +167,86 @@ def test_ahead_of_errors(tmp_path, guard, message):
     with pytest.raises(SpecError, match=message) as err:
         load_graph(graph)
     assert "bad.yaml:39: modes.stance.transitions[0].guard" in str(err.value)
+
+
+def _textbook_jacobian(step, x, h=1e-6):
+    return np.column_stack([(step(x + h * e) - step(x - h * e)) / (2 * h) for e in np.eye(len(x))])
+
+
+@pytest.fixture(scope="module")
+def period_two(tmp_path_factory):
+    """The period-two gait at 0.085 rad (beyond the period doubling), by gait solve."""
+    out = tmp_path_factory.mktemp("p2") / "compass_p2.json"
+    slope = -np.rad2deg(0.085)
+    assert main(["gait", "solve", str(GRAPH), "--slope", f"{slope:.6f}", "--period", "2",
+                 "--warm-start", str(GAIT), "-o", str(out)]) == 0
+    return load_gait(out)
+
+
+def test_period_two_gait_matches_textbook_model(period_two, capsys):
+    assert period_two.period == 2 and period_two.data["period"] == 2
+    phi = period_two.system.terrain.slope_rad
+
+    def two_steps(x):
+        return textbook_step(textbook_step(x, phi)[0], phi)[0]
+
+    x1, t1 = textbook_step(period_two.x, phi)
+    x2, t2 = textbook_step(x1, phi)
+    assert np.linalg.norm(x2 - period_two.x) <= 1e-6
+    assert np.linalg.norm(x1 - period_two.x) > 1e-2               # two different steps
+    steps = period_two.data["metrics"]["steps"]
+    assert [s["stance_time"] for s in steps] == pytest.approx([t1, t2], abs=1e-6)
+    eig = np.array([complex(*e) for e in period_two.data["metrics"]["eigenvalues"]])
+    fd = np.linalg.eigvals(_textbook_jacobian(two_steps, period_two.x))
+    assert np.sort_complex(eig) == pytest.approx(np.sort_complex(fd), abs=1e-5)
+    assert period_two.data["metrics"]["max_abs_eigenvalue"] < 1.0   # stable just past the flip
+    assert main(["gait", "check", str(period_two.path), "--json"]) == 0
+    checked = json.loads(capsys.readouterr().out)
+    assert checked["residual"] <= 1e-8 and len(checked["steps"]) == 2
+
+
+def test_period_one_map_flips_at_this_slope(period_two):
+    """At 0.085 rad the period-one gait exists but an eigenvalue is below -1."""
+    pmap = PoincareMap(period_two.system)
+    from hybridkit.periodic import solve_periodic
+    fp = solve_periodic(pmap, period_two.x, period_two.u[:0], 1)
+    assert fp.success
+    eig = linearize(pmap, fp.x, fp.u).eigenvalues
+    assert eig.real.min() < -1.0
+
+
+def test_period_two_solve_refuses_a_period_one_orbit(capsys):
+    """At 0.0525 rad the map settles on the period-one gait: no period-two gait to write."""
+    assert main(["gait", "solve", str(GRAPH), "--period", "2", "--warm-start", str(GAIT)]) == 1
+    assert "repeats after 1 step" in capsys.readouterr().out
+
+
+@pytest.mark.slow
+def test_sweep_finds_the_period_doubling(tmp_path):
+    """The sweep script on a coarse grid: flip slope where the textbook map has eigenvalue -1."""
+    import runpy
+    import sys
+    argv = sys.argv
+    sys.argv = ["compass_gait_sweep.py", "--step", "0.01", "-o", str(tmp_path)]
+    try:
+        with pytest.raises(SystemExit) as done:
+            runpy.run_path(str(ROOT / "scripts" / "compass_gait_sweep.py"), run_name="__main__")
+    finally:
+        sys.argv = argv
+    assert done.value.code == 0
+    summary = json.loads((tmp_path / "compass_gait_sweep.json").read_text())
+    flip = summary["flip_slope_rad"]
+    assert 0.075 < flip < 0.08
+    phi = -flip
+
+    def residual(z):
+        x = np.array([z[0], 2 * phi - z[0], z[1], z[2]])
+        return (textbook_step(x, phi)[0] - x)[[0, 2, 3]]
+
+    z = fsolve(residual, [0.23, -1.15, -0.15], xtol=1e-13)
+    x = np.array([z[0], 2 * phi - z[0], z[1], z[2]])
+    eig = np.linalg.eigvals(_textbook_jacobian(lambda y: textbook_step(y, phi)[0], x))
+    assert eig.real.min() == pytest.approx(-1.0, abs=1e-4)
+    assert summary["period_two_slopes_rad"] and min(summary["period_two_slopes_rad"]) > flip
+    for ext in ("csv", "png", "svg"):
+        assert (tmp_path / f"compass_gait_sweep.{ext}").stat().st_size > 0
