@@ -136,13 +136,14 @@ def _gait_solve(args: argparse.Namespace) -> int:
     n_starts = args.starts if initial is None or args.jitter > 0 else 1
     _progress(f"solving {system.path} at slope {system.terrain.slope_deg:g} deg, speed {speed} "
               f"m/s, {system.n_controls} controls, {n_starts} start(s)")
-    accept = _robustness_check(system, args.robust, args.robust_controller) if args.robust else None
+    accept, gain = (_robustness_check(system, args.robust, args.robust_controller)
+                    if args.robust else (None, None))
     if args.period > 1:
         fp = _solve_period(system, args.period, speed, initial, args.seed)
     else:
         fp = solve_gait(system, constraints, starts=args.starts, seed=args.seed, initial=initial,
                         progress=_progress, accept=accept, jitter=args.jitter,
-                        max_iter=args.max_iter)
+                        max_iter=args.max_iter, robust_gain=gain)
     summary = {"success": fp.success,
                "residual": fp.residual if np.isfinite(fp.residual) else None, "message": fp.message,
                "cot": fp.cot if fp.result.ok else None, "seconds": fp.seconds}
@@ -214,8 +215,10 @@ ROBUST_STEPS = 50
 
 
 def _robustness_check(system, perturb: float, spec: str | None):
-    """accept(fp): the controller of ``spec`` (default pole placement, poles in [0, 0.2])
-    settles within ROBUST_STEPS from x* (1 + p) and x* (1 - p) on the full model."""
+    """(accept, gain) for ``--robust``: accept(fp) when the controller of ``spec`` (default
+    pole placement, poles in [0, 0.2]) settles within ROBUST_STEPS from x* (1 + p) and
+    x* (1 - p) on the full model; gain(x, u) its state-feedback gain K designed at (x, u),
+    which the solve's closed-loop branches use (None for a controller without one)."""
     from pathlib import Path
 
     from . import controllers
@@ -240,7 +243,12 @@ def _robustness_check(system, perturb: float, spec: str | None):
             if run.status != "settled":
                 return False, "; ".join(outcomes)
         return True, "; ".join(outcomes)
-    return accept
+
+    def gain(x, u):
+        controller, _ = load_controller(spec)
+        design_controller(controller, Gait(path=None, system=system, x=x, u=u, period=1, data={}))
+        return getattr(controller, "K", None)
+    return accept, gain
 
 
 def _resample_controls(gait, system):
@@ -392,9 +400,10 @@ def build_parser() -> argparse.ArgumentParser:
     for mode in ("stance", "flight"):
         p.add_argument(f"--{mode}-intervals", type=int, help=f"torque intervals in {mode}")
         p.add_argument(f"--{mode}-dt", type=float, help=f"interval duration in {mode}, s")
-    p.add_argument("--robust", type=float, metavar="P", help="require a positive touchdown "
-                   "force at x* (1 +- P) and keep only gaits that the robustness controller "
-                   "brings back from there")
+    p.add_argument("--robust", type=float, metavar="P", help="the first closed-loop step "
+                   "from x* (1 +- P) under the robustness controller must be feasible (extra "
+                   "shooting branches, gain redesigned per round); keep only gaits that the "
+                   "controller brings back from there")
     p.add_argument("--robust-controller", metavar="SPEC.yaml", help="controller of --robust "
                    "(default controllers/pole_placement.yaml)")
     p.add_argument("-o", "--output", help="gait file to write (atomically; only on success)")
@@ -434,6 +443,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     from .figures.cli import add_plot_parser
     add_plot_parser(sub)
+
     return parser
 
 

@@ -15,7 +15,7 @@ from __future__ import annotations
 import os
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import casadi as ca
 import numpy as np
@@ -267,8 +267,15 @@ def polish_fixed_point(pmap: PoincareMap, x: np.ndarray, u: np.ndarray,
 def solve_gait(system: HybridSystem, constraints: GaitConstraints = GaitConstraints(), *,
                starts: int = 8, seed: int = 0, initial: tuple | None = None,
                max_iter: int = 400, tolerances: Tolerances = Tolerances(),
-               progress=None, accept=None, jitter: float = 0.0) -> FixedPoint:
+               progress=None, accept=None, jitter: float = 0.0,
+               robust_gain=None, robust_rounds: int = 4) -> FixedPoint:
     """Minimum-COT fixed point of the active Poincare map of ``system``.
+
+    With ``constraints.robust_perturb`` p > 0 each confirmed gait is re-solved with the
+    closed-loop branches from x* (1 +- p) (see GaitConstraints), the feedback gain being
+    ``robust_gain(x, u)`` (the robustness controller designed at the current gait; None:
+    open loop), frozen per solve and redesigned at its result, for up to ``robust_rounds``
+    rounds or until ``accept`` passes.
 
     ``initial`` = (x, u) warm-starts a single solve; otherwise ``starts`` random starts are
     tried and the lowest COT among the confirmed gaits is returned. ``progress(msg)`` gets a
@@ -279,7 +286,8 @@ def solve_gait(system: HybridSystem, constraints: GaitConstraints = GaitConstrai
     """
     progress = progress or (lambda msg: print(msg, file=sys.stderr, flush=True))
     pmap = PoincareMap(system, tolerances)
-    shooting = MultipleShooting(pmap, constraints)
+    nominal = replace(constraints, robust_perturb=0.0)
+    shooting = MultipleShooting(pmap, nominal)
     problem = _CasadiProblem(shooting)
     rng = np.random.default_rng(seed)
     t_start = time.perf_counter()
@@ -298,9 +306,12 @@ def solve_gait(system: HybridSystem, constraints: GaitConstraints = GaitConstrai
         except SimulationError as exc:
             progress(f"start {k + 1}/{len(candidates)}: {exc}")
             continue
-        fp = _solve_from(pmap, shooting, problem, z0, constraints, max_iter)
+        fp = _solve_from(pmap, shooting, problem, z0, nominal, max_iter)
         verdict = ""
-        if fp.success and accept is not None:
+        if fp.success and constraints.robust_perturb > 0:
+            fp, verdict = _robustify(pmap, constraints, fp, robust_gain, robust_rounds,
+                                     max_iter, accept, progress)
+        elif fp.success and accept is not None:
             accepted, verdict = accept(fp)
             if not accepted:
                 fp = FixedPoint(fp.x, fp.u, fp.residual, fp.result, False,
@@ -319,6 +330,35 @@ def solve_gait(system: HybridSystem, constraints: GaitConstraints = GaitConstrai
         raise SimulationError(f"{system.path}: no start could be simulated")
     return FixedPoint(best.x, best.u, best.residual, best.result, best.success, best.message,
                       best.iterations, time.perf_counter() - t_start, len(candidates), tuple(history))
+
+
+def _robustify(pmap, constraints, fp, robust_gain, rounds, max_iter, accept, progress):
+    """Re-solve ``fp`` with the closed-loop branches of the perturbed starts, redesigning
+    the feedback gain at each round's gait: (fixed point, verdict of ``accept``)."""
+    verdict = ""
+    for round_ in range(1, rounds + 1):
+        gain = None if robust_gain is None else robust_gain(fp.x, fp.u)
+        shooting = MultipleShooting(pmap, constraints, gain)
+        try:
+            z0 = shooting.initial_guess(fp.x, fp.u)
+        except SimulationError as exc:
+            return _failed(pmap, fp.x, fp.u, f"robust round {round_}: {exc}"), verdict
+        robust = _solve_from(pmap, shooting, _CasadiProblem(shooting), z0, constraints, max_iter)
+        if not robust.success:
+            return FixedPoint(robust.x, robust.u, robust.residual, robust.result, False,
+                              f"robust round {round_}: {robust.message}",
+                              fp.iterations + robust.iterations), verdict
+        fp = FixedPoint(robust.x, robust.u, robust.residual, robust.result, True,
+                        robust.message, fp.iterations + robust.iterations)
+        if accept is None:
+            return fp, verdict
+        accepted, verdict = accept(fp)
+        progress(f"  robust round {round_}: COT {fp.cot:.4f}; {verdict}")
+        if accepted:
+            return fp, verdict
+    return FixedPoint(fp.x, fp.u, fp.residual, fp.result, False,
+                      f"{fp.message}; rejected after {rounds} robust rounds: {verdict}",
+                      fp.iterations), verdict
 
 
 def _solve_from(pmap, shooting, problem, z0, constraints, max_iter) -> FixedPoint:

@@ -45,9 +45,13 @@ class GaitConstraints:
     at take-off (the reported ratio ignores N below 5 % of its peak, which it reaches later).
     ``samples`` is the number of path samples per phase; ``min_normal_force`` (N) the least
     normal force at stance samples (take-off only at the guard); ``entry_force`` (body
-    weights) the least normal force at the start of a contact mode, a robustness margin
-    against perturbed touchdowns; with ``robust_perturb`` p > 0 the perturbed starts
-    x* (1 +- p) of the paper's controller experiments must also begin with that force.
+    weights) the least normal force at the start of the section's contact mode. With
+    ``robust_perturb`` p > 0 the perturbed starts x* (1 +- p) of the paper's controller
+    experiments must complete their first step under the feedback u* - K (x - x*), K the
+    ``robust_gain`` given to :class:`MultipleShooting` (frozen during a solve; zero: open
+    loop): each is a further multiple-shooting branch with its own phase durations and
+    phase starts, held to the guards, the feet above the terrain (no margin) and a positive
+    normal force in stance, but not to periodicity.
     ``max_torque`` (N m) tightens the motors' effort limits of the URDF. At an impact the normal
     impulse is at least ``min_impulse`` (N s) and the foot arrives moving down at least at
     ``min_impact_speed`` (m/s); the normal force falls through zero at take-off at least at
@@ -71,7 +75,8 @@ class GaitConstraints:
 class MultipleShooting:
     """The NLP of a gait: objective COT, constraints as above, with exact Jacobians."""
 
-    def __init__(self, pmap: PoincareMap, constraints: GaitConstraints):
+    def __init__(self, pmap: PoincareMap, constraints: GaitConstraints,
+                 robust_gain: np.ndarray | None = None):
         self.pmap = pmap
         self.sim = pmap.simulator
         self.system = pmap.system
@@ -92,7 +97,20 @@ class MultipleShooting:
         self.iy = [start + k * self.ny + np.arange(self.ny) for k in range(n_phase - 1)]
         start += (n_phase - 1) * self.ny
         self.iw = start + np.arange(self.nu)
-        self.nz = start + self.nu
+        start += self.nu
+        self.branches = []                # (sign, durations, phase starts) per perturbed start
+        for sign in ((1.0, -1.0) if constraints.robust_perturb > 0 else ()):
+            it = start + np.arange(n_phase)
+            start += n_phase
+            iy = [start + k * self.ny + np.arange(self.ny) for k in range(n_phase - 1)]
+            start += (n_phase - 1) * self.ny
+            self.branches.append((sign, it, iy))
+        self.nz = start
+        self.robust_gain = (np.zeros((self.nu, self.n)) if robust_gain is None
+                            else np.asarray(robust_gain, dtype=float))
+        if self.robust_gain.shape != (self.nu, self.n):
+            raise ValueError(f"robust_gain: expected shape {(self.nu, self.n)}, "
+                             f"got {self.robust_gain.shape}")
         uniform = np.linspace(0.0, 1.0, constraints.samples + 1)[:-1]
         ends = [RAMP * f for f in (1 / 16, 1 / 8, 1 / 4, 1 / 2)]      # where feet lift or land
         self.fractions = tuple(sorted(set(uniform) | set(ends) | {1 - e for e in ends}))
@@ -119,8 +137,17 @@ class MultipleShooting:
         durations = [result.durations[m] for m in self.cycle]
         states = [np.concatenate((t.q_after, t.v_after)) for t in result.transitions[:-1]]
         z = self.pack(x, u, durations, states, np.zeros(self.nu))
-        variation = self.evaluate(z)["variation"]
-        return self.pack(x, u, durations, states, np.abs(u) * variation + 1e-9)
+        for sign, it, iy in self.branches:        # the perturbed step as simulated, if it runs
+            p = sign * self.spec.robust_perturb
+            perturbed = self.pmap(x * (1.0 + p), u - p * self.robust_gain @ x)
+            ok = perturbed.ok and tuple(t.source for t in perturbed.transitions) == self.cycle
+            z[it] = [perturbed.durations[m] for m in self.cycle] if ok else durations
+            starts = ([np.concatenate((t.q_after, t.v_after)) for t in perturbed.transitions[:-1]]
+                      if ok else states)
+            for idx, y in zip(iy, starts):
+                z[idx] = y
+        z[self.iw] = np.abs(u) * self.evaluate(z)["variation"] + 1e-9
+        return z
 
     def scales(self) -> np.ndarray:
         """Typical magnitudes of the unknowns (rad, rad/s, N m, s, J) for variable scaling."""
@@ -128,9 +155,10 @@ class MultipleShooting:
         k = self.n // 2
         scale[self.ix[k:]] = 10.0
         scale[self.iu] = 100.0
-        scale[self.it] = 0.1
-        for idx in self.iy:
-            scale[idx[self.sim.nq:]] = 10.0
+        for it, iy in [(self.it, self.iy)] + [(b[1], b[2]) for b in self.branches]:
+            scale[it] = 0.1
+            for idx in iy:
+                scale[idx[self.sim.nq:]] = 10.0
         scale[self.iw] = 10.0
         return scale
 
@@ -149,8 +177,9 @@ class MultipleShooting:
         if self.spec.max_torque is not None:
             effort = np.minimum(effort, self.spec.max_torque)
         lb[self.iu], ub[self.iu] = -effort, effort
-        for j, mode in enumerate(self.cycle):
-            lb[self.it[j]], ub[self.it[j]] = self.spec.min_duration, self.system.modes[mode].max_duration
+        for it in [self.it] + [b[1] for b in self.branches]:
+            for j, mode in enumerate(self.cycle):
+                lb[it[j]], ub[it[j]] = self.spec.min_duration, self.system.modes[mode].max_duration
         lb[self.iw] = 0.0
         return lb, ub
 
@@ -165,145 +194,30 @@ class MultipleShooting:
         return out
 
     def _evaluate(self, z: np.ndarray) -> dict:
-        sim, system, spec = self.sim, self.system, self.spec
-        x, u, durations, states, slack = self.unpack(z)
-        nz, ny, nq = self.nz, self.ny, self.sim.nq
-        normal = system.terrain.normal
-        tangent = system.terrain.tangent
-        eq, deq, ineq, dineq = [], [], [], []
-        variations = np.zeros(self.nu)
-        # constraint units: forces in body weights, impulses per kg, rates per 10 rad/s
-        mass = system.robot.total_mass
-        weight = mass * system.gravity
-        y_unit = np.concatenate((np.ones(nq), np.full(nq, RATE_UNIT)))
-        q0, v0 = self.pmap.section_map.to_full(x)
-        y = np.concatenate((q0, v0))
-        dy = np.zeros((ny, nz))
-        dy[:, self.ix] = section_tangent(self.pmap, x)
-        n_motors = sim.n_motors
-        previous_contact = None
-        for k, mode in enumerate(self.cycle):
-            if k > 0:
-                y = states[k - 1]
-                dy = np.zeros((ny, nz))
-                dy[:, self.iy[k - 1]] = np.eye(ny)
-            dyn = sim.dynamics[mode]
-            spec_mode = system.modes[mode]
-            transition = spec_mode.transitions[0]
-            if dyn.contact_frame is not None:
-                dyn.set_anchor(np.zeros(3))
-            phase, sl = system.phase(mode)
-            if phase is None:
-                torques, dt = np.zeros((1, n_motors)), None
-            else:
-                torques, dt = u[sl].reshape(phase.intervals, n_motors), phase.dt
-            flow = phase_flow(dyn, y, torques, dt, durations[k], fractions=self.fractions,
-                              rtol=sim.tolerances.rtol, atol=sim.tolerances.atol)
-            u_cols = self.iu[sl]
-
-            def chain(d, dy=dy, u_cols=u_cols, k=k):
-                out = d[:, :ny] @ dy
-                out[:, u_cols] += d[:, ny:ny + len(u_cols)]
-                out[:, self.it[k]] += d[:, -1]
-                return out
-
-            # work slacks: w >= +-u V per interval and motor
-            if phase is not None:
-                var = flow.variation.ravel()
-                dvar = chain(flow.dvariation.reshape(len(var), -1))
-                variations[sl] = var
-                for j, col in enumerate(u_cols):
-                    for sign in (1.0, -1.0):
-                        row = -sign * u[sl][j] * dvar[j]
-                        row[col] -= sign * var[j]
-                        row[self.iw[sl][j]] += 1.0
-                        ineq.append(slack[sl][j] - sign * u[sl][j] * var[j])
-                        dineq.append(row)
-            # path samples
-            for s, (ys, dys) in zip(self.fractions, flow.samples):
-                dys = chain(dys)
-                interval = 0 if dt is None else min(int(s * durations[k] / dt), len(torques) - 1)
-                for frame, minimum in self._limited_frames(spec_mode, transition):
-                    ramp = self._ramp(frame, s, transition, previous_contact)
-                    if ramp <= 0.0:
-                        continue
-                    margin = spec.clearance * ramp
-                    h, dh = self._height(frame, ys[:nq])
-                    ineq.append(h - minimum - margin)
-                    dineq.append(np.concatenate((dh, np.zeros(nq))) @ dys)
-                if dyn.contact_frame is not None:
-                    lam, dlam = self._reaction(dyn, ys, torques[interval], dys,
-                                               u_cols[interval * n_motors:(interval + 1) * n_motors])
-                    least = spec.min_normal_force if s > 0.0 else max(
-                        spec.min_normal_force, spec.entry_force * weight)
-                    ineq.append((normal @ lam - least) / weight)
-                    dineq.append(normal @ dlam / weight)
-                    if spec.friction is not None and s <= 1.0 - RAMP:   # N -> 0 at take-off
-                        for sign in (1.0, -1.0):
-                            cone = spec.friction * normal - sign * tangent
-                            ineq.append(cone @ lam / weight)
-                            dineq.append(cone @ dlam / weight)
-            y_end, dy_end = flow.y, chain(flow.dy)
-            # guard at the end of the phase
-            last = len(torques) - 1 if dt is None else min(
-                int(np.floor(durations[k] / dt - 1e-12)) if durations[k] > dt else 0, len(torques) - 1)
-            if transition.guard.kind == "contact_release":
-                lam, dlam = self._reaction(dyn, y_end, torques[last], dy_end,
-                                           u_cols[last * n_motors:(last + 1) * n_motors])
-                eq.append(normal @ lam / weight)
-                deq.append(normal @ dlam / weight)
-                # ... crossing zero from above: dN/dt <= -min_release_rate (the foot lifts)
-                rate, drate_dy, drate_du = self._release_rate(dyn, y_end, torques[last])
-                row = drate_dy @ dy_end
-                row[u_cols[last * n_motors:(last + 1) * n_motors]] += drate_du
-                ineq.append((-rate - spec.min_release_rate) / weight)
-                dineq.append(-row / weight)
-            else:
-                h, dh = self._height(transition.guard.frame, y_end[:nq])
-                eq.append(h)
-                deq.append(np.concatenate((dh, np.zeros(nq))) @ dy_end)
-                if transition.guard.ahead_of is not None:   # the crossing that counts
-                    d, dd = self._ahead(transition.guard, y_end[:nq])
-                    ineq.append(d - transition.guard.min_ahead)
-                    dineq.append(np.concatenate((dd, np.zeros(nq))) @ dy_end)
-            for frame, minimum in transition.require_height:
-                h, dh = self._height(frame, y_end[:nq])
-                ineq.append(h - minimum - 1e-6)
-                dineq.append(np.concatenate((dh, np.zeros(nq))) @ dy_end)
-            impacts = [r for r in transition.resets if r.kind == "plastic_impact"]
-            if impacts:                        # arrive moving down; the ground only pushes
-                fid = system.robot.frame_id(impacts[0].frame)
-                _, impulse = impact(sim.model, sim.data, fid, y_end[:nq], y_end[nq:])
-                _, _, di_dq, di_dv = impact_derivatives(sim.model, sim.data, fid, y_end[:nq],
-                                                        y_end[nq:])
-                ineq.append((normal @ impulse - spec.min_impulse) / mass)
-                dineq.append(np.concatenate((normal @ di_dq, normal @ di_dv)) @ dy_end / mass)
-                rate, drate = self._descent(impacts[0].frame, y_end)
-                ineq.append(-rate - spec.min_impact_speed)
-                dineq.append(-drate @ dy_end)
-            q_plus, v_plus, r_y = reset_jacobian(sim, transition, y_end[:nq], y_end[nq:])
-            y_plus, dy_plus = np.concatenate((q_plus, v_plus)), r_y @ dy_end
-            if k < len(self.cycle) - 1:
-                eq.extend((states[k] - y_plus) / y_unit)
-                block = -dy_plus
-                block[:, self.iy[k]] += np.eye(ny)
-                deq.extend(block / y_unit[:, None])
-            else:
-                rows = np.concatenate((self.pmap.section_map.independent,
-                                       nq + self.pmap.section_map.independent))
-                eq.extend((y_plus[rows] - x) / y_unit[rows])
-                block = dy_plus[rows]
-                block[:, self.ix] -= np.eye(self.n)
-                deq.extend(block / y_unit[rows][:, None])
-                step, dstep = self._anchor(q_plus, dy_plus[:nq])
-            previous_contact = dyn.contact_frame
-        for sign in ((1.0, -1.0) if spec.robust_perturb else ()):
-            # the paper's perturbed starts x* (1 +- p) must begin with a positive normal force
-            force, dforce = self._entry_force(x * (1.0 + sign * spec.robust_perturb), u)
-            ineq.append(force / weight - spec.entry_force)
-            row = dforce / weight
-            row[self.ix] *= 1.0 + sign * spec.robust_perturb
-            dineq.append(row)
+        spec, nz = self.spec, self.nz
+        x, u, _, _, slack = self.unpack(z)
+        rows = ([], [], [], [])                          # eq, deq, ineq, dineq
+        weight = self.system.robot.total_mass * self.system.gravity
+        du = np.zeros((self.nu, nz))
+        du[:, self.iu] = np.eye(self.nu)
+        variations, y_plus, dy_plus = self._step(z, rows, x, np.eye(self.n), u, du, self.it,
+                                                 self.iy, nominal=True)
+        eq, deq, ineq, dineq = rows
+        nq = self.sim.nq
+        independent = np.concatenate((self.pmap.section_map.independent,
+                                      nq + self.pmap.section_map.independent))
+        y_unit = np.concatenate((np.ones(nq), np.full(nq, RATE_UNIT)))[independent]
+        eq.extend((y_plus[independent] - x) / y_unit)     # periodicity: back to x
+        block = dy_plus[independent]
+        block[:, self.ix] -= np.eye(self.n)
+        deq.extend(block / y_unit[:, None])
+        step, dstep = self._anchor(y_plus[:nq], dy_plus[:nq])
+        for sign, it, iy in self.branches:                # the perturbed starts, closed loop
+            p = sign * spec.robust_perturb
+            du_branch = du.copy()
+            du_branch[:, self.ix] -= p * self.robust_gain
+            self._step(z, rows, x * (1.0 + p), (1.0 + p) * np.eye(self.n),
+                       u - p * self.robust_gain @ x, du_branch, it, iy, nominal=False)
         if spec.speed is not None:
             speed, dspeed = self._speed(x)
             eq.append(speed - spec.speed)
@@ -321,6 +235,140 @@ class MultipleShooting:
         return {"f": f, "df": df, "g_eq": np.array(eq), "dg_eq": np.array(deq),
                 "g_in": np.array(ineq), "dg_in": np.array(dineq).reshape(len(ineq), nz),
                 "variation": variations, "step": step}
+
+    def _step(self, z, rows, x0, dx0_dx, u, du, it, iy, *, nominal: bool):
+        """Constraint rows of one step from section state x0 under controls u (phase
+        durations z[it], later phase starts z[iy]); dx0_dx and du (n_u x nz) give x0's and
+        u's derivatives. The nominal step also gets the work slacks, clearance margins and
+        friction cone; it returns the motor variations and the state after the last reset
+        with its derivative."""
+        sim, system, spec = self.sim, self.system, self.spec
+        eq, deq, ineq, dineq = rows
+        nz, ny, nq = self.nz, self.ny, sim.nq
+        normal, tangent = system.terrain.normal, system.terrain.tangent
+        weight = system.robot.total_mass * system.gravity
+        y_unit = np.concatenate((np.ones(nq), np.full(nq, RATE_UNIT)))
+        durations = z[it]
+        q0, v0 = self.pmap.section_map.to_full(x0)
+        y = np.concatenate((q0, v0))
+        dy = np.zeros((ny, nz))
+        dy[:, self.ix] = section_tangent(self.pmap, x0) @ dx0_dx
+        n_motors = sim.n_motors
+        variations = np.zeros(self.nu)
+        previous_contact = None
+        for k, mode in enumerate(self.cycle):
+            if k > 0:
+                y = z[iy[k - 1]]
+                dy = np.zeros((ny, nz))
+                dy[:, iy[k - 1]] = np.eye(ny)
+            dyn = sim.dynamics[mode]
+            spec_mode = system.modes[mode]
+            transition = spec_mode.transitions[0]
+            if dyn.contact_frame is not None:
+                dyn.set_anchor(np.zeros(3))
+            phase, sl = system.phase(mode)
+            if phase is None:
+                torques, dt, du_phase = np.zeros((1, n_motors)), None, np.zeros((n_motors, nz))
+            else:
+                torques, dt, du_phase = u[sl].reshape(phase.intervals, n_motors), phase.dt, du[sl]
+            flow = phase_flow(dyn, y, torques, dt, durations[k], fractions=self.fractions,
+                              rtol=sim.tolerances.rtol, atol=sim.tolerances.atol)
+
+            def chain(d, dy=dy, du_phase=du_phase, k=k):
+                out = d[:, :ny] @ dy + d[:, ny:ny + len(du_phase)] @ du_phase
+                out[:, it[k]] += d[:, -1]
+                return out
+
+            # work slacks: w >= +-u V per interval and motor
+            if nominal and phase is not None:
+                var = flow.variation.ravel()
+                dvar = chain(flow.dvariation.reshape(len(var), -1))
+                variations[sl] = var
+                for j, (u_j, w_col) in enumerate(zip(u[sl], self.iw[sl])):
+                    for sign in (1.0, -1.0):
+                        row = -sign * (u_j * dvar[j] + var[j] * du_phase[j])
+                        row[w_col] += 1.0
+                        ineq.append(z[w_col] - sign * u_j * var[j])
+                        dineq.append(row)
+            # path samples
+            for s, (ys, dys) in zip(self.fractions, flow.samples):
+                dys = chain(dys)
+                interval = 0 if dt is None else min(int(s * durations[k] / dt), len(torques) - 1)
+                for frame, minimum in self._limited_frames(spec_mode, transition):
+                    ramp = self._ramp(frame, s, transition, previous_contact)
+                    if ramp <= 0.0:
+                        continue
+                    margin = spec.clearance * ramp if nominal else 0.0
+                    h, dh = self._height(frame, ys[:nq])
+                    ineq.append(h - minimum - margin)
+                    dineq.append(np.concatenate((dh, np.zeros(nq))) @ dys)
+                if dyn.contact_frame is not None:
+                    lam, dlam = self._reaction(dyn, ys, torques[interval], dys,
+                                               du_phase[interval * n_motors:(interval + 1) * n_motors])
+                    least = spec.min_normal_force if s > 0.0 or not nominal else max(
+                        spec.min_normal_force, spec.entry_force * weight)
+                    ineq.append((normal @ lam - least) / weight)
+                    dineq.append(normal @ dlam / weight)
+                    if nominal and spec.friction is not None and s <= 1.0 - RAMP:   # N -> 0 at take-off
+                        for sign in (1.0, -1.0):
+                            cone = spec.friction * normal - sign * tangent
+                            ineq.append(cone @ lam / weight)
+                            dineq.append(cone @ dlam / weight)
+            y_end, dy_end = flow.y, chain(flow.dy)
+            last = len(torques) - 1 if dt is None else min(
+                int(np.floor(durations[k] / dt - 1e-12)) if durations[k] > dt else 0, len(torques) - 1)
+            self._guard_rows(dyn, transition, y_end, dy_end, torques[last],
+                             du_phase[last * n_motors:(last + 1) * n_motors], rows)
+            q_plus, v_plus, r_y = reset_jacobian(sim, transition, y_end[:nq], y_end[nq:])
+            y_plus, dy_plus = np.concatenate((q_plus, v_plus)), r_y @ dy_end
+            if k < len(self.cycle) - 1:                    # phases join through their resets
+                eq.extend((z[iy[k]] - y_plus) / y_unit)
+                block = -dy_plus
+                block[:, iy[k]] += np.eye(ny)
+                deq.extend(block / y_unit[:, None])
+            previous_contact = dyn.contact_frame
+        return variations, y_plus, dy_plus
+
+    def _guard_rows(self, dyn, transition, y_end, dy_end, torque, du, rows) -> None:
+        """A phase ends on its guard, crossing it the right way; an impact only pushes."""
+        sim, system, spec = self.sim, self.system, self.spec
+        eq, deq, ineq, dineq = rows
+        nq = sim.nq
+        normal = system.terrain.normal
+        mass = system.robot.total_mass
+        weight = mass * system.gravity
+        if transition.guard.kind == "contact_release":
+            lam, dlam = self._reaction(dyn, y_end, torque, dy_end, du)
+            eq.append(normal @ lam / weight)
+            deq.append(normal @ dlam / weight)
+            # ... crossing zero from above: dN/dt <= -min_release_rate (the foot lifts)
+            rate, drate_dy, drate_du = self._release_rate(dyn, y_end, torque)
+            row = drate_dy @ dy_end + drate_du @ du
+            ineq.append((-rate - spec.min_release_rate) / weight)
+            dineq.append(-row / weight)
+        else:
+            h, dh = self._height(transition.guard.frame, y_end[:nq])
+            eq.append(h)
+            deq.append(np.concatenate((dh, np.zeros(nq))) @ dy_end)
+            if transition.guard.ahead_of is not None:   # the crossing that counts
+                d, dd = self._ahead(transition.guard, y_end[:nq])
+                ineq.append(d - transition.guard.min_ahead)
+                dineq.append(np.concatenate((dd, np.zeros(nq))) @ dy_end)
+        for frame, minimum in transition.require_height:
+            h, dh = self._height(frame, y_end[:nq])
+            ineq.append(h - minimum - 1e-6)
+            dineq.append(np.concatenate((dh, np.zeros(nq))) @ dy_end)
+        impacts = [r for r in transition.resets if r.kind == "plastic_impact"]
+        if impacts:                        # arrive moving down; the ground only pushes
+            fid = system.robot.frame_id(impacts[0].frame)
+            _, impulse = impact(sim.model, sim.data, fid, y_end[:nq], y_end[nq:])
+            _, _, di_dq, di_dv = impact_derivatives(sim.model, sim.data, fid, y_end[:nq],
+                                                    y_end[nq:])
+            ineq.append((normal @ impulse - spec.min_impulse) / mass)
+            dineq.append(np.concatenate((normal @ di_dq, normal @ di_dv)) @ dy_end / mass)
+            rate, drate = self._descent(impacts[0].frame, y_end)
+            ineq.append(-rate - spec.min_impact_speed)
+            dineq.append(-drate @ dy_end)
 
     def refine_samples(self, z: np.ndarray, grid: int = 512) -> int:
         """Add sample fractions where a dense check of z breaks a path constraint.
@@ -413,23 +461,6 @@ class MultipleShooting:
         tangent = self.system.terrain.tangent
         return float(tangent @ (p[0] - p[1])), tangent @ (jac[0] - jac[1])
 
-    def _entry_force(self, x: np.ndarray, u: np.ndarray):
-        """Normal force at the section state x under the first controls, gradient in (x, u)."""
-        mode = self.system.section.mode
-        dyn = self.sim.dynamics[mode]
-        dyn.set_anchor(np.zeros(3))
-        phase, sl = self.system.phase(mode)
-        n_motors = self.sim.n_motors
-        torque = u[sl][:n_motors] if phase is not None else np.zeros(n_motors)
-        q, v = self.pmap.section_map.to_full(x)
-        y = np.concatenate((q, v))
-        dy = np.zeros((self.ny, self.nz))
-        dy[:, self.ix] = section_tangent(self.pmap, x)
-        cols = self.iu[sl][:n_motors] if phase is not None else self.iu[:0]
-        lam, dlam = self._reaction(dyn, y, torque, dy, cols)
-        normal = self.system.terrain.normal
-        return float(normal @ lam), normal @ dlam
-
     def _release_rate(self, dyn, y: np.ndarray, torque: np.ndarray):
         """dN/dt = dN/dq v + dN/dv a along the flow (analytic), and its gradients in y and u.
 
@@ -481,15 +512,15 @@ class MultipleShooting:
         jac = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)[list(PLANE_AXES)]
         return to_plane(data.oMf[fid].translation).copy(), jac @ dq
 
-    def _reaction(self, dyn, y, torque, dy, u_cols):
-        """Ground reaction (paper X, Y) and its derivative along dy (and the active torques)."""
+    def _reaction(self, dyn, y, torque, dy, du):
+        """Ground reaction (paper X, Y) and its derivative along dy and du (the active
+        torques' derivative, n_motors x nz)."""
         nq = dyn.nq
         tau = dyn.motor_matrix @ torque
         q, v = y[:nq], y[nq:]
         _, _, _, _, (dl_dq, dl_dv, dl_dtau) = dyn.derivatives(q, v, tau)
         lam = to_plane(dyn.data.lambda_c).copy()
-        dlam = dl_dq @ dy[:nq] + dl_dv @ dy[nq:]
-        dlam[:, u_cols] += dl_dtau @ dyn.motor_matrix
+        dlam = dl_dq @ dy[:nq] + dl_dv @ dy[nq:] + (dl_dtau @ dyn.motor_matrix) @ du
         return lam, dlam
 
     def _speed(self, x: np.ndarray):

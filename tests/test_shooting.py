@@ -53,3 +53,34 @@ def test_solver_keeps_its_best_feasible_iterate():
     worse[shooting.ix[4]] *= 1.01                      # no longer periodic: not a candidate
     problem.value("g", worse / problem.scale)
     assert np.allclose(problem.best_feasible[1], z, rtol=1e-14, atol=0.0)
+
+
+def test_robust_branches_jacobians_match_finite_differences():
+    """The closed-loop branches from x* (1 +- p) under u* - K (x - x*): exact Jacobians of
+    their rows (guards, junctions, heights, forces) against central differences."""
+    from pathlib import Path
+
+    from hybridkit.gait_file import load_gait
+
+    gait = load_gait(Path(__file__).resolve().parent.parent / "gaits" / "running_level.json")
+    gain = np.random.default_rng(3).normal(scale=20.0, size=(gait.u.size, gait.x.size))
+    shooting = MultipleShooting(PoincareMap(gait.system),
+                                GaitConstraints(speed=10.0, robust_perturb=0.01), gain)
+    z = shooting.initial_guess(gait.x, gait.u)
+    e = shooting.evaluate(z)
+    # the columns the branches depend on: x and u (through x0 and the feedback), their own
+    branch_cols = np.concatenate([np.concatenate([b[1], *b[2]]) for b in shooting.branches])
+    columns = np.concatenate((shooting.ix, shooting.iu, branch_cols))
+    exact = np.vstack((e["dg_eq"], e["dg_in"]))[:, columns]
+    cols = []
+    for i in columns:
+        h = 1e-6 * max(1.0, abs(z[i]))
+        plus, minus = z.copy(), z.copy()
+        plus[i] += h
+        minus[i] -= h
+        values = [np.concatenate((o["g_eq"], o["g_in"])) for o in
+                  (shooting._evaluate(plus), shooting._evaluate(minus))]
+        cols.append((values[0] - values[1]) / (2 * h))
+    fd = np.column_stack(cols)
+    assert np.linalg.norm(fd[:, -len(branch_cols):]) > 0.0
+    assert np.linalg.norm(exact - fd) <= 1e-6 * np.linalg.norm(fd)
