@@ -444,6 +444,8 @@ def build_parser() -> argparse.ArgumentParser:
     from .figures.cli import add_plot_parser
     add_plot_parser(sub)
 
+    from .reproduce.cli import add_reproduce_parser
+    add_reproduce_parser(sub)
     return parser
 
 
