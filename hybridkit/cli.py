@@ -123,6 +123,7 @@ def _gait_solve(args: argparse.Namespace) -> int:
         clearance=system.gait.clearance if args.clearance is None else args.clearance,
         friction=system.gait.friction if args.friction is None else args.friction,
         entry_force=args.entry_force, robust_perturb=args.robust or 0.0,
+        robust_contraction=args.robust_contraction,
         max_torque=args.max_torque)
     initial = None
     if args.warm_start:
@@ -164,6 +165,7 @@ def _gait_solve(args: argparse.Namespace) -> int:
                                       "friction": constraints.friction,
                                       "entry_force": constraints.entry_force,
                                       "robust_perturb": constraints.robust_perturb,
+                                      "robust_contraction": constraints.robust_contraction,
                                       "max_torque": constraints.max_torque},
                       "robust": None if not args.robust else {
                           "perturb": args.robust,
@@ -404,6 +406,9 @@ def build_parser() -> argparse.ArgumentParser:
                    "from x* (1 +- P) under the robustness controller must be feasible (extra "
                    "shooting branches, gain redesigned per round); keep only gaits that the "
                    "controller brings back from there")
+    p.add_argument("--robust-contraction", type=float, metavar="C", help="with --robust: "
+                   "the first closed-loop step must also shrink the error, ||x(1) - x*|| <= "
+                   "C ||x(0) - x*||")
     p.add_argument("--robust-controller", metavar="SPEC.yaml", help="controller of --robust "
                    "(default controllers/pole_placement.yaml)")
     p.add_argument("-o", "--output", help="gait file to write (atomically; only on success)")

@@ -51,7 +51,9 @@ class GaitConstraints:
     ``robust_gain`` given to :class:`MultipleShooting` (frozen during a solve; zero: open
     loop): each is a further multiple-shooting branch with its own phase durations and
     phase starts, held to the guards, the feet above the terrain (no margin) and a positive
-    normal force in stance, but not to periodicity.
+    normal force in stance, but not to periodicity; with ``robust_contraction`` c the step
+    must also contract, ||x(1) - x*|| <= c ||x(0) - x*|| (the nonlinear map under the
+    feedback, where the linear model's prediction can be far off).
     ``max_torque`` (N m) tightens the motors' effort limits of the URDF. At an impact the normal
     impulse is at least ``min_impulse`` (N s) and the foot arrives moving down at least at
     ``min_impact_speed`` (m/s); the normal force falls through zero at take-off at least at
@@ -65,6 +67,7 @@ class GaitConstraints:
     min_normal_force: float = 1.0
     entry_force: float = 0.0
     robust_perturb: float = 0.0
+    robust_contraction: float | None = None
     max_torque: float | None = None
     min_impulse: float = 1.0
     min_impact_speed: float = 0.05
@@ -216,8 +219,19 @@ class MultipleShooting:
             p = sign * spec.robust_perturb
             du_branch = du.copy()
             du_branch[:, self.ix] -= p * self.robust_gain
-            self._step(z, rows, x * (1.0 + p), (1.0 + p) * np.eye(self.n),
-                       u - p * self.robust_gain @ x, du_branch, it, iy, nominal=False)
+            _, yb, dyb = self._step(z, rows, x * (1.0 + p), (1.0 + p) * np.eye(self.n),
+                                    u - p * self.robust_gain @ x, du_branch, it, iy, nominal=False)
+            if spec.robust_contraction is not None:
+                # ||x(1) - x*||^2 <= c^2 ||x(0) - x*||^2, x(0) - x* = p x*
+                err = yb[independent] - x
+                derr = dyb[independent]
+                derr[:, self.ix] -= np.eye(self.n)
+                scale = p * p * float(x @ x)
+                ratio = float(err @ err) / scale
+                dratio = 2.0 * err @ derr / scale
+                dratio[self.ix] -= ratio * 2.0 * x / float(x @ x)
+                ineq.append(spec.robust_contraction ** 2 - ratio)
+                dineq.append(-dratio)
         if spec.speed is not None:
             speed, dspeed = self._speed(x)
             eq.append(speed - spec.speed)

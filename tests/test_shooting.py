@@ -65,7 +65,8 @@ def test_robust_branches_jacobians_match_finite_differences():
     gait = load_gait(Path(__file__).resolve().parent.parent / "gaits" / "running_level.json")
     gain = np.random.default_rng(3).normal(scale=20.0, size=(gait.u.size, gait.x.size))
     shooting = MultipleShooting(PoincareMap(gait.system),
-                                GaitConstraints(speed=10.0, robust_perturb=0.01), gain)
+                                GaitConstraints(speed=10.0, robust_perturb=0.01,
+                                                robust_contraction=1.0), gain)
     z = shooting.initial_guess(gait.x, gait.u)
     e = shooting.evaluate(z)
     # the columns the branches depend on: x and u (through x0 and the feedback), their own
