@@ -15,6 +15,7 @@ import csv
 import json
 import os
 import shutil
+import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -131,8 +132,14 @@ def plan_stage1(quick: bool) -> tuple[list[Step], dict]:
         steps.append(Step("slope-sweep", "slope_sweep", {"slopes": slopes}, {"gait": level},
                           pooled=False))
     interval_csv = repo_file("docs", "results", "cot_vs_intervals.csv")
-    steps.append(Step("interval-sweep", "sweep_csv", {"sweep": "intervals"},
-                      {"csv": interval_csv} if interval_csv else {}))
+    script = repo_file("scripts", "cot_vs_intervals.py")
+    mincot = shipped_gait("running_level_mincot.json")
+    if quick or script is None or mincot is None:
+        steps.append(Step("interval-sweep", "sweep_csv", {"sweep": "intervals"},
+                          {"csv": interval_csv} if interval_csv else {}))
+    else:
+        steps.append(Step("interval-sweep", "interval_sweep", {},
+                          {"script": script, "gait": mincot}, pooled=False))
     return steps, missing
 
 
@@ -337,6 +344,23 @@ def _slope_sweep(params, files, folder, executor=None) -> dict:
             "figure": "sweep.png", "csv": "sweep.csv"}
 
 
+def _interval_sweep(params, files, folder, executor=None) -> dict:
+    """Re-run scripts/cot_vs_intervals.py (continuation in the number of intervals)."""
+    import subprocess
+
+    from ..figures import cot_intervals_plot, save_figure
+
+    command = [sys.executable, str(files["script"]), str(files["gait"]), "-o", str(folder)]
+    subprocess.run(command, check=True, stdout=subprocess.DEVNULL)
+    table = folder / "cot_vs_intervals.csv"
+    save_figure(cot_intervals_plot(table).figure, folder / "sweep")
+    with table.open() as fh:
+        rows = list(csv.DictReader(fh))
+    return {"available": True, "source": f"re-run: python scripts/{files['script'].name} "
+            f"gaits/{files['gait'].name}", "rows": rows, "figure": "sweep.png",
+            "csv": table.name}
+
+
 # --- stage 2: runs and Table 3 -------------------------------------------------------------
 
 def _closed_loop(params, files, folder, executor=None) -> dict:
@@ -431,5 +455,5 @@ def _cell(text: str):
 
 
 KINDS = {"gait_check": _gait_check, "gait_solve": _gait_solve, "sweep_csv": _sweep_csv,
-         "slope_sweep": _slope_sweep, "closed_loop": _closed_loop, "table3_csv": _table3_csv,
+         "slope_sweep": _slope_sweep, "interval_sweep": _interval_sweep, "closed_loop": _closed_loop, "table3_csv": _table3_csv,
          "table3_run": _table3_run}

@@ -483,6 +483,7 @@ def write_report(output: Path, entries: dict, missing: dict, *, quick: bool,
         b.doc.blocks += tail.blocks
         summary = {"format": "hybridkit.report/1", "quick": quick, "seconds": round(seconds, 1),
                    "hybridkit": __version__, "steps": steps, "comparison": b.rows}
+        _preview(staging, b.rows)
         (staging / "results.json").write_text(json.dumps(summary, indent=1, default=str) + "\n")
         (staging / "README.md").write_text(b.doc.markdown())
         (staging / "index.html").write_text(b.doc.html("hybridkit reproduce"))
@@ -490,6 +491,41 @@ def write_report(output: Path, entries: dict, missing: dict, *, quick: bool,
     finally:
         shutil.rmtree(staging, ignore_errors=True)
     return summary
+
+
+PREVIEW = ("figures/level_stick.png", "figures/run_dlqr_level_5_phase.png",
+           "figures/run_dlqr_level_5_effort.png", "figures/slope-sweep_sweep.png",
+           "figures/level_eigenvalues.png")
+"""The report figures of the preview montage (those present), in order."""
+
+
+def _preview(staging: Path, rows: list) -> None:
+    """``figures/preview.png``: the first report figures and the Table 2 numbers, one image."""
+    from matplotlib.figure import Figure
+    from matplotlib.image import imread
+
+    from ..figures import save_figure
+
+    fig = Figure(figsize=(15, 8), layout="constrained")
+    axes = fig.subplots(2, 3).ravel()
+    shown = [p for p in PREVIEW if (staging / p).is_file()]
+    for ax, path in zip(axes, shown):
+        ax.imshow(imread(staging / path))
+        ax.set_axis_off()
+    text = axes[len(shown)] if len(shown) < len(axes) else None
+    for ax in axes[len(shown):]:
+        ax.set_axis_off()
+    if text is not None:
+        lines = ["paper vs hybridkit (Table 2 and section 4.1)", "",
+                 f"{'gait':<13}{'quantity':<23}{'paper':>7}{'ours':>9}"]
+        for r in rows:
+            if r["group"].startswith("Table 2") and isinstance(r["paper"], float) and \
+                    isinstance(r["ours"], float):
+                lines.append(f"{r['group'][8:]:<13}{r['quantity'][:22]:<23}{r['paper']:>7.4g}"
+                             f"{r['ours']:>9.4g}")
+        text.text(0, 1, "\n".join(lines[:24]), va="top", family="monospace", fontsize=9)
+    fig.suptitle("hybridkit reproduce: the paper's running gaits and controllers, re-computed")
+    save_figure(fig, staging / "figures" / "preview", dpi=80)
 
 
 def _swap(staging: Path, output: Path) -> None:
