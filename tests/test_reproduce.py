@@ -2,6 +2,7 @@
 a second run is served by the cache, --fresh recomputes, a failed report leaves the old one."""
 
 import json
+from pathlib import Path
 
 import pytest
 
@@ -17,7 +18,8 @@ RUN = next(r for r in experiments.RUNS if r.label == "pp_level_5")
 
 @pytest.fixture
 def reduced(monkeypatch):
-    """One gait (level), one closed-loop run; sweeps and Table 3 from the shipped CSVs."""
+    """One gait (level), one closed-loop run; sweeps and Table 3 from this checkout's CSVs."""
+    monkeypatch.setattr(experiments, "ROOT", Path(__file__).resolve().parents[1])
     monkeypatch.setattr(experiments, "GAITS", (LEVEL,))
     monkeypatch.setattr(experiments, "RUNS", (RUN,))
     monkeypatch.setattr(report, "GAITS", (LEVEL,))

@@ -128,9 +128,9 @@ def plan_stage1(quick: bool) -> tuple[list[Step], dict]:
         steps.append(Step("slope-sweep", "sweep_csv", {"sweep": "slope"},
                           {"csv": slope_csv} if slope_csv else {}))
     else:
-        slopes = _csv_column(slope_csv, "slope_deg") if slope_csv else [-5, -2.5, 0, 2.5, 5, 7.5, 10]
-        steps.append(Step("slope-sweep", "slope_sweep", {"slopes": slopes}, {"gait": level},
-                          pooled=False))
+        slopes, skipped = _solved_slopes(slope_csv) if slope_csv else (DEFAULT_SLOPES, [])
+        steps.append(Step("slope-sweep", "slope_sweep", {"slopes": slopes, "skipped": skipped},
+                          {"gait": level}, pooled=False))
     interval_csv = repo_file("docs", "results", "cot_vs_intervals.csv")
     script = repo_file("scripts", "cot_vs_intervals.py")
     mincot = shipped_gait("running_level_mincot.json")
@@ -297,9 +297,17 @@ def _gait_report(path: Path, folder: Path) -> dict:
 
 # --- stage 1: sweeps -----------------------------------------------------------------------
 
-def _csv_column(path: Path, column: str) -> list[float]:
+DEFAULT_SLOPES = [-5.0, -2.5, 0.0, 2.5, 5.0, 7.5, 10.0]
+"""Slopes of the full run's sweep when no shipped sweep lists them (degrees)."""
+
+
+def _solved_slopes(path: Path) -> tuple[list[float], list[float]]:
+    """(slopes the shipped sweep solved, slopes it did not): the full run re-solves the
+    first and lists the second as not re-attempted (their halvings take many minutes)."""
     with path.open() as fh:
-        return [float(row[column]) for row in csv.DictReader(fh)]
+        rows = list(csv.DictReader(fh))
+    return ([float(r["slope_deg"]) for r in rows if r["cot"]],
+            [float(r["slope_deg"]) for r in rows if not r["cot"]])
 
 
 def _sweep_csv(params, files, folder, executor=None) -> dict:
@@ -325,7 +333,7 @@ def _slope_sweep(params, files, folder, executor=None) -> dict:
     from ..figures import cot_slope_plot, save_figure
     from ..gait_file import load_gait
     from ..shooting import GaitConstraints
-    from ..sweeps import slope_sweep, write_sweep_csv
+    from ..sweeps import SweepPoint, slope_sweep, write_sweep_csv
     from .progress import bar
 
     gait = load_gait(files["gait"])
@@ -335,12 +343,16 @@ def _slope_sweep(params, files, folder, executor=None) -> dict:
                                   friction=friction)
     points = slope_sweep(system, gait.x, gait.u, params["slopes"], constraints,
                          executor=executor, progress=bar("slope sweep"))
-    write_sweep_csv(folder / "sweep.csv", points)
+    points += [SweepPoint(s, None, None, "not re-attempted") for s in params["skipped"]]
+    write_sweep_csv(folder / "sweep.csv", sorted(points, key=lambda p: p.slope_deg))
     save_figure(cot_slope_plot(folder / "sweep.csv").figure, folder / "sweep")
     with (folder / "sweep.csv").open() as fh:
         rows = list(csv.DictReader(fh))
+    skipped = ", ".join(f"{s:g}" for s in params["skipped"])
     return {"available": True, "source": "re-solved by continuation from gaits/"
-            f"{files['gait'].name} (hybridkit.sweeps.slope_sweep)", "rows": rows,
+            f"{files['gait'].name} (hybridkit.sweeps.slope_sweep)"
+            + (f"; {skipped} deg not re-attempted (unsolved in the shipped sweep)"
+               if skipped else ""), "rows": rows,
             "figure": "sweep.png", "csv": "sweep.csv"}
 
 
