@@ -64,15 +64,14 @@ def section_names(system) -> list[str]:
 
 def _designed(gait_path: str, spec_path: str):
     """(gait, Poincare map, designed controller), cached per worker."""
-    from .closed_loop import design_controller
     from .controllers import load_controller
     from .executor import worker_cache
     from .table3 import gait_and_map
 
     def build():
-        gait, pmap = gait_and_map(gait_path)
+        gait, pmap, lin = gait_and_map(gait_path)
         controller, _ = load_controller(spec_path)
-        design_controller(controller, gait, pmap)
+        controller.attach(gait.x, gait.u, lin.A, lin.B)
         return gait, pmap, controller
     return worker_cache(("basin", gait_path, spec_path), build)
 

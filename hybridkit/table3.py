@@ -37,14 +37,17 @@ PAPER_TABLE3 = {
 
 
 def gait_and_map(gait_path: str):
-    """The gait and its Poincare map, built once per worker (hybridkit.executor.worker_cache)."""
+    """The gait, its Poincare map and the exact linearisation at its fixed point, built once
+    per worker (hybridkit.executor.worker_cache)."""
     from .executor import worker_cache
     from .gait_file import load_gait
+    from .linearize import linearize
     from .poincare import PoincareMap
 
     def build():
         gait = load_gait(gait_path)
-        return gait, PoincareMap(gait.system)
+        pmap = PoincareMap(gait.system)
+        return gait, pmap, linearize(pmap, gait.x, gait.u)
     return worker_cache(("gait", gait_path), build)
 
 
@@ -52,14 +55,14 @@ def _run_one(task):
     """Worker: design one controller on the gait and run it; returns settled_at or None.
 
     ``task`` = (gait path, class, params, perturbation, steps[, module search folders])."""
-    from .closed_loop import design_controller, run_closed_loop
+    from .closed_loop import run_closed_loop
     from .controllers import DesignError, controller_from
 
     gait_path, cls, params, perturb, steps = task[:5]
-    gait, pmap = gait_and_map(gait_path)
+    gait, pmap, lin = gait_and_map(gait_path)
     controller = controller_from(cls, params, search=tuple(task[5]) if len(task) > 5 else ())
     try:
-        design_controller(controller, gait, pmap)
+        controller.attach(gait.x, gait.u, lin.A, lin.B)
     except DesignError as exc:
         return {"task": task, "settled_at": None, "status": f"design failed: {exc}"}
     result = run_closed_loop(gait, controller, perturb, steps, pmap=pmap)
