@@ -334,7 +334,7 @@ def _run(args: argparse.Namespace) -> int:
         write_json_atomic(args.output, data)
     if args.html:
         from .viz.cli import write_run_html
-        from .viz.trajectory import playback_from_records
+        from .viz.playback import playback_from_records
         size = write_run_html(args.html, playback_from_records(args.gait, gait.system, result.records,
                                                                data["steps"][-1]["status"]))
         _progress(f"animation written to {args.html} ({size / 1e6:.2f} MB)")

@@ -32,6 +32,7 @@ from hybridkit.gait_file import Gait, load_gait, write_json_atomic
 from hybridkit.graph import ControlPhase
 from hybridkit.linearize import linearize
 from hybridkit.poincare import PoincareMap
+from hybridkit.trajectory import ReplayWarning
 
 from .conftest import ROOT
 
@@ -168,10 +169,24 @@ def test_phase_of_a_run_overlays_every_step_on_the_limit_cycle(run_file):
     assert len(lines(ax, "phase-stance")) == RUN_STEPS
 
 
-def test_run_replay_reproduces_the_recorded_states(run_file):
+def test_run_replay_reproduces_the_recorded_states(run_file, tmp_path, capsys):
     traj = trajectory_of(run_file)
     assert len(traj.steps) == RUN_STEPS
-    assert traj.replay_error < 1e-9
+    assert traj.deviation < 1e-9
+    run = json.loads(run_file.read_text())
+    for st, entry in zip(traj.steps, run["steps"][1:]):
+        np.testing.assert_allclose(st.x_next, entry["x"], atol=1e-9)
+    # a run written elsewhere finds its gait among the shipped ones by file name
+    run["gait"] = "somewhere/else/running_level.json"
+    run["steps"][2]["x"][0] += 1e-3                     # tampered: the replay warns, once
+    moved = tmp_path / "moved_run.json"
+    moved.write_text(json.dumps(run))
+    with pytest.warns(ReplayWarning, match="differ from the file's by up to 0.001"):
+        assert trajectory_of(moved).deviation == pytest.approx(1e-3, rel=1e-6)
+    assert main(["plot", "effort", str(moved), "-o", str(tmp_path / "effort")]) == 0
+    err = capsys.readouterr().err
+    assert err.startswith(f"{moved}: warning: the re-simulated section states differ")
+    assert err.count("\n") == 1
 
 
 # -- control effort --------------------------------------------------------------------------

@@ -20,6 +20,7 @@ from hybridkit.cli import main
 from hybridkit.gait_file import load_gait
 from hybridkit.poincare import PoincareMap
 from hybridkit.terrain import to_plane
+from hybridkit.trajectory import ReplayWarning
 from hybridkit.viz import (
     LoopbackServer,
     MeshcatPlayer,
@@ -112,7 +113,8 @@ def test_run_file_is_resimulated(tmp_path, gait):
     assert replay.deviation < 1e-9
     steps[2]["x"][0] += 1e-3
     path.write_text(json.dumps(run))
-    assert load_playback(path).deviation == pytest.approx(1e-3, rel=1e-6)
+    with pytest.warns(ReplayWarning, match="differ from the file's by up to 0.001"):
+        assert load_playback(path).deviation == pytest.approx(1e-3, rel=1e-6)
 
 
 def test_play_warns_when_a_run_does_not_resimulate(tmp_path, gait, capsys):
@@ -124,7 +126,7 @@ def test_play_warns_when_a_run_does_not_resimulate(tmp_path, gait, capsys):
     out, err = capsys.readouterr()
     summary = json.loads(out)
     assert summary["steps"] == 1 and summary["deviation"] == pytest.approx(0.01 * np.sqrt(8), rel=1e-6)
-    assert "warning: the re-simulated section states differ" in err
+    assert err.startswith(f"{path}: warning: the re-simulated section states differ")
 
 
 # -- the scene ------------------------------------------------------------------------------

@@ -20,13 +20,13 @@ function                      figure                                      paper
 from importlib import import_module
 
 _EXPORTS = {
-    "cot": ("INTERVAL_COLUMNS", "cot_intervals_plot", "cot_slope_plot"),
-    "effort": ("EffortData", "effort_data", "effort_plot"),
-    "eigen": ("EigenData", "eigen_data", "eigenvalue_plot"),
-    "output": ("save_figure",),
-    "phase": ("PhaseData", "phase_data", "phase_portrait"),
-    "stick": ("StickData", "stick_data", "stick_diagram"),
-    "trajectory": ("Source", "Trajectory", "load_source", "trajectory_of"),
+    ".cot": ("INTERVAL_COLUMNS", "cot_intervals_plot", "cot_slope_plot"),
+    ".effort": ("EffortData", "effort_data", "effort_plot"),
+    ".eigen": ("EigenData", "eigen_data", "eigenvalue_plot"),
+    ".output": ("save_figure",),
+    ".phase": ("PhaseData", "phase_data", "phase_portrait"),
+    ".stick": ("StickData", "stick_data", "stick_diagram"),
+    "..trajectory": ("Source", "Trajectory", "load_source", "trajectory_of"),
 }
 __all__ = [name for names in _EXPORTS.values() for name in names]
 _MODULE = {name: module for module, names in _EXPORTS.items() for name in names}
@@ -36,7 +36,7 @@ def __getattr__(name: str):
     """Import on first use, so that ``hybridkit`` commands other than ``plot`` stay quick."""
     if name not in _MODULE:
         raise AttributeError(f"module 'hybridkit.figures' has no attribute '{name}'")
-    return getattr(import_module(f".{_MODULE[name]}", __name__), name)
+    return getattr(import_module(_MODULE[name], __name__), name)
 
 
 def __dir__():

@@ -17,12 +17,12 @@ KINDS = ("stick", "phase", "effort", "cot-slope", "cot-intervals", "eigenvalues"
 
 
 def _stick(args):
+    from ..trajectory import load_source
     from .stick import stick_data, stick_diagram
-    from .trajectory import load_source
 
     src = load_source(args.input)
     if src.is_run:
-        n = sum(1 for e in src.run["steps"] if e["u"] is not None)
+        n = len(src.run_controls)
         if args.step >= n:
             raise SpecError(src.path, "steps", f"--step {args.step}: the run has steps 0..{n - 1}")
     d = stick_data(src, step=args.step)
@@ -76,13 +76,15 @@ HANDLERS = {"stick": _stick, "phase": _phase, "effort": _effort, "cot-slope": _c
 
 def _plot(args: argparse.Namespace) -> int:
     from ..controllers import DesignError
+    from ..trajectory import replay_warnings_to
     from .output import output_stem, save_figure
 
     if args.controller and args.kind != "eigenvalues":
         raise SpecError(args.input, "--controller", f"only the 'eigenvalues' figure takes a "
                         f"controller, not '{args.kind}'")
     try:
-        ax, info, text = HANDLERS[args.kind](args)
+        with replay_warnings_to(lambda line: print(line, file=sys.stderr, flush=True)):
+            ax, info, text = HANDLERS[args.kind](args)
     except DesignError as exc:
         print(f"{args.controller or args.input}: design failed: {exc}", file=sys.stderr)
         return 1

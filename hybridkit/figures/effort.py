@@ -11,8 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..trajectory import trajectory_of
 from .output import new_axes
-from .trajectory import trajectory_of
 
 __all__ = ["MOTOR_LABELS", "EffortData", "effort_data", "effort_plot"]
 

@@ -18,8 +18,8 @@ from ..controllers import Controller, controller_from, load_controller
 from ..errors import SpecError
 from ..linearize import linearize
 from ..poincare import PoincareMap
+from ..trajectory import as_source
 from .output import new_axes
-from .trajectory import as_source
 
 __all__ = ["EigenData", "eigen_data", "eigenvalue_plot"]
 

@@ -16,14 +16,14 @@ from math import lcm
 
 import numpy as np
 
-from .output import new_axes
-from .trajectory import (
+from ..trajectory import (
     Trajectory,
     as_source,
     dense_samples,
-    simulate_steps,
+    gait_trajectory,
     trajectory_of,
 )
+from .output import new_axes
 
 __all__ = ["PhaseCurve", "PhaseData", "PhaseEvent", "phase_data", "phase_portrait"]
 
@@ -118,8 +118,7 @@ def phase_data(source, *, steps: int | None = None) -> PhaseData:
     cycle = lcm(2, gait.period)
     if not src.is_run:
         return _leg_data(trajectory_of(src, steps=steps or cycle))
-    u = gait.u.reshape(gait.period, -1)
-    reference = simulate_steps(gait.system, gait.x, [u[k % gait.period] for k in range(cycle)])
+    reference = gait_trajectory(gait, cycle)
     data = _leg_data(trajectory_of(src, steps=steps))
     return PhaseData(data.joint, data.curves, data.events, data.jumps, _leg_data(reference))
 

@@ -12,8 +12,8 @@ import numpy as np
 import pinocchio as pin
 
 from ..terrain import to_plane
+from ..trajectory import Trajectory, dense_samples, states_at, trajectory_of
 from .output import new_axes
-from .trajectory import Trajectory, dense_samples, states_at, trajectory_of
 
 __all__ = ["STICK_FRAMES", "StickData", "stick_data", "stick_diagram"]
 

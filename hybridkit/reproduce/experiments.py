@@ -380,8 +380,10 @@ def _closed_loop(params, files, folder, executor=None) -> dict:
     from ..closed_loop import design_controller, run_closed_loop
     from ..controllers import DesignError, load_controller
     from ..figures import effort_plot, phase_portrait, save_figure
-    from ..figures.trajectory import Source
     from ..gait_file import load_gait, write_json_atomic
+    from ..trajectory import Source
+    from ..viz.cli import write_run_html
+    from ..viz.playback import playback_from_records
 
     gait = load_gait(files["gait"])
     controller, spec = load_controller(files["controller"])
@@ -414,15 +416,9 @@ def _closed_loop(params, files, folder, executor=None) -> dict:
         except ValueError as exc:                 # e.g. the first step failed at once
             out["figure_note"] = f"no figure: {exc}"
     if params["html"] and done:
-        try:
-            from ..viz.cli import write_run_html
-            from ..viz.trajectory import playback_from_records
-        except ImportError:
-            pass
-        else:
-            write_run_html(folder / "animation.html", playback_from_records(
-                files["gait"], gait.system, run.records, data["steps"][-1]["status"]))
-            out["animation"] = "animation.html"
+        write_run_html(folder / "animation.html", playback_from_records(
+            files["gait"], gait.system, run.records, data["steps"][-1]["status"]))
+        out["animation"] = "animation.html"
     return out
 
 

@@ -10,14 +10,12 @@ import sys
 from pathlib import Path
 
 from ..errors import SpecError
-from .trajectory import DEFAULT_GAIT_STEPS
+from .playback import DEFAULT_GAIT_STEPS
 
 __all__ = ["add_play_parser", "write_run_html"]
 
 DEFAULT_FPS = 200.0
 """Frames per second of simulated time."""
-DEVIATION_WARNING = 1e-6
-"""Re-simulated section states farther than this from a run file's are reported."""
 
 
 def _positive_int(text: str) -> int:
@@ -65,11 +63,13 @@ def _progress(message: str) -> None:
 
 
 def _play(args: argparse.Namespace) -> int:
+    from ..trajectory import replay_warnings_to
+    from .playback import load_playback
     from .scene import build_scene
-    from .trajectory import load_playback
 
     path = Path(args.file)
-    playback = load_playback(path, steps=args.steps)
+    with replay_warnings_to(_progress):               # a run that does not replay: one line
+        playback = load_playback(path, steps=args.steps)
     if not playback.segments:
         print(f"{path}: nothing to play: {playback.message or 'no samples'}", file=sys.stderr)
         return 1
@@ -78,9 +78,6 @@ def _play(args: argparse.Namespace) -> int:
     summary = {"file": str(path), "steps": playback.steps, "status": playback.status,
                "duration_s": playback.duration, "frames": len(frames.t), "fps": args.fps,
                "rate": args.rate, "deviation": playback.deviation}
-    if playback.deviation is not None and playback.deviation > DEVIATION_WARNING:
-        _progress(f"{path}: warning: the re-simulated section states differ from the file's "
-                  f"by up to {playback.deviation:.3g}")
     if args.html:
         summary["html"] = str(args.html)
         summary["html_bytes"] = _write_html(args.html, scene, args.rate)

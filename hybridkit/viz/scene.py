@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from .trajectory import Frames, Playback
+from .playback import Frames, Playback
 
 __all__ = ["COLORS", "ROOT", "Scene", "build_scene"]
 
