@@ -241,7 +241,9 @@ def _robustness_check(system, perturb: float, spec: str | None):
         for sign in (1.0, -1.0):
             run = run_closed_loop(gait, controller, sign * perturb, ROBUST_STEPS)
             outcomes.append(f"{sign * perturb:+.0%}: {run.status}"
-                            + (f" at {run.settled_at}" if run.settled_at is not None else ""))
+                            + (f" at {run.settled_at}" if run.settled_at is not None else "")
+                            + (f" in step {run.steps[-1]['k']} ({run.steps[-1]['message']})"
+                               if "message" in run.steps[-1] else ""))
             if run.status != "settled":
                 return False, "; ".join(outcomes)
         return True, "; ".join(outcomes)

@@ -274,8 +274,8 @@ def solve_gait(system: HybridSystem, constraints: GaitConstraints = GaitConstrai
     With ``constraints.robust_perturb`` p > 0 each confirmed gait is re-solved with the
     closed-loop branches from x* (1 +- p) (see GaitConstraints), the feedback gain being
     ``robust_gain(x, u)`` (the robustness controller designed at the current gait; None:
-    open loop), frozen per solve and redesigned at its result, for up to ``robust_rounds``
-    rounds or until ``accept`` passes.
+    open loop), frozen per solve and redesigned at its result (earlier gains kept), for up to
+    ``robust_rounds`` rounds or until ``accept`` passes.
 
     ``initial`` = (x, u) warm-starts a single solve; otherwise ``starts`` random starts are
     tried and the lowest COT among the confirmed gaits is returned. ``progress(msg)`` gets a
@@ -333,12 +333,15 @@ def solve_gait(system: HybridSystem, constraints: GaitConstraints = GaitConstrai
 
 
 def _robustify(pmap, constraints, fp, robust_gain, rounds, max_iter, accept, progress):
-    """Re-solve ``fp`` with the closed-loop branches of the perturbed starts, redesigning
-    the feedback gain at each round's gait: (fixed point, verdict of ``accept``)."""
-    verdict = ""
+    """Re-solve ``fp`` with the closed-loop branches of the perturbed starts: (fixed point,
+    verdict of ``accept``). Each round designs the feedback gain at the current gait and adds
+    it to those of the earlier rounds, whose branches stay: a frozen gain moves the gait, the
+    gait moves the gain, and holding every gain met so far stops the two from cycling."""
+    verdict, gains = "", []
     for round_ in range(1, rounds + 1):
-        gain = None if robust_gain is None else robust_gain(fp.x, fp.u)
-        shooting = MultipleShooting(pmap, constraints, gain)
+        if robust_gain is not None:
+            gains.append(robust_gain(fp.x, fp.u))
+        shooting = MultipleShooting(pmap, constraints, gains)
         try:
             z0 = shooting.initial_guess(fp.x, fp.u)
         except SimulationError as exc:

@@ -48,8 +48,8 @@ class GaitConstraints:
     weights) the least normal force at the start of the section's contact mode. With
     ``robust_perturb`` p > 0 the perturbed starts x* (1 +- p) of the paper's controller
     experiments must complete their first step under the feedback u* - K (x - x*), K the
-    ``robust_gain`` given to :class:`MultipleShooting` (frozen during a solve; zero: open
-    loop): each is a further multiple-shooting branch with its own phase durations and
+    ``robust_gains`` given to :class:`MultipleShooting` (frozen during a solve; none: open
+    loop; several: every one of them): each is a further multiple-shooting branch with its own phase durations and
     phase starts, held to the guards, the feet above the terrain (no margin) and a positive
     normal force in stance, but not to periodicity; with ``robust_contraction`` c the step
     must also contract, ||x(1) - x*|| <= c ||x(0) - x*|| (the nonlinear map under the
@@ -79,7 +79,7 @@ class MultipleShooting:
     """The NLP of a gait: objective COT, constraints as above, with exact Jacobians."""
 
     def __init__(self, pmap: PoincareMap, constraints: GaitConstraints,
-                 robust_gain: np.ndarray | None = None):
+                 robust_gains=()):
         self.pmap = pmap
         self.sim = pmap.simulator
         self.system = pmap.system
@@ -101,19 +101,19 @@ class MultipleShooting:
         start += (n_phase - 1) * self.ny
         self.iw = start + np.arange(self.nu)
         start += self.nu
-        self.branches = []                # (sign, durations, phase starts) per perturbed start
-        for sign in ((1.0, -1.0) if constraints.robust_perturb > 0 else ()):
-            it = start + np.arange(n_phase)
-            start += n_phase
-            iy = [start + k * self.ny + np.arange(self.ny) for k in range(n_phase - 1)]
-            start += (n_phase - 1) * self.ny
-            self.branches.append((sign, it, iy))
+        gains = [np.asarray(k, dtype=float) for k in robust_gains] or [np.zeros((self.nu, self.n))]
+        for k in gains:
+            if k.shape != (self.nu, self.n):
+                raise ValueError(f"robust_gains: expected shape {(self.nu, self.n)}, got {k.shape}")
+        self.branches = []       # (sign, gain, durations, phase starts) per perturbed start
+        for gain in (gains if constraints.robust_perturb > 0 else ()):
+            for sign in (1.0, -1.0):
+                it = start + np.arange(n_phase)
+                start += n_phase
+                iy = [start + k * self.ny + np.arange(self.ny) for k in range(n_phase - 1)]
+                start += (n_phase - 1) * self.ny
+                self.branches.append((sign, gain, it, iy))
         self.nz = start
-        self.robust_gain = (np.zeros((self.nu, self.n)) if robust_gain is None
-                            else np.asarray(robust_gain, dtype=float))
-        if self.robust_gain.shape != (self.nu, self.n):
-            raise ValueError(f"robust_gain: expected shape {(self.nu, self.n)}, "
-                             f"got {self.robust_gain.shape}")
         uniform = np.linspace(0.0, 1.0, constraints.samples + 1)[:-1]
         ends = [RAMP * f for f in (1 / 16, 1 / 8, 1 / 4, 1 / 2)]      # where feet lift or land
         self.fractions = tuple(sorted(set(uniform) | set(ends) | {1 - e for e in ends}))
@@ -140,9 +140,9 @@ class MultipleShooting:
         durations = [result.durations[m] for m in self.cycle]
         states = [np.concatenate((t.q_after, t.v_after)) for t in result.transitions[:-1]]
         z = self.pack(x, u, durations, states, np.zeros(self.nu))
-        for sign, it, iy in self.branches:        # the perturbed step as simulated, if it runs
+        for sign, gain, it, iy in self.branches:  # the perturbed step as simulated, if it runs
             p = sign * self.spec.robust_perturb
-            perturbed = self.pmap(x * (1.0 + p), u - p * self.robust_gain @ x)
+            perturbed = self.pmap(x * (1.0 + p), u - p * gain @ x)
             ok = perturbed.ok and tuple(t.source for t in perturbed.transitions) == self.cycle
             z[it] = [perturbed.durations[m] for m in self.cycle] if ok else durations
             starts = ([np.concatenate((t.q_after, t.v_after)) for t in perturbed.transitions[:-1]]
@@ -158,7 +158,7 @@ class MultipleShooting:
         k = self.n // 2
         scale[self.ix[k:]] = 10.0
         scale[self.iu] = 100.0
-        for it, iy in [(self.it, self.iy)] + [(b[1], b[2]) for b in self.branches]:
+        for it, iy in [(self.it, self.iy)] + [(b[2], b[3]) for b in self.branches]:
             scale[it] = 0.1
             for idx in iy:
                 scale[idx[self.sim.nq:]] = 10.0
@@ -180,7 +180,7 @@ class MultipleShooting:
         if self.spec.max_torque is not None:
             effort = np.minimum(effort, self.spec.max_torque)
         lb[self.iu], ub[self.iu] = -effort, effort
-        for it in [self.it] + [b[1] for b in self.branches]:
+        for it in [self.it] + [b[2] for b in self.branches]:
             for j, mode in enumerate(self.cycle):
                 lb[it[j]], ub[it[j]] = self.spec.min_duration, self.system.modes[mode].max_duration
         lb[self.iw] = 0.0
@@ -215,12 +215,12 @@ class MultipleShooting:
         block[:, self.ix] -= np.eye(self.n)
         deq.extend(block / y_unit[:, None])
         step, dstep = self._anchor(y_plus[:nq], dy_plus[:nq])
-        for sign, it, iy in self.branches:                # the perturbed starts, closed loop
+        for sign, gain, it, iy in self.branches:          # the perturbed starts, closed loop
             p = sign * spec.robust_perturb
             du_branch = du.copy()
-            du_branch[:, self.ix] -= p * self.robust_gain
+            du_branch[:, self.ix] -= p * gain
             _, yb, dyb = self._step(z, rows, x * (1.0 + p), (1.0 + p) * np.eye(self.n),
-                                    u - p * self.robust_gain @ x, du_branch, it, iy, nominal=False)
+                                    u - p * gain @ x, du_branch, it, iy, nominal=False)
             if spec.robust_contraction is not None:
                 # ||x(1) - x*||^2 <= c^2 ||x(0) - x*||^2, x(0) - x* = p x*
                 err = yb[independent] - x

@@ -66,11 +66,11 @@ def test_robust_branches_jacobians_match_finite_differences():
     gain = np.random.default_rng(3).normal(scale=20.0, size=(gait.u.size, gait.x.size))
     shooting = MultipleShooting(PoincareMap(gait.system),
                                 GaitConstraints(speed=10.0, robust_perturb=0.01,
-                                                robust_contraction=1.0), gain)
+                                                robust_contraction=1.0), [gain])
     z = shooting.initial_guess(gait.x, gait.u)
     e = shooting.evaluate(z)
     # the columns the branches depend on: x and u (through x0 and the feedback), their own
-    branch_cols = np.concatenate([np.concatenate([b[1], *b[2]]) for b in shooting.branches])
+    branch_cols = np.concatenate([np.concatenate([b[2], *b[3]]) for b in shooting.branches])
     columns = np.concatenate((shooting.ix, shooting.iu, branch_cols))
     exact = np.vstack((e["dg_eq"], e["dg_in"]))[:, columns]
     cols = []
