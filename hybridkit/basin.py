@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import csv
 import json
-import os
 import sys
 import time
 from dataclasses import dataclass
@@ -24,7 +23,7 @@ import numpy as np
 
 from .errors import SpecError
 
-__all__ = ["DEFAULT_AXES", "BasinMap", "basin_map", "write_basin", "register"]
+__all__ = ["DEFAULT_AXES", "BasinMap", "basin_map", "register", "write_basin"]
 
 DEFAULT_AXES = (4, 7)
 BASIN_FORMAT = "hybridkit.basin/1"
@@ -154,14 +153,12 @@ def _settled_fraction(cells) -> float:
 
 def write_basin(outdir, basin: BasinMap) -> list[Path]:
     """basin.json, basin.csv and basin_<controller>.png/.svg in ``outdir`` (atomically)."""
-    from .gait_file import write_json_atomic
+    from .files import atomic_open, write_json_atomic
 
     outdir = Path(outdir)
-    outdir.mkdir(parents=True, exist_ok=True)
     written = [outdir / "basin.json", outdir / "basin.csv"]
     write_json_atomic(written[0], basin.to_json())
-    tmp = outdir / ".basin.csv.tmp"
-    with tmp.open("w", newline="") as fh:
+    with atomic_open(written[1], "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(["controller", f"a ({basin.coordinates[0]})", f"b ({basin.coordinates[1]})",
                     "status", "settled_at", "steps_run", "final_error"])
@@ -170,22 +167,24 @@ def write_basin(outdir, basin: BasinMap) -> list[Path]:
                 w.writerow([c["name"], f"{cell['a']:.6g}", f"{cell['b']:.6g}", cell["status"],
                             "" if cell["settled_at"] is None else cell["settled_at"],
                             cell["steps_run"], f"{cell['final_error']:.6g}"])
-    os.replace(tmp, written[1])
     for c in basin.controllers:
         written += _plot(outdir, basin, c)
     return written
 
 
 def _plot(outdir: Path, basin: BasinMap, controller: dict) -> list[Path]:
-    """One image: cells coloured by steps to settle, failures in fixed colours."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    """One image (PNG and SVG): cells coloured by steps to settle, failures in fixed colours."""
+    from matplotlib import colormaps
+    from matplotlib.cm import ScalarMappable
+    from matplotlib.colors import Normalize
+    from matplotlib.figure import Figure
     from matplotlib.patches import Patch
+
+    from .figures.output import save_figure
 
     n = len(basin.offsets)
     cells = basin.cells[controller["name"]]
-    cmap = plt.get_cmap("viridis")
+    cmap = colormaps["viridis"]
     rgb = np.zeros((n, n, 3))
     for k, cell in enumerate(cells):
         row, col = divmod(k, n)
@@ -193,27 +192,20 @@ def _plot(outdir: Path, basin: BasinMap, controller: dict) -> list[Path]:
                          else FAILURE_COLOURS.get(cell["status"], (1.0, 0.0, 1.0)))
     half = (basin.offsets[1] - basin.offsets[0]) / 2 * 100
     lo, hi = basin.offsets[0] * 100 - half, basin.offsets[-1] * 100 + half
-    fig, ax = plt.subplots(figsize=(5.6, 4.4))
+    fig = Figure(figsize=(5.6, 4.4))
+    ax = fig.add_subplot()
     ax.imshow(rgb, origin="lower", extent=(lo, hi, lo, hi), interpolation="nearest")
     ax.plot(0, 0, "w+", markersize=10)
     ax.set_xlabel(f"{basin.coordinates[0]}: relative perturbation (%)")
     ax.set_ylabel(f"{basin.coordinates[1]}: relative perturbation (%)")
     ax.set_title(f"{controller['name']} ({controller['class']}): "
                  f"{_settled_fraction(cells):.0%} settle within {basin.steps} steps", fontsize=9)
-    fig.colorbar(plt.cm.ScalarMappable(norm=plt.Normalize(0, basin.steps), cmap=cmap), ax=ax,
+    fig.colorbar(ScalarMappable(norm=Normalize(0, basin.steps), cmap=cmap), ax=ax,
                  label="steps to settle")
     ax.legend(handles=[Patch(color=c, label=s.replace("_", " ")) for s, c in FAILURE_COLOURS.items()],
               loc="upper left", bbox_to_anchor=(0.0, -0.14), ncol=3, fontsize=8, frameon=False)
     fig.tight_layout()
-    out = []
-    for ext in ("png", "svg"):
-        path = outdir / f"basin_{controller['name']}.{ext}"
-        tmp = path.with_name(f".{path.name}.tmp")
-        fig.savefig(tmp, format=ext, dpi=150)
-        os.replace(tmp, path)
-        out.append(path)
-    plt.close(fig)
-    return out
+    return save_figure(fig, outdir / f"basin_{controller['name']}")
 
 
 def _positive_float(text: str) -> float:

@@ -2,22 +2,21 @@
 
 ``graph`` is relative to the gait file's folder; on input only ``format``, ``graph``,
 ``slope_deg``, ``control``, ``x`` and ``u`` (and ``period``, default 1) are read. Writing is
-atomic: a temporary file in the same folder is renamed over the target.
+atomic (:func:`hybridkit.files.write_json_atomic`, re-exported here).
 """
 
 from __future__ import annotations
 
 import datetime as _dt
-import json
 import math
 import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from .errors import SpecError
+from .files import read_json_object, write_json_atomic
 from .graph import ControlPhase, HybridSystem
 from .spec import load_graph
 
@@ -50,16 +49,7 @@ def control_block(system: HybridSystem) -> dict:
 def load_gait(path: str | Path) -> Gait:
     """Read and validate a gait file; errors name the file and the key."""
     path = Path(path)
-    try:
-        data = json.loads(path.read_text())
-    except FileNotFoundError:
-        raise SpecError(path, "", "gait file not found") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise SpecError(path, "", f"cannot be read ({exc})") from None
-    except json.JSONDecodeError as exc:
-        raise SpecError(path, "", f"not valid JSON ({exc.msg})", exc.lineno) from None
-    if not isinstance(data, dict):
-        raise SpecError(path, "", "expected a JSON object")
+    data = read_json_object(path, "gait file")
     for key in ("format", "graph", "slope_deg", "control", "x", "u"):
         if key not in data:
             raise SpecError(path, key, "missing key")
@@ -119,21 +109,6 @@ def _vector(path: Path, key: str, value, length: int) -> np.ndarray:
         if isinstance(item, bool) or not isinstance(item, (int, float)) or not math.isfinite(item):
             raise SpecError(path, f"{key}[{i}]", f"expected a finite number, got {item!r}")
     return np.array(value, dtype=float)
-
-
-def write_json_atomic(path: str | Path, data: dict) -> None:
-    """Write JSON to ``path`` through a temporary file and a rename (never a partial file)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w") as fh:
-            json.dump(data, fh, indent=2)
-            fh.write("\n")
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def save_gait(path: str | Path, system: HybridSystem, x, u, metrics: dict, provenance: dict,

@@ -16,7 +16,6 @@ beside the run file, then among the shipped gaits (by file name): :func:`run_gai
 from __future__ import annotations
 
 import contextlib
-import json
 import math
 import warnings
 from dataclasses import dataclass
@@ -28,6 +27,7 @@ from scipy.integrate import DOP853
 from .data import data_path
 from .dynamics import ModeDynamics, frame_position
 from .errors import SimulationError, SpecError
+from .files import read_json_object
 from .gait_file import GAIT_FORMAT, Gait, load_gait
 from .graph import HybridSystem
 from .results import Segment, Status, TransitionRecord
@@ -142,25 +142,10 @@ class Trajectory:
 
 
 # -- reading files ------------------------------------------------------------------------
-def _read_json(path: Path) -> dict:
-    try:
-        data = json.loads(path.read_text())
-    except FileNotFoundError:
-        raise SpecError(path, "", "file not found") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise SpecError(path, "", f"cannot be read ({exc})") from None
-    except json.JSONDecodeError as exc:
-        raise SpecError(path, "", f"not valid JSON ({exc.msg})", exc.lineno) from None
-    if not isinstance(data, dict):
-        raise SpecError(path, "", f"expected a JSON object (a run or gait file), got "
-                        f"{type(data).__name__}")
-    return data
-
-
 def load_source(path: str | Path) -> Source:
     """Read a gait or run file (told apart by ``format``); errors name the file and the key."""
     path = Path(path)
-    data = _read_json(path)
+    data = read_json_object(path, "run or gait file")
     fmt = data.get("format")
     if fmt == GAIT_FORMAT:
         return Source(path, load_gait(path))

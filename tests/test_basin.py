@@ -47,6 +47,8 @@ def test_basin_cli_writes_map_and_matches_a_direct_run(tmp_path, capsys):
     assert len((out / "basin.csv").read_text().splitlines()) == 10
     assert (out / "basin_dlqr.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "<svg" in (out / "basin_dlqr.svg").read_text()[:2000]
+    assert sorted(p.name for p in out.iterdir()) == [      # written atomically: no temporaries
+        "basin.csv", "basin.json", "basin_dlqr.png", "basin_dlqr.svg"]
 
 
 @pytest.mark.parametrize("argv, expected", [

@@ -1,4 +1,4 @@
-"""Axes creation and atomic PNG + SVG output shared by all figures.
+"""Axes creation and atomic PNG + SVG output shared by all figures (and the basin maps).
 
 Figures are built on :class:`matplotlib.figure.Figure` objects, never through pyplot, so
 no GUI backend or global figure state is involved (PNG is rendered by Agg).
@@ -6,12 +6,12 @@ no GUI backend or global figure state is involved (PNG is rendered by Agg).
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 
 import matplotlib
 from matplotlib.figure import Figure
+
+from ..files import atomic_open
 
 __all__ = ["new_axes", "output_stem", "save_figure"]
 
@@ -37,18 +37,10 @@ def save_figure(fig: Figure, stem: str | Path, dpi: int = 150) -> list[Path]:
     The SVG has no date and fixed element ids, so regenerating it gives the same file.
     """
     stem = output_stem(stem)
-    stem.parent.mkdir(parents=True, exist_ok=True)
     written = []
     for fmt in FORMATS:
         target = stem.parent / f"{stem.name}.{fmt}"
-        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", dir=target.parent)
-        try:
-            with os.fdopen(fd, "wb") as fh, matplotlib.rc_context({"svg.hashsalt": "hybridkit"}):
-                metadata = {"Date": None} if fmt == "svg" else None
-                fig.savefig(fh, format=fmt, dpi=dpi, metadata=metadata)
-            os.replace(tmp, target)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
+        with atomic_open(target, "wb") as fh, matplotlib.rc_context({"svg.hashsalt": "hybridkit"}):
+            fig.savefig(fh, format=fmt, dpi=dpi, metadata={"Date": None} if fmt == "svg" else None)
         written.append(target)
     return written

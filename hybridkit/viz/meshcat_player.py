@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import base64
 import json
-import os
 import subprocess
 import sys
 import tempfile
@@ -20,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import HybridkitError
+from ..files import write_bytes_atomic
 from .scene import Scene
 
 __all__ = ["LoopbackServer", "MeshcatPlayer", "animation_command", "html_document", "write_html"]
@@ -104,17 +104,8 @@ def _escape(text: str) -> str:
 def write_html(path: str | Path, scene: Scene, rate: float = 1.0, *, title: str = "hybridkit",
                play: bool = True) -> int:
     """Write :func:`html_document` atomically (temporary file + rename); returns its size in bytes."""
-    path = Path(path)
     text = html_document(scene, rate, title=title, play=play).encode("utf-8")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    write_bytes_atomic(path, text)
     return len(text)
 
 
