@@ -102,12 +102,12 @@ def basin_map(gait_path, specs, *, axes=DEFAULT_AXES, span: float = 0.1, grid: i
     from .gait_file import load_gait
 
     started = time.perf_counter()
-    gait_path = str(Path(gait_path).resolve())
+    given, gait_path = gait_path, str(Path(gait_path).resolve())
     gait = load_gait(gait_path)
     names = section_names(gait.system)
     i, j = (int(a) for a in axes)
     if len({i, j}) != 2 or not all(0 <= k < len(names) for k in (i, j)):
-        raise SpecError(gait_path, "--axes", f"expected two distinct section coordinates in "
+        raise SpecError(given, "--axes", f"expected two distinct section coordinates in "
                         f"0..{len(names) - 1} ({', '.join(names)}), got {i} {j}")
     controllers = []
     for spec in specs:

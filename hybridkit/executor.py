@@ -20,8 +20,14 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 
 from .errors import HybridkitError
 
-__all__ = ["Executor", "LocalExecutor", "DaskExecutor", "SchedulerError", "make_executor",
-           "worker_cache"]
+__all__ = [
+    "DaskExecutor",
+    "Executor",
+    "LocalExecutor",
+    "SchedulerError",
+    "make_executor",
+    "worker_cache",
+]
 
 CONNECT_TIMEOUT_S = 10.0
 """How long :class:`DaskExecutor` waits for the scheduler before giving up."""
@@ -49,10 +55,11 @@ class Executor:
     def map(self, fn: Callable, items: Iterable, *, progress: Callable[[str], None] | None = None,
             label: str = "runs") -> list:
         """``[fn(item) for item in items]``, run in parallel; ``progress`` gets
-        ``"<label>: done/total"`` about twenty times. A task's exception is re-raised."""
+        ``"<label>: done/total"`` at most twenty times (and at the end). A task's exception is
+        re-raised."""
         items = list(items)
         results = [None] * len(items)
-        every = max(1, len(items) // 20)
+        every = max(1, -(-len(items) // 20))
         for done, (index, value) in enumerate(self._unordered(fn, items), start=1):
             results[index] = value
             if progress and (done % every == 0 or done == len(items)):
@@ -77,9 +84,10 @@ class LocalExecutor(Executor):
     """A process pool of ``workers`` processes (default: all cores); 1 runs in this process."""
 
     def __init__(self, workers: int | None = None):
+        if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int)
+                                    or workers < 1):
+            raise ValueError(f"workers: expected a positive integer or None, got {workers!r}")
         self.workers = workers or os.cpu_count() or 1
-        if self.workers < 1:
-            raise ValueError(f"workers: expected a positive number, got {workers}")
         self._pool = ProcessPoolExecutor(self.workers) if self.workers > 1 else None
 
     def _unordered(self, fn, items):

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -20,8 +21,17 @@ from .linearize import linearize
 from .poincare import PoincareMap, PoincareResult
 from .shooting import GaitConstraints, MultipleShooting
 
-__all__ = ["PeriodicLinearMap", "step_controls", "linearize_period", "follow", "solve_periodic",
-           "periodic_start"]
+if TYPE_CHECKING:                                     # gait_solve imports this module's users
+    from .gait_solve import FixedPoint
+
+__all__ = [
+    "PeriodicLinearMap",
+    "follow",
+    "linearize_period",
+    "periodic_start",
+    "solve_periodic",
+    "step_controls",
+]
 
 SETTLE_STEPS = 60
 """Steps of the map a start follows before Newton's method (an attracting cycle draws it in)."""
@@ -107,12 +117,13 @@ def _residual(pmap, x, rows, speed):
 
 def solve_periodic(pmap: PoincareMap, x0: np.ndarray, u0: np.ndarray, period: int, *,
                    speed: float | None = None, iterations: int = 30,
-                   target: float = 1e-11) -> "FixedPoint":
+                   target: float = 1e-11) -> FixedPoint:
     """Newton's method on P^p(x, u) = x (and speed(x) = ``speed``) from (x0, u0).
 
     Steps are minimum-norm solutions in (x, u), halved (up to five times) until every step
-    completes and the residual falls. Success needs the residual at most 1e-8 and an orbit of
-    minimal period ``period`` (its steps' section states distinct).
+    completes and the residual falls; the iteration stops when no halving helps. Success needs
+    the residual at most 1e-8 and an orbit of minimal period ``period`` (its steps' section
+    states distinct). The result's ``iterations`` counts the Newton steps taken.
     """
     from .gait_solve import FixedPoint
     t_start = time.perf_counter()
@@ -123,8 +134,8 @@ def solve_periodic(pmap: PoincareMap, x0: np.ndarray, u0: np.ndarray, period: in
     if res is None:
         raise SimulationError(f"{pmap.system.path}: the start of the period-{period} solve "
                               "does not complete its steps")
-    done = 0
-    for done in range(1, iterations + 1):
+    done = 0                                          # Newton steps taken
+    for _ in range(iterations):
         if np.linalg.norm(res) < target:
             break
         lin = linearize_period(pmap, x, u, period)
@@ -137,6 +148,7 @@ def solve_periodic(pmap: PoincareMap, x0: np.ndarray, u0: np.ndarray, period: in
             res_new = _residual(pmap, x_new, step_controls(pmap, u_new, period), speed)
             if res_new is not None and np.linalg.norm(res_new) < np.linalg.norm(res):
                 x, u, res = x_new, u_new, res_new
+                done += 1
                 break
             step = 0.5 * step
         else:

@@ -36,6 +36,16 @@ def test_local_map_keeps_order_and_reports_progress(workers):
     assert messages[-1] == "sq: 7/7" and len(messages) == 7
 
 
+def test_progress_is_throttled_and_bad_worker_counts_are_refused():
+    messages = []
+    with LocalExecutor(1) as ex:
+        ex.map(_square, range(45), progress=messages.append)
+    assert len(messages) <= 20 and messages[-1] == "runs: 45/45"
+    for workers in (0, -2, 1.5):
+        with pytest.raises(ValueError, match="workers: expected a positive integer"):
+            LocalExecutor(workers)
+
+
 def test_task_error_is_raised():
     with LocalExecutor(2) as ex, pytest.raises(ValueError, match="three"):
         ex.map(_fail_on_three, range(5))

@@ -37,9 +37,11 @@ def test_run_with_user_controller(user_spec, tmp_path, capsys):
     out = tmp_path / "run.json"
     code = main(["run", str(GAIT), "--controller", str(user_spec), "--perturb", "0.1",
                  "--steps", "3", "-o", str(out), "--json"])
-    assert code in (0, 1)                             # 1: fell or diverged, a valid outcome
-    assert set(json.loads(capsys.readouterr().out)) == {"status", "settled_at", "errors"}
+    summary = json.loads(capsys.readouterr().out)
+    assert set(summary) == {"status", "settled_at", "errors"}
     run = json.loads(out.read_text())
+    assert summary["status"] == run["status"]
+    assert code == (1 if run["status"] in ("fell", "diverged") else 0)   # DESIGN.md section 4
     assert run["controller"]["class"] == "saturated_control:SaturatedDLQR"
     torques = np.array([s["u"] for s in run["steps"] if s["u"] is not None])
     assert len(torques) >= 1 and np.max(np.abs(torques)) <= 500.0   # clipped to the limit
@@ -68,9 +70,17 @@ def test_table3_process_pool_with_user_controller(user_spec, tmp_path, monkeypat
                  "--workers", "2", "-o", str(out), "--json"])
     assert code == 0
     spread = json.loads(capsys.readouterr().out)["spread"]
-    for p in t3.PERTURBATIONS:
-        status = spread[f"saturated_dlqr_{p}"]["status"]
-        assert status in ("settled", "not_settled", "diverged", "fell")   # ran, designed
+    from hybridkit.closed_loop import design_controller, run_closed_loop
+    from hybridkit.controllers import load_controller
+    from hybridkit.gait_file import load_gait
+
+    gait = load_gait(GAIT)
+    for p in t3.PERTURBATIONS:                       # the pool's runs are the direct runs
+        controller, _ = load_controller(user_spec)
+        design_controller(controller, gait)
+        run = run_closed_loop(gait, controller, p, 3)
+        assert spread[f"saturated_dlqr_{p}"] == {"settled_at": run.settled_at,
+                                                 "status": run.status}
     table = list(csv.reader(out.open()))
     assert table[0][-2:] == ["saturated_dlqr_5", "saturated_dlqr_10"]
     assert len(table[1]) == len(table[0])

@@ -59,9 +59,13 @@ def _cot_intervals(args):
 
 
 def _eigenvalues(args):
-    from .eigen import eigen_data, eigenvalue_plot
+    from .eigen import NoClosedLoop, eigen_data, eigenvalue_plot
 
-    d = eigen_data(args.input, args.controller)
+    try:
+        d = eigen_data(args.input, args.controller)
+    except NoClosedLoop as exc:               # a controller class without a linear closed loop
+        raise SpecError(args.controller or args.input, "class" if args.controller else
+                        "controller.class", str(exc)) from None
     info = {"max_abs_eigenvalue": float(abs(d.open_loop).max())}
     text = f"max |eig(A)| {info['max_abs_eigenvalue']:.4g}"
     if d.closed_loop is not None:

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import SimulationError
 from ..trajectory import trajectory_of
 from .output import new_axes
 
@@ -34,7 +35,8 @@ class EffortData:
 
 
 def effort_data(source, *, steps: int | None = None) -> EffortData:
-    """Torques over a gait's step (``steps`` steps from x*, default 1) or over a whole run."""
+    """Torques over a gait's step (``steps`` steps from x*, default 1) or over a run (its
+    first ``steps`` steps, default all); SimulationError when nothing was simulated."""
     traj = trajectory_of(source, steps=steps)
     system = traj.system
     t, torque, contact = [], [], []
@@ -47,7 +49,8 @@ def effort_data(source, *, steps: int | None = None) -> EffortData:
             if system.modes[seg.mode].contact is not None:
                 contact.append((float(seg.t[0]), float(seg.t[-1])))
     if not t:
-        raise ValueError("the trajectory has no simulated samples (its first step failed at once)")
+        raise SimulationError("the trajectory has no simulated samples (its first step failed "
+                              f"at once: {traj.message})")
     end = traj.steps[-1].t_end if traj.steps[-1].segments else t[-1]
     t.append(end)
     torque.append(torque[-1])

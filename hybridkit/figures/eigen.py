@@ -21,7 +21,11 @@ from ..poincare import PoincareMap
 from ..trajectory import as_source
 from .output import new_axes
 
-__all__ = ["EigenData", "eigen_data", "eigenvalue_plot"]
+__all__ = ["EigenData", "NoClosedLoop", "eigen_data", "eigenvalue_plot"]
+
+
+class NoClosedLoop(ValueError):
+    """A controller whose ``closed_loop_matrix()`` is None: no closed-loop eigenvalues."""
 
 
 @dataclass(frozen=True)
@@ -46,7 +50,8 @@ def eigen_data(source, controller=None) -> EigenData:
     """Eigenvalues of a gait's A and, with ``controller``, of its closed loop.
 
     ``controller`` is a spec path (YAML), a :class:`~hybridkit.controllers.Controller` not yet
-    designed, or None; for a run file None means the run's own controller.
+    designed, or None; for a run file None means the run's own controller. Raises
+    :class:`NoClosedLoop` for a controller without a linear closed-loop matrix.
     """
     src = as_source(source)
     gait = src.gait
@@ -70,7 +75,8 @@ def eigen_data(source, controller=None) -> EigenData:
     controller.attach(gait.x, gait.u, lin.A, lin.B)
     closed = controller.closed_loop_matrix()
     if closed is None:
-        raise ValueError(f"{type(controller).__name__} has no linear closed-loop matrix to plot")
+        raise NoClosedLoop(f"expected a controller with a linear closed-loop matrix, got "
+                           f"{type(controller).__name__}, whose closed_loop_matrix() is None")
     label = "A - B K" if closed.shape == lin.A.shape else f"closed loop ({closed.shape[0]} states)"
     return EigenData(lin.eigenvalues, np.linalg.eigvals(closed), label)
 

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from ..errors import SimulationError
 from ..terrain import to_plane
 from ..trajectory import Trajectory, dense_samples, states_at, trajectory_of
 from .output import new_axes
@@ -44,13 +45,21 @@ class StickData:
 
 
 def stick_data(source, *, step: int = 0, interval: float = 0.01) -> StickData:
-    """Snapshots of step ``step`` of a gait (re-simulated from x*) or a run, every ``interval`` s."""
+    """Snapshots of step ``step`` of a gait (re-simulated from x*) or a run, every ``interval`` s.
+
+    Raises ValueError for a negative ``step``, :class:`~hybridkit.errors.SimulationError`
+    when the simulation ends before step ``step`` has samples (a run with fewer steps, a
+    step that fails at once).
+    """
+    if step < 0:
+        raise ValueError(f"step: expected a non-negative step number, got {step}")
     traj = trajectory_of(source, steps=None if isinstance(source, Trajectory) else step + 1)
-    if not 0 <= step < len(traj.steps):
-        raise ValueError(f"step {step}: the trajectory has steps 0..{len(traj.steps) - 1}")
+    if step >= len(traj.steps):
+        raise SimulationError(f"step {step}: the trajectory has steps 0..{len(traj.steps) - 1}"
+                              + (f" ({traj.message})" if traj.message else ""))
     st = traj.steps[step]
     if not st.segments:
-        raise ValueError(f"step {step} failed before it started: {st.message}")
+        raise SimulationError(f"step {step} failed before it started: {st.message}")
     system = traj.system
     robot = system.robot
     data = robot.model.createData()

@@ -30,6 +30,16 @@ def _reproduce(args: argparse.Namespace) -> int:
     return 1 if failed else 0
 
 
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+    return value
+
+
 def add_reproduce_parser(sub) -> None:
     """Register ``reproduce`` on the ``hybridkit`` subcommand parsers ``sub``."""
     p = sub.add_parser("reproduce", help="every experiment of the paper, with a report",
@@ -40,7 +50,7 @@ def add_reproduce_parser(sub) -> None:
     p.add_argument("--quick", action="store_true", help="re-simulate the shipped gaits and use "
                    "the shipped sweep CSVs instead of re-solving (a few minutes)")
     p.add_argument("--fresh", action="store_true", help="recompute every step (ignore the cache)")
-    p.add_argument("--workers", type=int, help="local processes (default: all cores)")
+    p.add_argument("--workers", type=_positive_int, help="local processes (default: all cores)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler tcp://host:port")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_reproduce)

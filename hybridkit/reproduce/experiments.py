@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from ..data import data_path
+from ..errors import SimulationError
 
 __all__ = ["GAITS", "RUNS", "Step", "execute", "plan_stage1", "plan_stage2", "repo_file"]
 
@@ -317,8 +318,8 @@ def _sweep_csv(params, files, folder, executor=None) -> dict:
     sweep = params["sweep"]
     if "csv" not in files:
         script = "cot_vs_slope.py" if sweep == "slope" else "cot_vs_intervals.py"
-        return {"available": False, "reason": f"docs/results/cot_vs_{sweep if sweep == 'slope' else 'intervals'}"
-                f".csv is not shipped (made by scripts/{script})"}
+        return {"available": False, "reason": f"docs/results/cot_vs_{sweep}.csv is not shipped "
+                f"(made by scripts/{script})"}
     shutil.copyfile(files["csv"], folder / "sweep.csv")
     draw = cot_slope_plot if sweep == "slope" else cot_intervals_plot
     save_figure(draw(folder / "sweep.csv").figure, folder / "sweep")
@@ -413,7 +414,7 @@ def _closed_loop(params, files, folder, executor=None) -> dict:
                 save_figure(draw(source, steps=shown).figure, folder / name)
                 out["figures"][name] = f"{name}.png"
             out["plotted_steps"] = shown
-        except ValueError as exc:                 # e.g. the first step failed at once
+        except SimulationError as exc:            # e.g. the first step failed at once
             out["figure_note"] = f"no figure: {exc}"
     if params["html"] and done:
         write_run_html(folder / "animation.html", playback_from_records(

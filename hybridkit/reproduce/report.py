@@ -292,7 +292,7 @@ def _sweeps(b: _Builder):
         b.figs(name, [r["figure"]], name, [f"{title} ({fig}), paper's points marked"])
 
 
-def _runs(b: _Builder, gaits: dict):
+def _runs(b: _Builder):
     d = b.doc
     d.h(2, "Closed-loop runs (Figures 7-12)")
     d.p("Each run starts at x(0) = x* (1 + p) and lasts 50 steps (Table 3's horizon); 'settled "
@@ -359,7 +359,7 @@ def _runs(b: _Builder, gaits: dict):
     d.figures(figs)
 
 
-def _table3(b: _Builder, gaits: dict, runs_ok: bool):
+def _table3(b: _Builder, gaits: dict):
     d = b.doc
     d.h(2, "Table 3: steps to settle versus the largest closed-loop pole")
     r = b.result("table3") or {}
@@ -399,18 +399,18 @@ def _table3(b: _Builder, gaits: dict, runs_ok: bool):
                        source="Table 3")[1:]])
     d.p("Extension, DLQR (controllers/dlqr.yaml): 5 %: " + _short(r["dlqr"].get("5")) +
         ", 10 %: " + _short(r["dlqr"].get("10")) + " steps.")
-    if runs_ok:
-        checks = []
-        for col, run in ((0, "pp_level_5"), (1, "ogy_linear_level_5"), (2, "ogy_nonlinear_level_5"),
-                         (3, "pp_level_10"), (4, "ogy_linear_level_10"),
-                         (5, "ogy_nonlinear_level_10")):
-            res = b.result(f"run-{run}") or {}
-            if "status" not in res:
-                continue
-            mine = res["settled_at"] if res["settled_at"] is not None else "Divergent"
-            table = (r["rows"].get("0.2") or [None] * 6)[col]
-            checks.append([run, _short(table), _short(mine), "consistent" if table == mine else
-                           "differs: the table was made on another gait file or version"])
+    checks = []
+    for col, run in ((0, "pp_level_5"), (1, "ogy_linear_level_5"), (2, "ogy_nonlinear_level_5"),
+                     (3, "pp_level_10"), (4, "ogy_linear_level_10"),
+                     (5, "ogy_nonlinear_level_10")):
+        res = b.result(f"run-{run}") or {}
+        if "status" not in res:
+            continue
+        mine = res["settled_at"] if res["settled_at"] is not None else "Divergent"
+        table = (r["rows"].get("0.2") or [None] * 6)[col]
+        checks.append([run, _short(table), _short(mine), "consistent" if table == mine else
+                       "differs: the table was made on another gait file or version"])
+    if checks:
         d.p("Row r = 0.2 against this report's own runs (same designs, same starts):")
         d.table(["run", "Table 3 cell", "this run", "check"], checks)
 
@@ -464,8 +464,8 @@ def write_report(output: Path, entries: dict, missing: dict, *, quick: bool,
         summary_at = len(b.doc.blocks)
         gaits = _gaits(b, missing)
         _sweeps(b)
-        _runs(b, gaits)
-        _table3(b, gaits, runs_ok=True)
+        _runs(b)
+        _table3(b, gaits)
         _tdfc(b, gaits)
         steps = [{"step": name, "cached": e.cached, "seconds": e.result.get("seconds"),
                   "failed": e.result.get("failed")} for name, e in entries.items()]
