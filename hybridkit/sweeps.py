@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import SimulationError
+from .files import atomic_open
 from .gait_solve import FixedPoint, solve_gait
 from .graph import HybridSystem
 from .metrics import gait_metrics
@@ -104,13 +105,9 @@ def write_sweep_csv(path: str | Path, points: list[SweepPoint]) -> None:
     max_friction_ratio, max_abs_eigenvalue (empty cells where the solve failed)."""
     keys = ("cot", "speed", "stance_time", "flight_time", "step_length", "froude", "residual",
             "max_friction_ratio", "max_abs_eigenvalue")
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp")
-    with tmp.open("w", newline="") as fh:
+    with atomic_open(path, "w", newline="") as fh:
         writer = csv.writer(fh)
         writer.writerow(("slope_deg",) + keys)
         for p in points:
             writer.writerow([p.slope_deg] + [("" if p.metrics is None else f"{p.metrics[k]:.6g}")
                                              for k in keys])
-    tmp.replace(path)

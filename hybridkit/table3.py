@@ -19,6 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .files import atomic_open, write_text_atomic
+
 __all__ = ["RADII", "PAPER_TABLE3", "table3", "write_table3", "markdown_table3"]
 
 RADII = tuple(round(0.1 * k, 1) for k in range(10))
@@ -163,9 +165,7 @@ def _cell(settled_at):
 def write_table3(path, rows, spread) -> None:
     """CSV (header, one row per r, the paper's column order) and a Markdown table beside it."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp")
-    with tmp.open("w", newline="") as fh:
+    with atomic_open(path, "w", newline="") as fh:
         w = csv.writer(fh)
         extra = [f"{c}_{p}" for p in ("5", "10") for c in ("linear_ogy_settled_fraction",
                                                            "nonlinear_ogy_settled_fraction")]
@@ -179,11 +179,7 @@ def write_table3(path, rows, spread) -> None:
             ext = [_cell(spread[f"{name}_{p}"]["settled_at"]) for name in ["DLQR", *names]
                    for p in PERTURBATIONS]
             w.writerow([r] + list(cells) + [f"{f:.3f}" for f in fr] + ext)
-    tmp.replace(path)
-    md = path.with_suffix(".md")
-    tmp = md.with_name(f".{md.name}.tmp")
-    tmp.write_text(markdown_table3(rows, spread, PAPER_TABLE3) + "\n")
-    tmp.replace(md)
+    write_text_atomic(path.with_suffix(".md"), markdown_table3(rows, spread, PAPER_TABLE3) + "\n")
 
 
 def markdown_table3(rows, spread, paper) -> str:
