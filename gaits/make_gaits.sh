@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Regenerates the shipped gait files with the project's own command (run from the repo root):
-#   bash gaits/make_gaits.sh [robust|mincot|compass|all]
+#   bash gaits/make_gaits.sh [robust|mincot|var|compass|all]
 # Each file's provenance repeats its command.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -21,6 +21,21 @@ case "${1:-all}" in
     # complete a step on the slope; cold starts and other continuations gave 3.2-3.5).
     hybridkit gait solve gaits/running.yaml --slope 5 --warm-start gaits/running_slope5.json \
       -o gaits/running_slope5_mincot.json ;;&
+  var|all)
+    # Piecewise-constant torques (paper 3.3): 4 + 4 intervals of 0.02 / 0.04 s, 8 + 8 of
+    # 0.01 / 0.02 s. Minimum COT by continuation from the constant-torque default gait ...
+    V4="--stance-intervals 4 --stance-dt 0.02 --flight-intervals 4 --flight-dt 0.04"
+    V8="--stance-intervals 8 --stance-dt 0.01 --flight-intervals 8 --flight-dt 0.02"
+    hybridkit gait solve gaits/running.yaml --warm-start gaits/running_level.json $V4 \
+      --max-iter 2000 -o gaits/running_level_var4_mincot.json
+    hybridkit gait solve gaits/running.yaml --warm-start gaits/running_level_var4_mincot.json $V8 \
+      --max-iter 2000 -o gaits/running_level_var8_mincot.json
+    # ... and the defaults of run/table3 on these intervals: a 6 cm clearance margin, which
+    # keeps the swing foot clear when pole placement corrects a perturbed start.
+    hybridkit gait solve gaits/running.yaml --warm-start gaits/running_level_var4_mincot.json $V4 \
+      --clearance 0.06 --max-iter 2000 -o gaits/running_level_var4.json
+    hybridkit gait solve gaits/running.yaml --warm-start gaits/running_level_var4.json $V8 \
+      --clearance 0.06 --max-iter 2000 -o gaits/running_level_var8.json ;;&
   compass|all)
     # The passive compass-gait walker at 0.0525 rad downhill: no controls, no objective.
     hybridkit gait solve gaits/compass_gait.yaml --slope -3.008 -o gaits/compass_gait.json ;;

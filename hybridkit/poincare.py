@@ -116,15 +116,19 @@ class PoincareMap:
         return next(f.name for f in self.model.frames
                     if f.parentJoint == joint and f.type == pin.FrameType.BODY)
 
-    def jacobian_fd(self, x: np.ndarray, u: np.ndarray, step: float = 1e-6):
-        """(A, B) = (dP/dx, dP/du) by central differences (relative step ``step``)."""
+    def jacobian_fd(self, x: np.ndarray, u: np.ndarray, step: float = 1e-6,
+                    step_u: float = 1e-4):
+        """(A, B) = (dP/dx, dP/du) by central differences, relative steps ``step`` in x and
+        ``step_u`` in u: a torque moves the state only ~1e-3 rad per N m, so its differences
+        need the larger step to stand above the integrator's tolerance (with 1e-6 they carry
+        relative errors of ~1e-6 at the piecewise-constant gaits; with 1e-4, ~1e-8)."""
         x = np.asarray(x, dtype=float)
         u = np.asarray(u, dtype=float)
         z = np.concatenate((x, u))
         n = len(x)
         cols = []
         for i in range(len(z)):
-            h = step * max(1.0, abs(z[i]))
+            h = (step if i < n else step_u) * max(1.0, abs(z[i]))
             plus, minus = z.copy(), z.copy()
             plus[i] += h
             minus[i] -= h
