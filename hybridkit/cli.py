@@ -123,7 +123,7 @@ def _gait_solve(args: argparse.Namespace) -> int:
         clearance=system.gait.clearance if args.clearance is None else args.clearance,
         friction=system.gait.friction if args.friction is None else args.friction,
         entry_force=args.entry_force, robust_perturb=args.robust or 0.0,
-        robust_contraction=args.robust_contraction,
+        robust_contraction=args.robust_contraction, lift_acceleration=args.lift_acceleration,
         max_torque=args.max_torque)
     initial = None
     if args.warm_start:
@@ -166,6 +166,7 @@ def _gait_solve(args: argparse.Namespace) -> int:
                                       "entry_force": constraints.entry_force,
                                       "robust_perturb": constraints.robust_perturb,
                                       "robust_contraction": constraints.robust_contraction,
+                                      "lift_acceleration": constraints.lift_acceleration,
                                       "max_torque": constraints.max_torque},
                       "robust": None if not args.robust else {
                           "perturb": args.robust,
@@ -389,6 +390,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--friction", type=float, help="bound on |T|/N at the stance foot")
     p.add_argument("--entry-force", type=float, default=0.0, metavar="W",
                    help="least normal force at touchdown, in body weights (default 0)")
+    p.add_argument("--lift-acceleration", type=float, metavar="A", help="the foot that has "
+                   "just left the ground starts accelerating away from it at least at A m/s^2")
     p.add_argument("--max-torque", type=float, metavar="NM",
                    help="tighter bound on every motor torque (N m; default: URDF efforts)")
     p.add_argument("--starts", type=int, default=8, help="random starts (default 8)")

@@ -57,7 +57,10 @@ class GaitConstraints:
     ``max_torque`` (N m) tightens the motors' effort limits of the URDF. At an impact the normal
     impulse is at least ``min_impulse`` (N s) and the foot arrives moving down at least at
     ``min_impact_speed`` (m/s); the normal force falls through zero at take-off at least at
-    ``min_release_rate`` (N/s); every phase lasts at least ``min_duration`` (s).
+    ``min_release_rate`` (N/s); every phase lasts at least ``min_duration`` (s). With
+    ``lift_acceleration`` (m/s^2) the foot that has just left the ground starts the next mode
+    accelerating away from it at least that fast: the torques switch at take-off, and a gait
+    whose lifted foot starts at zero acceleration scuffs it under the smallest correction.
     """
 
     speed: float | None = None
@@ -73,6 +76,7 @@ class GaitConstraints:
     min_impact_speed: float = 0.05
     min_release_rate: float = 100.0
     min_duration: float = 0.01
+    lift_acceleration: float | None = None
 
 
 class MultipleShooting:
@@ -304,6 +308,11 @@ class MultipleShooting:
                         row[w_col] += 1.0
                         ineq.append(z[w_col] - sign * u_j * var[j])
                         dineq.append(row)
+            # a foot that has just left the ground accelerates away from it
+            if nominal and previous_contact is not None and spec.lift_acceleration is not None:
+                acc, dacc_dy, dacc_du = self._lift_acceleration(dyn, previous_contact, y, torques[0])
+                ineq.append((acc - spec.lift_acceleration) / system.gravity)
+                dineq.append((dacc_dy @ dy + dacc_du @ du_phase[:n_motors]) / system.gravity)
             # path samples
             for s, (ys, dys) in zip(self.fractions, flow.samples):
                 dys = chain(dys)
@@ -474,6 +483,33 @@ class MultipleShooting:
                for i in ids]
         tangent = self.system.terrain.tangent
         return float(tangent @ (p[0] - p[1])), tangent @ (jac[0] - jac[1])
+
+    def _lift_acceleration(self, dyn, frame: str, y: np.ndarray, torque: np.ndarray):
+        """Normal acceleration (m/s^2, away from the terrain) of ``frame`` at state y under the
+        mode's dynamics and torque, with its gradients in y and the torque (central
+        differences of the analytic value, as for the release rate)."""
+        model, data = self.sim.model, self.sim.data
+        nq = dyn.nq
+        fid = self.system.robot.frame_id(frame)
+        normal = self.system.terrain.normal
+        point = np.concatenate((y, torque))
+
+        def acceleration(p):
+            q, v = p[:nq], p[nq:2 * nq]
+            a = dyn.derivatives(q, v, dyn.motor_matrix @ p[2 * nq:])[0]
+            pin.forwardKinematics(model, data, q, v, a)
+            pin.updateFramePlacements(model, data)
+            acc = pin.getFrameClassicalAcceleration(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
+            return float(normal @ to_plane(acc.linear))
+
+        grad = np.zeros(len(point))
+        for i in range(len(point)):
+            h = 1e-6 * max(1.0, abs(point[i]))
+            plus, minus = point.copy(), point.copy()
+            plus[i] += h
+            minus[i] -= h
+            grad[i] = (acceleration(plus) - acceleration(minus)) / (2 * h)
+        return acceleration(point), grad[:len(y)], grad[len(y):]
 
     def _release_rate(self, dyn, y: np.ndarray, torque: np.ndarray):
         """dN/dt = dN/dq v + dN/dv a along the flow (analytic), and its gradients in y and u.

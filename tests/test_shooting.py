@@ -9,7 +9,8 @@ from .test_physics import U_STEP, X_STEP
 
 
 def test_nlp_jacobians_match_finite_differences(running):
-    shooting = MultipleShooting(PoincareMap(running), GaitConstraints(speed=10.0, friction=1.0))
+    shooting = MultipleShooting(PoincareMap(running), GaitConstraints(speed=10.0, friction=1.0,
+                                                                      lift_acceleration=5.0))
     z = shooting.initial_guess(X_STEP, U_STEP)
     e = shooting.evaluate(z)
     # the initial guess comes from a simulated step: the take-off guard, the junction of the
