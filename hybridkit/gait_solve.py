@@ -414,7 +414,7 @@ def _violation_of(e: dict) -> float:
 
 def _ipopt(shooting, problem, z0, max_iter):
     """One IPOPT run from z0: (z, return status, iterations)."""
-    lbz, ubz = shooting.bounds()
+    lbz, ubz = shooting.bounds(z0)
     e0 = shooting.evaluate(z0)
     n_eq, n_in = len(e0["g_eq"]), len(e0["g_in"])
     problem.n_out = n_eq + n_in

@@ -61,6 +61,7 @@ class GaitConstraints:
     ``lift_acceleration`` (m/s^2) the foot that has just left the ground starts the next mode
     accelerating away from it at least that fast: the torques switch at take-off, and a gait
     whose lifted foot starts at zero acceleration scuffs it under the smallest correction.
+    ``switch_margin`` (s) keeps a phase's end away from its torque switches (see ``bounds``).
     """
 
     speed: float | None = None
@@ -77,6 +78,7 @@ class GaitConstraints:
     min_release_rate: float = 100.0
     min_duration: float = 0.01
     lift_acceleration: float | None = None
+    switch_margin: float | None = 0.001
 
 
 class MultipleShooting:
@@ -170,8 +172,13 @@ class MultipleShooting:
         return scale
 
     # -- bounds -----------------------------------------------------------------------
-    def bounds(self):
-        """(lbz, ubz): angles within +-pi, rates within +-60 rad/s, motor efforts, durations."""
+    def bounds(self, z0: np.ndarray | None = None):
+        """(lbz, ubz): angles within +-pi, rates within +-60 rad/s, motor efforts, durations.
+
+        With ``z0`` and ``switch_margin``, a phase whose duration at z0 ends inside its torque
+        intervals keeps ending inside the same interval, ``switch_margin`` away from both
+        switches: an event at a torque switch makes the map non-smooth there (its exact
+        Jacobian one-sided), which an optimiser otherwise seeks out."""
         lb, ub = np.full(self.nz, -np.inf), np.full(self.nz, np.inf)
         k = self.n // 2
         lb[self.ix[:k]], ub[self.ix[:k]] = -np.pi, np.pi
@@ -187,6 +194,14 @@ class MultipleShooting:
         for it in [self.it] + [b[2] for b in self.branches]:
             for j, mode in enumerate(self.cycle):
                 lb[it[j]], ub[it[j]] = self.spec.min_duration, self.system.modes[mode].max_duration
+        margin = self.spec.switch_margin
+        for j, mode in enumerate(self.cycle if z0 is not None and margin is not None else ()):
+            phase, _ = self.system.phase(mode)
+            if phase is None or phase.dt is None or z0[self.it[j]] >= phase.intervals * phase.dt:
+                continue
+            k = min(int(np.floor(z0[self.it[j]] / phase.dt)), phase.intervals - 1)
+            lb[self.it[j]] = max(lb[self.it[j]], k * phase.dt + margin)
+            ub[self.it[j]] = min(ub[self.it[j]], (k + 1) * phase.dt - margin)
         lb[self.iw] = 0.0
         return lb, ub
 

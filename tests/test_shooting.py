@@ -1,6 +1,7 @@
 """The multiple-shooting NLP of gait optimisation: exact Jacobians against central differences."""
 
 import numpy as np
+import pytest
 
 from hybridkit.poincare import PoincareMap
 from hybridkit.shooting import GaitConstraints, MultipleShooting
@@ -86,3 +87,19 @@ def test_robust_branches_jacobians_match_finite_differences():
     fd = np.column_stack(cols)
     assert np.linalg.norm(fd[:, -len(branch_cols):]) > 0.0
     assert np.linalg.norm(exact - fd) <= 1e-6 * np.linalg.norm(fd)
+
+
+def test_phase_end_stays_inside_its_torque_interval(running):
+    """With piecewise-constant torques a take-off at a switch makes P non-smooth: the bounds
+    keep the stance duration inside the interval it starts in, switch_margin from its ends."""
+    from hybridkit.graph import ControlPhase
+
+    system = running.with_phases((ControlPhase("stance", 4, 0.02), ControlPhase("flight", 1, None)))
+    shooting = MultipleShooting(PoincareMap(system), GaitConstraints(speed=10.0))
+    z0 = np.zeros(shooting.nz)
+    z0[shooting.it] = (0.0683, 0.18)
+    lb, ub = shooting.bounds(z0)
+    assert (lb[shooting.it[0]], ub[shooting.it[0]]) == pytest.approx((0.061, 0.079))
+    assert ub[shooting.it[1]] == system.modes["flight"].max_duration   # constant torque: free
+    z0[shooting.it[0]] = 0.09                       # beyond the intervals: the last one holds
+    assert shooting.bounds(z0)[1][shooting.it[0]] == system.modes["stance"].max_duration
