@@ -30,12 +30,18 @@ case "${1:-all}" in
       --max-iter 2000 -o gaits/running_level_var4_mincot.json
     hybridkit gait solve gaits/running.yaml --warm-start gaits/running_level_var4_mincot.json $V8 \
       --max-iter 2000 -o gaits/running_level_var8_mincot.json
-    # ... and the defaults of run/table3 on these intervals: a 6 cm clearance margin, which
-    # keeps the swing foot clear when pole placement corrects a perturbed start.
+    # ... and the defaults of run/table3 on these intervals, which pole placement (poles in
+    # [0, 0.2]) brings back from x* (1 +- 5 %): a 6 cm clearance margin keeps the swing foot
+    # clear in stance, then the old stance foot must leave the ground at >= 20 m/s^2 (the
+    # minimum-COT gaits start flight at -11 m/s^2 and scuff it under any correction).
     hybridkit gait solve gaits/running.yaml --warm-start gaits/running_level_var4_mincot.json $V4 \
       --clearance 0.06 --max-iter 2000 -o gaits/running_level_var4.json
     hybridkit gait solve gaits/running.yaml --warm-start gaits/running_level_var4.json $V8 \
-      --clearance 0.06 --max-iter 2000 -o gaits/running_level_var8.json ;;&
+      --clearance 0.06 --max-iter 2000 -o gaits/running_level_var8.json
+    hybridkit gait solve gaits/running.yaml --warm-start gaits/running_level_var4.json $V4 \
+      --clearance 0.06 --lift-acceleration 20 --max-iter 2000 -o gaits/running_level_var4.json
+    hybridkit gait solve gaits/running.yaml --warm-start gaits/running_level_var8.json $V8 \
+      --clearance 0.06 --lift-acceleration 20 --max-iter 2000 -o gaits/running_level_var8.json ;;&
   compass|all)
     # The passive compass-gait walker at 0.0525 rad downhill: no controls, no objective.
     hybridkit gait solve gaits/compass_gait.yaml --slope -3.008 -o gaits/compass_gait.json ;;
