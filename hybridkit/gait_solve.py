@@ -391,6 +391,13 @@ def _solve_from(pmap, shooting, problem, z0, constraints, max_iter) -> FixedPoin
         best = _confirm(pmap, shooting, z_best, constraints, status, iterations)
         if best.success or shooting.refine_samples(z_best) == 0:
             break
+    if best.success and shooting.near_switch(z_best):   # an event at a torque switch: move off
+        z_kept, status, more = _ipopt(shooting, problem, z_best, max_iter, keep_intervals=True)
+        iterations += more
+        kept = _confirm(pmap, shooting, z_kept, constraints, f"{status} (off a torque switch)",
+                        iterations)
+        if kept.success:
+            return kept
     if best.success and best.cot <= feasible.cot * (1.0 + 1e-9):     # ties go to the COT stage
         return best
     return FixedPoint(feasible.x, feasible.u, feasible.residual, feasible.result, True,
@@ -412,9 +419,10 @@ def _violation_of(e: dict) -> float:
                      -min(0.0, np.min(e["g_in"], initial=0.0))))
 
 
-def _ipopt(shooting, problem, z0, max_iter):
-    """One IPOPT run from z0: (z, return status, iterations)."""
-    lbz, ubz = shooting.bounds(z0)
+def _ipopt(shooting, problem, z0, max_iter, keep_intervals: bool = False):
+    """One IPOPT run from z0: (z, return status, iterations); with ``keep_intervals`` each
+    phase ends inside the torque interval it ends in at z0."""
+    lbz, ubz = shooting.bounds(z0 if keep_intervals else None)
     e0 = shooting.evaluate(z0)
     n_eq, n_in = len(e0["g_eq"]), len(e0["g_in"])
     problem.n_out = n_eq + n_in

@@ -61,7 +61,8 @@ class GaitConstraints:
     ``lift_acceleration`` (m/s^2) the foot that has just left the ground starts the next mode
     accelerating away from it at least that fast: the torques switch at take-off, and a gait
     whose lifted foot starts at zero acceleration scuffs it under the smallest correction.
-    ``switch_margin`` (s) keeps a phase's end away from its torque switches (see ``bounds``).
+    ``switch_margin`` (s): a gait whose phase ends that close to a torque switch is re-solved
+    with the phase's end kept inside its interval (see ``near_switch`` and ``bounds``).
     """
 
     speed: float | None = None
@@ -175,10 +176,9 @@ class MultipleShooting:
     def bounds(self, z0: np.ndarray | None = None):
         """(lbz, ubz): angles within +-pi, rates within +-60 rad/s, motor efforts, durations.
 
-        With ``z0`` and ``switch_margin``, a phase whose duration at z0 ends inside its torque
-        intervals keeps ending inside the same interval, ``switch_margin`` away from both
-        switches: an event at a torque switch makes the map non-smooth there (its exact
-        Jacobian one-sided), which an optimiser otherwise seeks out."""
+        With ``z0`` (and ``switch_margin``), a phase whose duration at z0 ends inside its
+        torque intervals keeps ending inside the same interval, ``switch_margin`` away from
+        its switches (see :meth:`near_switch`)."""
         lb, ub = np.full(self.nz, -np.inf), np.full(self.nz, np.inf)
         k = self.n // 2
         lb[self.ix[:k]], ub[self.ix[:k]] = -np.pi, np.pi
@@ -200,10 +200,26 @@ class MultipleShooting:
             if phase is None or phase.dt is None or z0[self.it[j]] >= phase.intervals * phase.dt:
                 continue
             k = min(int(np.floor(z0[self.it[j]] / phase.dt)), phase.intervals - 1)
-            lb[self.it[j]] = max(lb[self.it[j]], k * phase.dt + margin)
-            ub[self.it[j]] = min(ub[self.it[j]], (k + 1) * phase.dt - margin)
+            if k > 0:
+                lb[self.it[j]] = max(lb[self.it[j]], k * phase.dt + margin)
+            if k < phase.intervals - 1:
+                ub[self.it[j]] = min(ub[self.it[j]], (k + 1) * phase.dt - margin)
         lb[self.iw] = 0.0
         return lb, ub
+
+    def near_switch(self, z: np.ndarray) -> bool:
+        """Whether a phase of z ends within ``switch_margin`` of one of its torque switches:
+        an event at a switch makes the map non-smooth (its exact Jacobian one-sided; 11 %
+        from central differences at such an optimum), which a COT optimum seeks out."""
+        margin = self.spec.switch_margin
+        for j, mode in enumerate(self.cycle if margin is not None else ()):
+            phase, _ = self.system.phase(mode)
+            if phase is None or phase.dt is None:
+                continue
+            switches = phase.dt * np.arange(1, phase.intervals)
+            if switches.size and np.min(np.abs(switches - z[self.it[j]])) < margin:
+                return True
+        return False
 
     # -- evaluation -------------------------------------------------------------------
     def evaluate(self, z: np.ndarray) -> dict:

@@ -90,16 +90,22 @@ def test_robust_branches_jacobians_match_finite_differences():
 
 
 def test_phase_end_stays_inside_its_torque_interval(running):
-    """With piecewise-constant torques a take-off at a switch makes P non-smooth: the bounds
-    keep the stance duration inside the interval it starts in, switch_margin from its ends."""
+    """With piecewise-constant torques a take-off at a switch makes P non-smooth: such a gait
+    is detected, and its re-solve keeps the stance duration inside its interval,
+    switch_margin from the switches."""
     from hybridkit.graph import ControlPhase
 
     system = running.with_phases((ControlPhase("stance", 4, 0.02), ControlPhase("flight", 1, None)))
     shooting = MultipleShooting(PoincareMap(system), GaitConstraints(speed=10.0))
     z0 = np.zeros(shooting.nz)
-    z0[shooting.it] = (0.0683, 0.18)
+    z0[shooting.it] = (0.0425, 0.18)
+    assert not shooting.near_switch(z0)
     lb, ub = shooting.bounds(z0)
-    assert (lb[shooting.it[0]], ub[shooting.it[0]]) == pytest.approx((0.061, 0.079))
+    assert (lb[shooting.it[0]], ub[shooting.it[0]]) == pytest.approx((0.041, 0.059))
     assert ub[shooting.it[1]] == system.modes["flight"].max_duration   # constant torque: free
-    z0[shooting.it[0]] = 0.09                       # beyond the intervals: the last one holds
-    assert shooting.bounds(z0)[1][shooting.it[0]] == system.modes["stance"].max_duration
+    z0[shooting.it[0]] = 0.0603
+    assert shooting.near_switch(z0)                  # 0.3 ms after the switch at 0.06 s
+    lb, ub = shooting.bounds(z0)                     # the last interval holds beyond 0.08 s
+    assert (lb[shooting.it[0]], ub[shooting.it[0]]) == pytest.approx(
+        (0.061, system.modes["stance"].max_duration))
+    assert shooting.bounds(None)[0][shooting.it[0]] == GaitConstraints().min_duration
