@@ -141,7 +141,7 @@ _GAIN_CACHE: dict = {}
 
 def _median_gain_index(gait_path, cls, r):
     """Index of the median-gain manifold among the nine (the tabulated one)."""
-    key = (str(gait_path), r)
+    key = (str(gait_path), r, CANDIDATES)
     if key not in _GAIN_CACHE:
         from .closed_loop import design_controller
         from .controllers import LinearOGY
