@@ -2,6 +2,7 @@
 a second run is served by the cache, --fresh recomputes, a failed report leaves the old one."""
 
 import json
+import os
 from pathlib import Path
 
 import pytest
@@ -62,6 +63,10 @@ def test_report_cache_and_fresh(tmp_path, capsys, reduced):
         assert (out / fig).is_file(), fig
         assert fig in text or fig.startswith(("gaits", "runs", "data"))
     assert load_gait(out / "gaits" / "level.json").x == pytest.approx(shipped.x)
+    # the copy's graph path is relative to where it ended up, not to the staging folder
+    graph = json.loads((out / "gaits" / "level.json").read_text())["graph"]
+    assert graph == Path(os.path.relpath(shipped.system.path.resolve(),
+                                         (out / "gaits").resolve())).as_posix()
 
     second, again = _reproduce(out, capsys)
     assert second["cached"] == len(names)

@@ -175,13 +175,15 @@ def execute(item, executor=None) -> dict:
     return result
 
 
-def copy_gait(source: Path, target: Path) -> None:
-    """Copy a gait file, its ``graph`` re-pointed from ``target``'s folder (atomically)."""
+def copy_gait(source: Path, target: Path, folder: Path | None = None) -> None:
+    """Copy a gait file, its ``graph`` re-pointed from ``folder`` (default ``target``'s: the
+    folder the copy will finally live in, when it is written to a staging place first)."""
     from ..gait_file import write_json_atomic
 
     data = json.loads(Path(source).read_text())
     graph = (Path(source).parent / data["graph"]).resolve()
-    data["graph"] = Path(os.path.relpath(graph, Path(target).parent.resolve())).as_posix()
+    folder = Path(target).parent if folder is None else Path(folder)
+    data["graph"] = Path(os.path.relpath(graph, folder.resolve())).as_posix()
     write_json_atomic(target, data)
 
 

@@ -113,8 +113,8 @@ class _Doc:
 class _Builder:
     """Copies step outputs into the staging folder and writes the document and rows."""
 
-    def __init__(self, staging: Path, entries: dict):
-        self.staging, self.entries = staging, entries
+    def __init__(self, staging: Path, entries: dict, output: Path):
+        self.staging, self.entries, self.output = staging, entries, output
         self.doc = _Doc()
         self.rows = []                            # the comparison, for results.json
 
@@ -137,7 +137,7 @@ class _Builder:
         e = self.entries.get(name)
         if e is None or e.path is None:
             return None
-        copy_gait(e.path / "gait.json", self.staging / target)
+        copy_gait(e.path / "gait.json", self.staging / target, (self.output / target).parent)
         return target
 
     def figs(self, name, files, prefix, captions):
@@ -459,7 +459,7 @@ def write_report(output: Path, entries: dict, missing: dict, *, quick: bool,
     output.mkdir(parents=True, exist_ok=True)
     staging = Path(tempfile.mkdtemp(prefix=".staging-", dir=output))
     try:
-        b = _Builder(staging, entries)
+        b = _Builder(staging, entries, output)
         _header(b, quick, seconds)
         summary_at = len(b.doc.blocks)
         gaits = _gaits(b, missing)
