@@ -41,8 +41,9 @@ class GaitConstraints:
     ``clearance`` (m) is added to each limited frame's least height at the sampled instants;
     for a foot that has just left the ground (or is about to land) the margin ramps from zero
     over the first (last) eighth of the phase, where extra samples are taken. ``friction``
-    bounds |T| / N at the stance samples but those of the last eighth, where N falls to zero
-    at take-off (the reported ratio ignores N below 5 % of its peak, which it reaches later).
+    bounds |T| / N at every stance sample before take-off (the foot must not slip while N
+    falls to zero; sparing the last eighth left the reported ratio, which counts N down to
+    5 % of its peak, at 1.18 for a bound of 1).
     ``samples`` is the number of path samples per phase; ``min_normal_force`` (N) the least
     normal force at stance samples (take-off only at the guard); ``entry_force`` (body
     weights) the least normal force at the start of the section's contact mode. With
@@ -363,7 +364,7 @@ class MultipleShooting:
                         spec.min_normal_force, spec.entry_force * weight)
                     ineq.append((normal @ lam - least) / weight)
                     dineq.append(normal @ dlam / weight)
-                    if nominal and spec.friction is not None and s <= 1.0 - RAMP:   # N -> 0 at take-off
+                    if nominal and spec.friction is not None and s < 1.0:   # N = 0 at take-off
                         for sign in (1.0, -1.0):
                             cone = spec.friction * normal - sign * tangent
                             ineq.append(cone @ lam / weight)
