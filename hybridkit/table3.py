@@ -120,7 +120,7 @@ def table3(gait_path, *, workers: int | None = None, steps: int = 50, progress=N
                                                             "select": "index", "index": i}, p, steps))]
                         for i in range(CANDIDATES)]
                 median_index = _median_gain_index(gait_path, cls, r)
-                cells.append(_cell(runs[median_index]["settled_at"]))
+                cells.append(D if median_index is None else _cell(runs[median_index]["settled_at"]))
                 settled = [x["settled_at"] for x in runs if x["settled_at"] is not None]
                 spread[f"{cls}_{r}_{p}"] = {
                     "best": min(settled) if settled else None,
@@ -140,14 +140,19 @@ _GAIN_CACHE: dict = {}
 
 
 def _median_gain_index(gait_path, cls, r):
-    """Index of the median-gain manifold among the nine (the tabulated one)."""
+    """Index of the median-gain manifold among the nine (the tabulated one), None when no
+    manifold can be designed (e.g. more controls than states: every run reports the reason)."""
     key = (str(gait_path), r, CANDIDATES)
     if key not in _GAIN_CACHE:
         from .closed_loop import design_controller
-        from .controllers import LinearOGY
+        from .controllers import DesignError, LinearOGY
         from .gait_file import load_gait
         c = LinearOGY(radius=r, candidates=CANDIDATES, select="median_gain")
-        design_controller(c, load_gait(gait_path))
+        try:
+            design_controller(c, load_gait(gait_path))
+        except DesignError:
+            _GAIN_CACHE[key] = None
+            return None
         norms = [np.linalg.norm(k) for _, k in c.candidates]
         _GAIN_CACHE[key] = int(np.argsort(norms)[len(norms) // 2])
     return _GAIN_CACHE[key]

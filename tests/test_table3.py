@@ -36,3 +36,20 @@ def test_reduced_table3(tmp_path, monkeypatch):
 def test_full_table3(tmp_path):
     rows, _ = t3.table3(ROOT / "gaits" / "running_level.json", steps=50)
     assert len(rows) == 10
+
+
+def test_table3_on_more_controls_than_states(monkeypatch, tmp_path):
+    """A 48-control gait: generalised OGY cannot be designed (m > n), so its cells are
+    Divergent with the reason in the runs, while pole placement still runs."""
+    import hybridkit.table3 as t3
+    from hybridkit.executor import LocalExecutor
+
+    monkeypatch.setattr(t3, "RADII", (0.2,))
+    monkeypatch.setattr(t3, "CANDIDATES", 1)
+    with LocalExecutor(1) as executor:
+        rows, spread = t3.table3(ROOT / "gaits" / "running_level_var8.json", steps=8,
+                                 executor=executor)
+    pp5, ogy5, nogy5, pp10, ogy10, nogy10 = rows[0.2]
+    assert (ogy5, nogy5, ogy10, nogy10) == (t3.D,) * 4
+    assert spread["LinearOGY_0.2_0.05"]["fraction_settled"] == 0.0
+    assert isinstance(pp5, int) and pp5 <= 8          # pole placement settles within the run
