@@ -334,10 +334,15 @@ def _runs(b: _Builder):
         r = b.result(f"run-{run}") or {}
         ours = r.get("settled_at") if r.get("settled_at") is not None else r.get("status")
         gain = (r.get("design") or {}).get("gain_norm")
-        reason = (f"on our gait the design needs ||K|| = {gain:.3g} and the run ends "
-                  f"'{r.get('status')}' after {r.get('steps_done')} steps: the 5 % start is "
-                  "outside its basin" if r and "status" in r and gain else
-                  r.get("message") or r.get("failed") or f"no run {run}")
+        if r.get("settled_at") is not None:
+            reason = (f"settles, in {r['settled_at']} steps: our gait and its gain "
+                      f"(||K|| = {gain:.3g}) are not the paper's")
+        elif r and "status" in r and gain:
+            reason = (f"on our gait the design needs ||K|| = {gain:.3g} and the run ends "
+                      f"'{r.get('status')}' after {r.get('steps_done')} steps: the 5 % start "
+                      "is outside its basin")
+        else:
+            reason = r.get("message") or r.get("failed") or f"no run {run}"
         cmp.append(b.compare("controllers", label + " (steps to settle)", key, ours, reason)[1:])
     lin, non = b.result("run-ogy_linear_level_5") or {}, b.result("run-ogy_nonlinear_level_5") or {}
     if lin.get("status") and non.get("status"):
