@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .argtypes import int_at_least, positive_float
 from .errors import SpecError
 
 __all__ = ["DEFAULT_AXES", "BasinMap", "basin_map", "register", "write_basin"]
@@ -208,25 +209,6 @@ def _plot(outdir: Path, basin: BasinMap, controller: dict) -> list[Path]:
     return save_figure(fig, outdir / f"basin_{controller['name']}")
 
 
-def _positive_float(text: str) -> float:
-    import argparse
-    value = float(text)
-    if not value > 0:
-        raise argparse.ArgumentTypeError(f"expected a positive number, got {text}")
-    return value
-
-
-def _int_at_least(low: int):
-    import argparse
-
-    def parse(text: str) -> int:
-        value = int(text)
-        if value < low:
-            raise argparse.ArgumentTypeError(f"expected an integer >= {low}, got {text}")
-        return value
-    return parse
-
-
 def _cli(args) -> int:
     from .controllers import DesignError
     from .executor import make_executor
@@ -267,13 +249,13 @@ def register(sub) -> None:
                    help="controller spec (YAML); repeat for more maps")
     p.add_argument("--axes", type=int, nargs=2, default=list(DEFAULT_AXES), metavar=("I", "J"),
                    help="section coordinates perturbed (default 4 7: dhip_1, dknee_2)")
-    p.add_argument("--range", type=_positive_float, default=0.1,
+    p.add_argument("--range", type=positive_float, default=0.1,
                    help="relative perturbations in [-range, range] (default 0.1)")
-    p.add_argument("--grid", type=_int_at_least(2), default=11, help="points per axis (default 11)")
-    p.add_argument("--steps", type=_int_at_least(1), default=50, help="steps per run (default 50)")
+    p.add_argument("--grid", type=int_at_least(2), default=11, help="points per axis (default 11)")
+    p.add_argument("--steps", type=int_at_least(1), default=50, help="steps per run (default 50)")
     p.add_argument("-o", "--output", default="basin", help="output folder (default basin/)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler (tcp://host:port); "
                    "default: local processes")
-    p.add_argument("--workers", type=_int_at_least(1), help="local processes (default: all cores)")
+    p.add_argument("--workers", type=int_at_least(1), help="local processes (default: all cores)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_cli)

@@ -9,6 +9,7 @@ import argparse
 import json
 import sys
 
+from ..argtypes import non_negative_int, positive_int
 from ..errors import SpecError
 
 __all__ = ["KINDS", "add_plot_parser"]
@@ -101,20 +102,6 @@ def _plot(args: argparse.Namespace) -> int:
     return 0
 
 
-def _non_negative(text: str) -> int:
-    value = int(text)
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected a non-negative integer, got {text}")
-    return value
-
-
-def _positive(text: str) -> int:
-    value = int(text)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text}")
-    return value
-
-
 def add_plot_parser(sub) -> None:
     """Register ``plot`` on the ``hybridkit`` subcommand parsers ``sub``."""
     p = sub.add_parser("plot", help="figures like the paper's, as PNG and SVG",
@@ -125,8 +112,8 @@ def add_plot_parser(sub) -> None:
     p.add_argument("input", help="gait file, run file (JSON) or CSV, as the figure needs")
     p.add_argument("-o", "--output", required=True, metavar="OUT_STEM",
                    help="output path without extension (.png/.svg are added)")
-    p.add_argument("--step", type=_non_negative, default=0, help="stick: the step to draw (default 0)")
-    p.add_argument("--steps", type=_positive, help="phase, effort: steps of a gait run open loop "
+    p.add_argument("--step", type=non_negative_int, default=0, help="stick: the step to draw (default 0)")
+    p.add_argument("--steps", type=positive_int, help="phase, effort: steps of a gait run open loop "
                    "from x* (default: phase one leg cycle, effort 1), or the first steps of a run")
     p.add_argument("--controller", metavar="SPEC.yaml", help="eigenvalues: also those of the "
                    "closed loop A - B K with this controller (a run file's own by default)")

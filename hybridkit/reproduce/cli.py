@@ -6,6 +6,8 @@ import argparse
 import json
 import sys
 
+from ..argtypes import positive_int
+
 __all__ = ["add_reproduce_parser"]
 
 
@@ -30,16 +32,6 @@ def _reproduce(args: argparse.Namespace) -> int:
     return 1 if failed else 0
 
 
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        value = 0
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
-    return value
-
-
 def add_reproduce_parser(sub) -> None:
     """Register ``reproduce`` on the ``hybridkit`` subcommand parsers ``sub``."""
     p = sub.add_parser("reproduce", help="every experiment of the paper, with a report",
@@ -50,7 +42,7 @@ def add_reproduce_parser(sub) -> None:
     p.add_argument("--quick", action="store_true", help="re-simulate the shipped gaits and use "
                    "the shipped sweep CSVs instead of re-solving (a few minutes)")
     p.add_argument("--fresh", action="store_true", help="recompute every step (ignore the cache)")
-    p.add_argument("--workers", type=_positive_int, help="local processes (default: all cores)")
+    p.add_argument("--workers", type=positive_int, help="local processes (default: all cores)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler tcp://host:port")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_reproduce)

@@ -5,10 +5,10 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
-import math
 import sys
 from pathlib import Path
 
+from ..argtypes import positive_float, positive_int
 from ..errors import SpecError
 from .playback import DEFAULT_GAIT_STEPS
 
@@ -18,38 +18,18 @@ DEFAULT_FPS = 200.0
 """Frames per second of simulated time."""
 
 
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        value = 0
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
-    return value
-
-
-def _positive(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}") from None
-    if not value > 0 or not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
-    return value
-
-
 def add_play_parser(sub) -> None:
     """Register the ``play`` subcommand on the top-level subparsers ``sub``."""
     p = sub.add_parser("play", help="play a run or gait file in meshcat (127.0.0.1 only), "
                        "or export a standalone HTML animation")
     p.add_argument("file", help="run file (hybridkit run -o) or gait file (JSON)")
-    p.add_argument("--rate", type=_positive, default=1.0,
+    p.add_argument("--rate", type=positive_float, default=1.0,
                    help="playback speed, 1 = real time (default 1; 0.25 = four times slower)")
     p.add_argument("--html", metavar="OUT.html", help="write a self-contained HTML animation "
                    "(no server; opens from disk) instead of live playback")
-    p.add_argument("--steps", type=_positive_int, help=f"gait files: periods to play "
+    p.add_argument("--steps", type=positive_int, help=f"gait files: periods to play "
                    f"(default {DEFAULT_GAIT_STEPS})")
-    p.add_argument("--fps", type=_positive, default=DEFAULT_FPS,
+    p.add_argument("--fps", type=positive_float, default=DEFAULT_FPS,
                    help=f"frames per second of simulated time (default {DEFAULT_FPS:g})")
     p.add_argument("--no-wait", action="store_true",
                    help="live: start playing without waiting for a browser to connect")
