@@ -83,6 +83,19 @@ class GaitConstraints:
     switch_margin: float | None = 0.001
 
 
+def _central_gradient(fn, point: np.ndarray):
+    """fn(point) and its gradient by central differences (relative step 1e-6): for the
+    scalar rates whose analytic gradient would need second derivatives of the dynamics."""
+    grad = np.zeros(len(point))
+    for i in range(len(point)):
+        h = 1e-6 * max(1.0, abs(point[i]))
+        plus, minus = point.copy(), point.copy()
+        plus[i] += h
+        minus[i] -= h
+        grad[i] = (fn(plus) - fn(minus)) / (2 * h)
+    return fn(point), grad
+
+
 class MultipleShooting:
     """The NLP of a gait: objective COT, constraints as above, with exact Jacobians."""
 
@@ -534,14 +547,8 @@ class MultipleShooting:
             acc = pin.getFrameClassicalAcceleration(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
             return float(normal @ to_plane(acc.linear))
 
-        grad = np.zeros(len(point))
-        for i in range(len(point)):
-            h = 1e-6 * max(1.0, abs(point[i]))
-            plus, minus = point.copy(), point.copy()
-            plus[i] += h
-            minus[i] -= h
-            grad[i] = (acceleration(plus) - acceleration(minus)) / (2 * h)
-        return acceleration(point), grad[:len(y)], grad[len(y):]
+        value, grad = _central_gradient(acceleration, point)
+        return value, grad[:len(y)], grad[len(y):]
 
     def _release_rate(self, dyn, y: np.ndarray, torque: np.ndarray):
         """dN/dt = dN/dq v + dN/dv a along the flow (analytic), and its gradients in y and u.
@@ -559,14 +566,8 @@ class MultipleShooting:
             a, _, _, _, (dl_dq, dl_dv, _) = dyn.derivatives(yy[:nq], yy[nq:], tau)
             return float(normal @ (dl_dq @ yy[nq:] + dl_dv @ a))
 
-        grad = np.zeros(len(point))
-        for i in range(len(point)):
-            h = 1e-6 * max(1.0, abs(point[i]))
-            plus, minus = point.copy(), point.copy()
-            plus[i] += h
-            minus[i] -= h
-            grad[i] = (rate(plus) - rate(minus)) / (2 * h)
-        return rate(point), grad[:len(y)], grad[len(y):]
+        value, grad = _central_gradient(rate, point)
+        return value, grad[:len(y)], grad[len(y):]
 
     def _descent(self, frame: str, y: np.ndarray):
         """Normal velocity n . J(q) v of a frame (m/s, > 0 away from the ground), gradient in y."""
