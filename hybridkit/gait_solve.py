@@ -23,6 +23,7 @@ import numpy as np
 from .errors import SimulationError
 from .graph import HybridSystem
 from .linearize import linearize
+from .newton import damped_newton
 from .poincare import PoincareMap, PoincareResult
 from .shooting import GaitConstraints, MultipleShooting
 from .simulate import Tolerances
@@ -233,35 +234,27 @@ def polish_fixed_point(pmap: PoincareMap, x: np.ndarray, u: np.ndarray,
     otherwise the point is returned as it is, so polishing never makes a gait worse.
     """
     shooting_speed = MultipleShooting(pmap, GaitConstraints(speed=speed, samples=1))
+    n = len(x)
 
-    def residual(xx, uu):
-        r = pmap(xx, uu)
+    def residual(z):
+        r = pmap(z[:n], z[n:])
         if not r.ok:
             return None
-        res = r.x_next - xx
+        res = r.x_next - z[:n]
         if speed is not None:
-            res = np.concatenate((res, [shooting_speed._speed(xx)[0] - speed]))
+            res = np.concatenate((res, [shooting_speed._speed(z[:n])[0] - speed]))
         return res
 
-    res = residual(x, u)
-    for _ in range(iterations):
-        if res is None or np.linalg.norm(res) < target:
-            break
-        lin = linearize(pmap, x, u)
-        jac = np.hstack((lin.A - np.eye(len(x)), lin.B))
+    def jacobian(z):
+        lin = linearize(pmap, z[:n], z[n:])
+        jac = np.hstack((lin.A - np.eye(n), lin.B))
         if speed is not None:
-            jac = np.vstack((jac, np.concatenate((shooting_speed._speed(x)[1], np.zeros(len(u))))))
-        step = np.linalg.lstsq(jac, -res, rcond=None)[0]
-        for _halving in range(6):
-            x_new, u_new = x + step[:len(x)], u + step[len(x):]
-            res_new = residual(x_new, u_new)
-            if res_new is not None and np.linalg.norm(res_new) < np.linalg.norm(res):
-                x, u, res = x_new, u_new, res_new
-                break
-            step = 0.5 * step
-        else:
-            break
-    return x, u
+            jac = np.vstack((jac, np.concatenate((shooting_speed._speed(z[:n])[1],
+                                                  np.zeros(len(z) - n)))))
+        return jac
+
+    z, _, _ = damped_newton(residual, jacobian, np.concatenate((x, u)), iterations, target)
+    return z[:n], z[n:]
 
 
 def solve_gait(system: HybridSystem, constraints: GaitConstraints = GaitConstraints(), *,
@@ -375,22 +368,13 @@ def _solve_from(pmap, shooting, problem, z0, constraints, max_iter) -> FixedPoin
         feasible = _confirm(pmap, shooting, z0, constraints, "Solve_Succeeded", 0)
     else:
         shooting.feasibility_only = True
-        iterations = 0
-        for _ in range(REFINEMENTS + 1):
-            z_feasible, status, more = _ipopt(shooting, problem, z0, max_iter)
-            iterations += more
-            feasible = _confirm(pmap, shooting, z_feasible, constraints, status, iterations)
-            if feasible.success or shooting.refine_samples(z_feasible) == 0:
-                break
+        z_feasible, feasible, iterations = _refined_ipopt(pmap, shooting, problem, z0,
+                                                          constraints, max_iter, 0)
     if not feasible.success or shooting.nu == 0:     # no controls: no cost of transport
         return feasible
     shooting.feasibility_only = False
-    for _ in range(REFINEMENTS + 1):
-        z_best, status, more = _ipopt(shooting, problem, z_feasible, max_iter)
-        iterations += more
-        best = _confirm(pmap, shooting, z_best, constraints, status, iterations)
-        if best.success or shooting.refine_samples(z_best) == 0:
-            break
+    z_best, best, iterations = _refined_ipopt(pmap, shooting, problem, z_feasible, constraints,
+                                              max_iter, iterations)
     if best.success and shooting.near_switch(z_best):   # an event at a torque switch: move off
         z_kept, status, more = _ipopt(shooting, problem, z_best, max_iter, keep_intervals=True)
         iterations += more
@@ -402,6 +386,19 @@ def _solve_from(pmap, shooting, problem, z0, constraints, max_iter) -> FixedPoin
         return best
     return FixedPoint(feasible.x, feasible.u, feasible.residual, feasible.result, True,
                       f"feasible gait only (COT stage: {best.message})", iterations)
+
+
+def _refined_ipopt(pmap, shooting, problem, z0, constraints, max_iter, iterations):
+    """IPOPT from z0, confirmed; re-run from z0 with refined path samples (up to REFINEMENTS
+    times) while a failed result breaks a constraint between samples: (z, confirmed fixed
+    point, iterations including the earlier ``iterations``)."""
+    for _ in range(REFINEMENTS + 1):
+        z, status, more = _ipopt(shooting, problem, z0, max_iter)
+        iterations += more
+        fp = _confirm(pmap, shooting, z, constraints, status, iterations)
+        if fp.success or shooting.refine_samples(z) == 0:
+            break
+    return z, fp, iterations
 
 
 def _violation(shooting, z) -> float:

@@ -18,6 +18,7 @@ import numpy as np
 
 from .errors import SimulationError
 from .linearize import linearize
+from .newton import damped_newton
 from .poincare import PoincareMap, PoincareResult
 from .shooting import GaitConstraints, MultipleShooting
 
@@ -134,25 +135,19 @@ def solve_periodic(pmap: PoincareMap, x0: np.ndarray, u0: np.ndarray, period: in
     if res is None:
         raise SimulationError(f"{pmap.system.path}: the start of the period-{period} solve "
                               "does not complete its steps")
-    done = 0                                          # Newton steps taken
-    for _ in range(iterations):
-        if np.linalg.norm(res) < target:
-            break
-        lin = linearize_period(pmap, x, u, period)
-        jac = np.hstack((lin.A - np.eye(len(x)), lin.B))
+    n = len(x)
+
+    def jacobian(z):
+        lin = linearize_period(pmap, z[:n], z[n:], period)
+        jac = np.hstack((lin.A - np.eye(n), lin.B))
         if speed is not None:
-            jac = np.vstack((jac, np.concatenate((section_speed(x)[1], np.zeros(period * nu)))))
-        step = np.linalg.lstsq(jac, -res, rcond=None)[0]
-        for _halving in range(6):
-            x_new, u_new = x + step[:len(x)], u + step[len(x):]
-            res_new = _residual(pmap, x_new, step_controls(pmap, u_new, period), speed)
-            if res_new is not None and np.linalg.norm(res_new) < np.linalg.norm(res):
-                x, u, res = x_new, u_new, res_new
-                done += 1
-                break
-            step = 0.5 * step
-        else:
-            break
+            jac = np.vstack((jac, np.concatenate((section_speed(z[:n])[1], np.zeros(period * nu)))))
+        return jac
+
+    z, _, done = damped_newton(
+        lambda z: _residual(pmap, z[:n], step_controls(pmap, z[n:], period), speed),
+        jacobian, np.concatenate((x, u)), iterations, target, res)
+    x, u = z[:n], z[n:]
     states = _orbit(pmap, x, u, period)
     residual = float(np.linalg.norm(states[-1] - x))
     result = pmap(x, step_controls(pmap, u, period)[0])
