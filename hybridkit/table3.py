@@ -144,12 +144,11 @@ def _median_gain_index(gait_path, cls, r):
     manifold can be designed (e.g. more controls than states: every run reports the reason)."""
     key = (str(gait_path), r, CANDIDATES)
     if key not in _GAIN_CACHE:
-        from .closed_loop import design_controller
         from .controllers import DesignError, LinearOGY
-        from .gait_file import load_gait
+        gait, _, lin = gait_and_map(str(gait_path))
         c = LinearOGY(radius=r, candidates=CANDIDATES, select="median_gain")
         try:
-            design_controller(c, load_gait(gait_path))
+            c.attach(gait.x, gait.u, lin.A, lin.B)
         except DesignError:
             _GAIN_CACHE[key] = None
             return None
