@@ -19,7 +19,7 @@ import pinocchio as pin
 from .graph import HybridSystem
 from .terrain import PLANE_AXES, to_plane
 
-__all__ = ["ModeDynamics", "impact", "frame_position", "frame_velocity"]
+__all__ = ["ModeDynamics", "impact", "frame_position", "frame_velocity", "frame_heights"]
 
 BAUMGARTE_RATE = 40.0
 """Natural frequency (rad/s) of the critically damped contact-drift correction."""
@@ -186,6 +186,27 @@ def frame_position(model: pin.Model, data: pin.Data, frame_id: int, q: np.ndarra
     """Frame origin in the URDF world frame (3-vector)."""
     pin.forwardKinematics(model, data, q)
     return pin.updateFramePlacement(model, data, frame_id).translation.copy()
+
+
+def frame_heights(model: pin.Model, data: pin.Data, q: np.ndarray, frame_ids,
+                  direction: np.ndarray, *, jacobian: bool = False):
+    """Components of frame origins along ``direction``, optionally with their gradients in q.
+
+    ``direction`` is a unit 3-vector of the URDF world frame (:func:`~hybridkit.terrain.to_world`
+    of a paper one): with the terrain normal these are the frames' heights above the terrain
+    line (which passes through the origin), with its tangent their positions along it.
+    Returns ``h`` (len(frame_ids),) and, with ``jacobian``, ``(h, dh_dq)``, ``dh_dq`` of
+    shape (len(frame_ids), nv). One kinematics pass serves all frames.
+    """
+    update = pin.updateFramePlacement
+    if not jacobian:
+        pin.forwardKinematics(model, data, q)
+        return np.array([update(model, data, f).translation for f in frame_ids]) @ direction
+    pin.computeJointJacobians(model, data, q)
+    h = np.array([update(model, data, f).translation for f in frame_ids]) @ direction
+    dh_dq = np.array([direction @ pin.getFrameJacobian(model, data, f, pin.LOCAL_WORLD_ALIGNED)[:3]
+                      for f in frame_ids])
+    return h, dh_dq
 
 
 def frame_velocity(model: pin.Model, data: pin.Data, frame_id: int, q: np.ndarray,

@@ -21,10 +21,9 @@ import numpy as np
 import pinocchio as pin
 from scipy.integrate import DOP853
 
-from .dynamics import ModeDynamics, frame_position, impact_derivatives
+from .dynamics import ModeDynamics, frame_heights, frame_position, impact_derivatives
 from .errors import SimulationError
 from .poincare import PoincareMap, PoincareResult
-from .terrain import PLANE_AXES
 
 __all__ = ["LinearMap", "linearize", "section_tangent", "reset_jacobian"]
 
@@ -130,10 +129,8 @@ def linearize(pmap: PoincareMap, x: np.ndarray, u: np.ndarray) -> LinearMap:
 def _guard_gradient(sim, guard, q: np.ndarray, n_motors: int):
     """g_y and g_u of a touchdown guard g = n . p_frame(q)."""
     fid = sim.system.robot.frame_id(guard.frame)
-    pin.computeJointJacobians(sim.model, sim.data, q)
-    jac = pin.getFrameJacobian(sim.model, sim.data, fid, pin.LOCAL_WORLD_ALIGNED)[list(PLANE_AXES)]
-    g_q = sim.system.terrain.normal @ jac
-    return np.concatenate((g_q, np.zeros_like(g_q))), np.zeros(n_motors)
+    _, g_q = frame_heights(sim.model, sim.data, q, [fid], sim.normal_world, jacobian=True)
+    return np.concatenate((g_q[0], np.zeros_like(g_q[0]))), np.zeros(n_motors)
 
 
 def reset_jacobian(sim, transition, q: np.ndarray, v: np.ndarray):

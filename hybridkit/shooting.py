@@ -507,27 +507,22 @@ class MultipleShooting:
 
     def _height(self, frame: str, q: np.ndarray):
         """Height above terrain and its gradient with respect to q."""
-        model, data = self.sim.model, self.sim.data
-        fid = self.system.robot.frame_id(frame)
-        pin.computeJointJacobians(model, data, q)
-        pin.updateFramePlacements(model, data)
-        p = to_plane(data.oMf[fid].translation)
-        jac = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)[list(PLANE_AXES)]
-        normal = self.system.terrain.normal
-        return float(normal @ p), normal @ jac
+        from .dynamics import frame_heights
+        from .terrain import to_world
+        ids = [self.system.robot.frame_id(frame)]
+        h, dh_dq = frame_heights(self.sim.model, self.sim.data, q, ids,
+                                 to_world(self.system.terrain.normal), jacobian=True)
+        return float(h[0]), dh_dq[0]
 
     def _ahead(self, guard, q: np.ndarray):
         """How far the guard's frame is ahead of its ``ahead_of`` frame along the terrain (m),
         and the gradient with respect to q."""
-        model, data = self.sim.model, self.sim.data
-        pin.computeJointJacobians(model, data, q)
-        pin.updateFramePlacements(model, data)
+        from .dynamics import frame_heights
+        from .terrain import to_world
         ids = [self.system.robot.frame_id(f) for f in (guard.frame, guard.ahead_of)]
-        p = [to_plane(data.oMf[i].translation) for i in ids]
-        jac = [pin.getFrameJacobian(model, data, i, pin.LOCAL_WORLD_ALIGNED)[list(PLANE_AXES)]
-               for i in ids]
-        tangent = self.system.terrain.tangent
-        return float(tangent @ (p[0] - p[1])), tangent @ (jac[0] - jac[1])
+        along, d_dq = frame_heights(self.sim.model, self.sim.data, q, ids,
+                                    to_world(self.system.terrain.tangent), jacobian=True)
+        return float(along[0] - along[1]), d_dq[0] - d_dq[1]
 
     def _lift_acceleration(self, dyn, frame: str, y: np.ndarray, torque: np.ndarray):
         """Normal acceleration (m/s^2, away from the terrain) of ``frame`` at state y under the

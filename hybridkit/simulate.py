@@ -14,15 +14,14 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-import pinocchio as pin
 from scipy.integrate import DOP853
 from scipy.optimize import brentq
 
-from .dynamics import ModeDynamics, frame_position, impact
+from .dynamics import ModeDynamics, frame_heights, frame_position, impact
 from .graph import HybridSystem, Transition
 from .results import HybridTrajectory, Segment, Status, TransitionRecord
 from .section import SectionMap
-from .terrain import PLANE_AXES, to_plane
+from .terrain import to_plane, to_world
 
 __all__ = ["Tolerances", "StepRecord", "Simulator", "simulate"]
 
@@ -76,6 +75,8 @@ class Simulator:
         self.n_motors = len(system.motors)
         self.motor_rows = system.motor_matrix().T            # theta_dot = motor_rows @ v
         self.nq = self.model.nq
+        self.normal_world = to_world(system.terrain.normal)
+        self.tangent_world = to_world(system.terrain.tangent)
 
     # -- geometry ---------------------------------------------------------------------
     def position(self, frame: str, q: np.ndarray) -> np.ndarray:
@@ -84,15 +85,18 @@ class Simulator:
 
     def height(self, frame: str, q: np.ndarray) -> float:
         """Height of a frame above the terrain line (m)."""
-        return self.system.terrain.height(self.position(frame, q))
+        return float(frame_heights(self.model, self.data, q, [self.system.robot.frame_id(frame)],
+                                   self.normal_world)[0])
 
     def ahead(self, guard, q: np.ndarray) -> bool:
         """Whether a guard's frame is more than ``min_ahead`` ahead of its ``ahead_of`` frame
         along the terrain (or the guard has no ``ahead_of``): crossings elsewhere do not fire."""
         if guard.ahead_of is None:
             return True
-        offset = self.position(guard.frame, q) - self.position(guard.ahead_of, q)
-        return self.system.terrain.along(offset) > guard.min_ahead
+        frame_id = self.system.robot.frame_id
+        along = frame_heights(self.model, self.data, q,
+                              [frame_id(guard.frame), frame_id(guard.ahead_of)], self.tangent_world)
+        return along[0] - along[1] > guard.min_ahead
 
     # -- public API -------------------------------------------------------------------
     def run(self, x0: np.ndarray, u: np.ndarray, steps: int = 1, *,
@@ -232,16 +236,15 @@ class Simulator:
             frames.append(self.system.robot.frame_id(frame))
             offsets.append(minimum)
             events.append(("limit", (frame, minimum), 0.0))
-        model, data = self.model, self.data
-        normal = np.zeros(3)
-        normal[list(PLANE_AXES)] = self.system.terrain.normal
+        model, data, normal, n_events = self.model, self.data, self.normal_world, len(events)
         offsets = np.array(offsets)
+        if rows and rows == list(range(rows[0], rows[-1] + 1)):
+            rows = slice(rows[0], rows[-1] + 1)           # a view: no fancy indexing per call
 
         def values(q, v, tau):
-            out = np.empty(len(events))
+            out = np.empty(n_events)
             if frames:
-                pin.framesForwardKinematics(model, data, q)
-                out[rows] = [normal @ data.oMf[f].translation for f in frames] - offsets
+                out[rows] = frame_heights(model, data, q, frames, normal) - offsets
             if release is not None:
                 out[release] = dyn.normal_force(q, v, tau)
             return out

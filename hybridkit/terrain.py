@@ -15,7 +15,7 @@ from functools import cached_property
 
 import numpy as np
 
-__all__ = ["PLANE_AXES", "to_plane", "Terrain"]
+__all__ = ["PLANE_AXES", "to_plane", "to_world", "Terrain"]
 
 PLANE_AXES = (0, 2)
 """Indices of the paper's X and Y axes in a URDF world-frame 3-vector."""
@@ -24,6 +24,13 @@ PLANE_AXES = (0, 2)
 def to_plane(vector_world: np.ndarray) -> np.ndarray:
     """Paper (X, Y) components of a URDF world-frame vector (..., 3) -> (..., 2)."""
     return np.asarray(vector_world)[..., PLANE_AXES]
+
+
+def to_world(vector_plane: np.ndarray) -> np.ndarray:
+    """URDF world-frame 3-vector of a paper (X, Y) vector (zero out of the plane)."""
+    out = np.zeros(3)
+    out[list(PLANE_AXES)] = vector_plane
+    return out
 
 
 @dataclass(frozen=True)
