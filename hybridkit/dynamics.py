@@ -123,23 +123,75 @@ class ModeDynamics:
         """A lean ``f(t, y) -> dy/dt`` for constant motor torque (the integrator's hot path)."""
         nq, model, data = self.nq, self.model, self.data
         tau_const = tau_motor + self.spring_offset
-        stiffness = self.spring_stiffness_matrix
-        out = np.empty(2 * nq)
+        stiffness = self.spring_stiffness_matrix.dot
+        concatenate = np.concatenate
         if self.constraints is None:
-            def f(_t, y):
-                q, v = y[:nq], y[nq:]
-                out[:nq] = v
-                out[nq:] = pin.aba(model, data, q, v, tau_const - stiffness @ q)
-                return out.copy()
-        else:
-            cms, cds, prox = self.constraints, self.constraint_data, self.prox
+            aba = pin.aba
 
             def f(_t, y):
                 q, v = y[:nq], y[nq:]
-                out[:nq] = v
-                out[nq:] = pin.constraintDynamics(model, data, q, v, tau_const - stiffness @ q,
-                                                  cms, cds, prox)
-                return out.copy()
+                return concatenate((v, aba(model, data, q, v, tau_const - stiffness(q))))
+        else:
+            cms, cds, prox = self.constraints, self.constraint_data, self.prox
+            dynamics = pin.constraintDynamics
+
+            def f(_t, y):
+                q, v = y[:nq], y[nq:]
+                return concatenate((v, dynamics(model, data, q, v, tau_const - stiffness(q),
+                                                cms, cds, prox)))
+        return f
+
+    def variational_flow(self, tau_motor: np.ndarray, shape: tuple[int, int], cols: slice):
+        """``f(t, z) -> dz/dt`` of the state with its sensitivities, z = [q, v, Phi.ravel()].
+
+        Phi (``shape`` = (2 nq, n_columns)) is dy/d(parameters); its columns ``cols`` are the
+        constant motor torques ``tau_motor`` comes from (tau_motor = B u):
+
+            dPhi/dt = [[0, I], [da/dq, da/dv]] Phi + [0; (da/dtau B) in cols],
+
+        with the derivatives from one Pinocchio call per evaluation, springs folded into
+        da/dq (the hot path of the exact linearisation and of the shooting phases).
+        """
+        nq = self.nq
+        ny = 2 * nq
+        model, data = self.model, self.data
+        tau_const = tau_motor + self.spring_offset
+        stiffness = self.spring_stiffness_matrix
+        spring_force = stiffness.dot
+        motors = self.motor_matrix
+        out = np.empty(ny + shape[0] * shape[1])
+        dp = out[ny:].reshape(shape)
+        dp_v = dp[nq:]
+        jac = np.empty((nq, ny))                                # [da/dq, da/dv]
+        matmul = np.matmul
+        if self.constraints is None:
+            derivatives = pin.computeABADerivatives
+
+            def accelerations(q, v, tau):                       # aba runs inside
+                da_dq, da_dv, da_dtau = derivatives(model, data, q, v, tau)
+                out[nq:ny] = data.ddq
+                return da_dq, da_dv, da_dtau
+        else:
+            cms, cds, prox = self.constraints, self.constraint_data, self.prox
+            dynamics = pin.constraintDynamics
+            derivatives = pin.computeConstraintDynamicsDerivatives
+
+            def accelerations(q, v, tau):
+                out[nq:ny] = dynamics(model, data, q, v, tau, cms, cds, prox)
+                return derivatives(model, data, cms, cds, prox)[:3]
+
+        def f(_t, z):
+            q, v = z[:nq], z[nq:ny]
+            out[:nq] = v
+            da_dq, da_dv, da_dtau = accelerations(q, v, tau_const - spring_force(q))
+            jac[:, :nq] = da_dq - da_dtau @ stiffness
+            jac[:, nq:] = da_dv
+            p = z[ny:].reshape(shape)
+            dp[:nq] = p[nq:]
+            matmul(jac, p, out=dp_v)
+            dp_v[:, cols] += da_dtau @ motors
+            return out.copy()
+
         return f
 
     def rhs(self, y: np.ndarray, tau_motor: np.ndarray) -> np.ndarray:

@@ -161,21 +161,9 @@ def _flow_sensitivity(dyn: ModeDynamics, y: np.ndarray, phi: np.ndarray, torque:
     """Integrate y and Phi = dy/d(x, u) over ``duration`` with constant motor torque."""
     nq = dyn.nq
     shape = phi.shape
-    tau = dyn.motor_matrix @ torque
-    forcing_b = dyn.motor_matrix
-
-    def rhs(_t, z):
-        q, v = z[:nq], z[nq:2 * nq]
-        p = z[2 * nq:].reshape(shape)
-        a, da_dq, da_dv, da_dtau, _ = dyn.derivatives(q, v, tau)
-        dp = np.empty(shape)
-        dp[:nq] = p[nq:]
-        dp[nq:] = da_dq @ p[:nq] + da_dv @ p[nq:]
-        dp[nq:, cols] += da_dtau @ forcing_b
-        return np.concatenate((v, a, dp.ravel()))
-
     if duration <= 0.0:
         return y, phi
+    rhs = dyn.variational_flow(dyn.motor_matrix @ torque, shape, cols)
     solver = DOP853(rhs, 0.0, np.concatenate((y, phi.ravel())), duration,
                     rtol=tolerances.rtol, atol=tolerances.atol)
     while solver.status == "running":

@@ -64,20 +64,10 @@ def phase_flow(dyn: ModeDynamics, y0: np.ndarray, torques: np.ndarray, dt: float
         cols = slice(ny + i * n_m, ny + (i + 1) * n_m)
         tau = dyn.motor_matrix @ torques[i]
         shape = phi.shape
-
-        def rhs(_t, z, tau=tau, cols=cols, shape=shape):
-            q, v = z[:nq], z[nq:ny]
-            p = z[ny:].reshape(shape)
-            a, da_dq, da_dv, da_dtau, _ = dyn.derivatives(q, v, tau)
-            dp = np.empty(shape)
-            dp[:nq] = p[nq:]
-            dp[nq:] = da_dq @ p[:nq] + da_dv @ p[nq:]
-            dp[nq:, cols] += da_dtau @ dyn.motor_matrix
-            return np.concatenate((v, a, dp.ravel()))
-
         t0, t1 = bounds[i], bounds[i + 1]
         if t1 <= t0:
             continue
+        rhs = dyn.variational_flow(tau, shape, cols)
         solver = DOP853(rhs, t0, np.concatenate((y, phi.ravel())), t1, rtol=rtol, atol=atol)
         z_old = solver.y.copy()
         theta_start = rows @ y[:nq]
