@@ -149,25 +149,32 @@ class ModeDynamics:
 
             dPhi/dt = [[0, I], [da/dq, da/dv]] Phi + [0; (da/dtau B) in cols],
 
-        with the derivatives from one Pinocchio call per evaluation, springs folded into
-        da/dq (the hot path of the exact linearisation and of the shooting phases).
+        with the derivatives from one Pinocchio call per evaluation. The springs' share of
+        da/dq (tau = B u - C^T K (C q - rest): -da/dtau C^T K C) joins the torque columns, so
+        the acceleration rows are one product [da/dq_0, da/dv, da/dtau] [Phi; B S - C^T K C
+        Phi_q], S selecting ``cols`` (the hot path of the exact linearisation and of the
+        shooting phases).
         """
-        nq = self.nq
+        nq = nv = self.nq
         ny = 2 * nq
         model, data = self.model, self.data
         tau_const = tau_motor + self.spring_offset
         stiffness = self.spring_stiffness_matrix
         spring_force = stiffness.dot
-        motors = self.motor_matrix
         out = np.empty(ny + shape[0] * shape[1])
         dp = out[ny:].reshape(shape)
-        dp_v = dp[nq:]
-        jac = np.empty((nq, ny))                                # [da/dq, da/dv]
-        matmul = np.matmul
+        dp_q, dp_v = dp[:nq], dp[nq:]
+        jac = np.empty((nq, ny + nv))                    # [da/dq_0, da/dv, da/dtau]
+        jac_q, jac_v, jac_tau = jac[:, :nq], jac[:, nq:ny], jac[:, ny:]
+        ext = np.empty((ny + nv, shape[1]))              # [Phi; B S - C^T K C Phi_q]
+        ext_p, ext_f = ext[:ny], ext[ny:]
+        forcing = np.zeros((nv, shape[1]))
+        forcing[:, cols] = self.motor_matrix
+        matmul, subtract, copyto = np.matmul, np.subtract, np.copyto
         if self.constraints is None:
             derivatives = pin.computeABADerivatives
 
-            def accelerations(q, v, tau):                       # aba runs inside
+            def accelerations(q, v, tau):                # aba runs inside
                 da_dq, da_dv, da_dtau = derivatives(model, data, q, v, tau)
                 out[nq:ny] = data.ddq
                 return da_dq, da_dv, da_dtau
@@ -184,12 +191,14 @@ class ModeDynamics:
             q, v = z[:nq], z[nq:ny]
             out[:nq] = v
             da_dq, da_dv, da_dtau = accelerations(q, v, tau_const - spring_force(q))
-            jac[:, :nq] = da_dq - da_dtau @ stiffness
-            jac[:, nq:] = da_dv
+            copyto(jac_q, da_dq)
+            copyto(jac_v, da_dv)
+            copyto(jac_tau, da_dtau)
             p = z[ny:].reshape(shape)
-            dp[:nq] = p[nq:]
-            matmul(jac, p, out=dp_v)
-            dp_v[:, cols] += da_dtau @ motors
+            copyto(ext_p, p)
+            subtract(forcing, matmul(stiffness, p[:nq]), out=ext_f)
+            copyto(dp_q, p[nq:])
+            matmul(jac, ext, out=dp_v)
             return out.copy()
 
         return f

@@ -74,6 +74,7 @@ class Simulator:
         self.data = self.model.createData()
         self.n_motors = len(system.motors)
         self.motor_rows = system.motor_matrix().T            # theta_dot = motor_rows @ v
+        self.motor_cols = np.ascontiguousarray(self.motor_rows.T)   # (theta, theta_dot) rows
         self.nq = self.model.nq
         self.normal_world = to_world(system.terrain.normal)
         self.tangent_world = to_world(system.terrain.tangent)
@@ -273,7 +274,7 @@ class Simulator:
         while solver.status == "running":
             t_old = solver.t
             message = solver.step()
-            if solver.status == "failed" or not np.all(np.isfinite(solver.y)):
+            if solver.status == "failed" or not np.isfinite(solver.y).all():
                 return Status.INTEGRATION, message or "non-finite state", solver.t, solver.y, None
             t_new, y_new = solver.t, solver.y
             g_new = values(y_new)
@@ -322,10 +323,11 @@ class Simulator:
         """
         rows, nq = self.motor_rows, self.nq
         (t_old, y_old), (t_new, y_new) = start, end
-        rate_old, rate_new = rows @ y_old[nq:], rows @ y_new[nq:]
-        theta_old, theta_new = rows @ y_old[:nq], rows @ y_new[:nq]
+        theta_old, rate_old = y_old.reshape(2, nq) @ self.motor_cols
+        theta_new, rate_new = y_new.reshape(2, nq) @ self.motor_cols
         variation = np.abs(theta_new - theta_old)
-        for i in np.flatnonzero(rate_old * rate_new < 0.0):
+        turning = rate_old * rate_new < 0.0
+        for i in np.flatnonzero(turning) if turning.any() else ():
             if abs_u[i] == 0.0:
                 continue
             if not hasattr(dense, "t_old"):
