@@ -19,10 +19,10 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
-from scipy.integrate import DOP853
 
 from .dynamics import ModeDynamics, frame_heights, frame_position, impact_derivatives
 from .errors import SimulationError
+from .integrator import LeanDOP853
 from .poincare import PoincareMap, PoincareResult
 
 __all__ = ["LinearMap", "linearize", "section_tangent", "reset_jacobian"]
@@ -164,7 +164,7 @@ def _flow_sensitivity(dyn: ModeDynamics, y: np.ndarray, phi: np.ndarray, torque:
     if duration <= 0.0:
         return y, phi
     rhs = dyn.variational_flow(dyn.motor_matrix @ torque, shape, cols)
-    solver = DOP853(rhs, 0.0, np.concatenate((y, phi.ravel())), duration,
+    solver = LeanDOP853(rhs, 0.0, np.concatenate((y, phi.ravel())), duration,
                     rtol=tolerances.rtol, atol=tolerances.atol)
     while solver.status == "running":
         solver.step()

@@ -18,11 +18,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.integrate import DOP853
 from scipy.optimize import brentq
 
 from .dynamics import ModeDynamics
 from .errors import SimulationError
+from .integrator import LeanDOP853
 
 __all__ = ["PhaseFlow", "phase_flow"]
 
@@ -68,7 +68,7 @@ def phase_flow(dyn: ModeDynamics, y0: np.ndarray, torques: np.ndarray, dt: float
         if t1 <= t0:
             continue
         rhs = dyn.variational_flow(tau, shape, cols)
-        solver = DOP853(rhs, t0, np.concatenate((y, phi.ravel())), t1, rtol=rtol, atol=atol)
+        solver = LeanDOP853(rhs, t0, np.concatenate((y, phi.ravel())), t1, rtol=rtol, atol=atol)
         z_old = solver.y.copy()
         theta_start = rows @ y[:nq]
         dtheta_start = rows @ phi[:nq]

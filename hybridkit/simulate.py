@@ -14,11 +14,11 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.integrate import DOP853
 from scipy.optimize import brentq
 
 from .dynamics import ModeDynamics, frame_heights, frame_position, impact
 from .graph import HybridSystem, Transition
+from .integrator import LeanDOP853
 from .results import HybridTrajectory, Segment, Status, TransitionRecord
 from .section import SectionMap
 from .terrain import to_plane, to_world
@@ -262,7 +262,7 @@ class Simulator:
             return event_values(yy[:nq], yy[nq:], tau)
 
         tol = self.tolerances
-        solver = DOP853(rhs, t, y, t_end, rtol=tol.rtol, atol=tol.atol)
+        solver = LeanDOP853(rhs, t, y, t_end, rtol=tol.rtol, atol=tol.atol)
         g_old = values(y)
         self._margins(record, events, g_old)
         samples_t.append(t)
