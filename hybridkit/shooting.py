@@ -18,12 +18,12 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from .dynamics import impact, impact_derivatives
+from .dynamics import frame_heights, impact, impact_derivatives
 from .errors import SimulationError
 from .linearize import reset_jacobian, section_tangent
 from .phase_flow import phase_flow
 from .poincare import PoincareMap
-from .terrain import PLANE_AXES, to_plane
+from .terrain import PLANE_AXES, to_plane, to_world
 
 __all__ = ["GaitConstraints", "MultipleShooting"]
 
@@ -507,8 +507,6 @@ class MultipleShooting:
 
     def _height(self, frame: str, q: np.ndarray):
         """Height above terrain and its gradient with respect to q."""
-        from .dynamics import frame_heights
-        from .terrain import to_world
         ids = [self.system.robot.frame_id(frame)]
         h, dh_dq = frame_heights(self.sim.model, self.sim.data, q, ids,
                                  to_world(self.system.terrain.normal), jacobian=True)
@@ -517,8 +515,6 @@ class MultipleShooting:
     def _ahead(self, guard, q: np.ndarray):
         """How far the guard's frame is ahead of its ``ahead_of`` frame along the terrain (m),
         and the gradient with respect to q."""
-        from .dynamics import frame_heights
-        from .terrain import to_world
         ids = [self.system.robot.frame_id(f) for f in (guard.frame, guard.ahead_of)]
         along, d_dq = frame_heights(self.sim.model, self.sim.data, q, ids,
                                     to_world(self.system.terrain.tangent), jacobian=True)
