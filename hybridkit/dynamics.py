@@ -24,6 +24,10 @@ __all__ = ["ModeDynamics", "impact", "frame_position", "frame_velocity", "frame_
 BAUMGARTE_RATE = 40.0
 """Natural frequency (rad/s) of the critically damped contact-drift correction."""
 
+FRICTION_FLOOR = 0.05
+"""Friction ratios count only where N is at least this fraction of its stance maximum
+(DESIGN.md section 2)."""
+
 
 class ModeDynamics:
     """Right-hand side, contact force and energy of one mode of a :class:`HybridSystem`.

@@ -5,15 +5,15 @@ from __future__ import annotations
 
 import numpy as np
 from scipy.integrate import solve_ivp
+from scipy.optimize import brentq
 
+from .dynamics import FRICTION_FLOOR
 from .errors import SimulationError
 from .periodic import linearize_period
 from .poincare import PoincareMap
 
 __all__ = ["gait_metrics", "friction_ratios", "real_eigenvalues_above_one", "tdfc_verdict"]
 
-FRICTION_FLOOR = 0.05
-"""Friction ratios count only where N is at least this fraction of its stance maximum."""
 
 
 def real_eigenvalues_above_one(eigenvalues: np.ndarray, tol: float = 1e-9) -> int:
@@ -37,7 +37,10 @@ def friction_ratios(pmap: PoincareMap, x: np.ndarray, u: np.ndarray, samples: in
     """(max |T|/N over each contact mode while N >= 5 % of its maximum, |T|/N of the impulse).
 
     The contact modes are re-integrated between the recorded steps with dense output and
-    sampled uniformly (each mode is visited once per step, so its anchor is still set).
+    sampled uniformly (each mode is visited once per step, so its anchor is still set); the
+    instants where N crosses 5 % of its maximum are found by root finding and counted too,
+    since |T|/N is steepest there (at take-off N falls to zero while T need not: sampling
+    alone read a 5 deg gait's 1.26 as 0.98).
     """
     system, sim = pmap.system, pmap.simulator
     run = sim.run(x, u, 1, record=True)
@@ -49,19 +52,30 @@ def friction_ratios(pmap: PoincareMap, x: np.ndarray, u: np.ndarray, samples: in
         dyn = sim.dynamics[seg.mode]
         if dyn.contact_frame is None:
             continue
-        forces = []
+        pieces = []                                   # (force(t), sample times) per step
         for k in range(len(seg.t) - 1):
             tau = dyn.motor_matrix @ seg.motor_torque[k]
             sol = solve_ivp(lambda t, y: dyn.rhs(y, tau), (seg.t[k], seg.t[k + 1]),
                             np.concatenate((seg.q[k], seg.v[k])), method="DOP853",
                             rtol=1e-10, atol=1e-10, dense_output=True)
-            for t in np.linspace(seg.t[k], seg.t[k + 1], max(2, samples // len(seg.t))):
+
+            def force(t, sol=sol, tau=tau):
                 y = sol.sol(t)
-                forces.append(dyn.contact_force(y[:dyn.nq], y[dyn.nq:], tau))
-        forces = np.array(forces)
-        n_force, t_force = forces @ normal, forces @ tangent
-        keep = n_force >= FRICTION_FLOOR * n_force.max()
-        worst = max(worst, float(np.max(np.abs(t_force[keep]) / n_force[keep])))
+                return dyn.contact_force(y[:dyn.nq], y[dyn.nq:], tau)
+            pieces.append((force, np.linspace(seg.t[k], seg.t[k + 1],
+                                              max(2, samples // len(seg.t)))))
+        forces = [np.array([force(t) for t in times]) for force, times in pieces]
+        floor = FRICTION_FLOOR * max(float(np.max(f @ normal)) for f in forces)
+        kept = []
+        for (force, times), f in zip(pieces, forces):
+            n_force = f @ normal
+            kept.extend(f[n_force >= floor])
+            for i in np.flatnonzero(np.diff(np.sign(n_force - floor))):
+                t_cross = brentq(lambda t: normal @ force(t) - floor, times[i], times[i + 1],
+                                 xtol=1e-12)
+                kept.append(force(t_cross))
+        kept = np.array(kept)
+        worst = max(worst, float(np.max(np.abs(kept @ tangent) / (kept @ normal))))
     impulse = next((t.impulse for t in run.transitions if t.impulse is not None), None)
     ratio = float(abs(tangent @ impulse) / (normal @ impulse)) if impulse is not None else 0.0
     return worst, ratio

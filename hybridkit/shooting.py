@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from .dynamics import frame_heights, impact, impact_derivatives
+from .dynamics import FRICTION_FLOOR, frame_heights, impact, impact_derivatives
 from .errors import SimulationError
 from .linearize import reset_jacobian, section_tangent
 from .phase_flow import phase_flow
@@ -29,6 +29,8 @@ __all__ = ["GaitConstraints", "MultipleShooting"]
 
 RAMP = 0.125
 """Fraction of a phase over which the clearance margin of a lifting/landing foot ramps."""
+RELAX_WEIGHTS = 2.0
+"""Body weights of tangential force the friction cone allows at N = 0 (see _friction_rows)."""
 RATE_UNIT = 10.0
 """Velocity-valued constraints are expressed in units of this many rad/s (or m/s)."""
 
@@ -41,9 +43,10 @@ class GaitConstraints:
     ``clearance`` (m) is added to each limited frame's least height at the sampled instants;
     for a foot that has just left the ground (or is about to land) the margin ramps from zero
     over the first (last) eighth of the phase, where extra samples are taken. ``friction``
-    bounds |T| / N at every stance sample before take-off (the foot must not slip while N
-    falls to zero; sparing the last eighth left the reported ratio, which counts N down to
-    5 % of its peak, at 1.18 for a bound of 1).
+    bounds |T| / N at the stance samples where N is at least 5 % of its sampled maximum, the
+    ratio DESIGN.md section 2 reports (below that the cone relaxes smoothly; holding it down
+    to N = 0 asks the tangential force to vanish with N at take-off, which no gait shipped
+    here does: even a 5 deg gait of ratio 0.98 became infeasible under a bound of 1).
     ``samples`` is the number of path samples per phase; ``min_normal_force`` (N) the least
     normal force at stance samples (take-off only at the guard); ``entry_force`` (body
     weights) the least normal force at the start of the section's contact mode. With
@@ -359,6 +362,7 @@ class MultipleShooting:
                 ineq.append((acc - spec.lift_acceleration) / system.gravity)
                 dineq.append((dacc_dy @ dy + dacc_du @ du_phase[:n_motors]) / system.gravity)
             # path samples
+            cone_samples = []
             for s, (ys, dys) in zip(self.fractions, flow.samples):
                 dys = chain(dys)
                 interval = 0 if dt is None else min(int(s * durations[k] / dt), len(torques) - 1)
@@ -377,11 +381,10 @@ class MultipleShooting:
                         spec.min_normal_force, spec.entry_force * weight)
                     ineq.append((normal @ lam - least) / weight)
                     dineq.append(normal @ dlam / weight)
-                    if nominal and spec.friction is not None and s < 1.0:   # N = 0 at take-off
-                        for sign in (1.0, -1.0):
-                            cone = spec.friction * normal - sign * tangent
-                            ineq.append(cone @ lam / weight)
-                            dineq.append(cone @ dlam / weight)
+                    if nominal and spec.friction is not None:
+                        cone_samples.append((lam, dlam))
+            if cone_samples:
+                self._friction_rows(cone_samples, rows)
             y_end, dy_end = flow.y, chain(flow.dy)
             last = len(torques) - 1 if dt is None else min(
                 int(np.floor(durations[k] / dt - 1e-12)) if durations[k] > dt else 0, len(torques) - 1)
@@ -396,6 +399,28 @@ class MultipleShooting:
                 deq.extend(block / y_unit[:, None])
             previous_contact = dyn.contact_frame
         return variations, y_plus, dy_plus
+
+    def _friction_rows(self, samples, rows) -> None:
+        """Friction cone |T| <= mu N at a stance's samples (lam, dlam), where it counts: the
+        ratio of DESIGN.md section 2 is taken while N >= FRICTION_FLOOR N_max, so below
+        N_c = FRICTION_FLOOR N_max (N_max the largest sampled N) the cone is relaxed by
+        RELAX_WEIGHTS body weights ((N_c - N) / N_c)^2, smoothly (C1) to nothing at N_c.
+        A take-off, where N falls to zero while T need not, keeps the gait feasible."""
+        ineq, dineq = rows[2], rows[3]
+        system, mu = self.system, self.spec.friction
+        normal, tangent = system.terrain.normal, system.terrain.tangent
+        weight = system.robot.total_mass * system.gravity
+        forces = [normal @ lam for lam, _ in samples]
+        top = int(np.argmax(forces))
+        floor, dfloor = FRICTION_FLOOR * forces[top], FRICTION_FLOOR * (normal @ samples[top][1])
+        for (lam, dlam), force in zip(samples, forces):
+            gap = max(0.0, (floor - force) / floor)
+            dgap = ((dfloor - normal @ dlam) * floor - (floor - force) * dfloor) / floor ** 2 \
+                if gap > 0.0 else 0.0
+            for sign in (1.0, -1.0):
+                cone = mu * normal - sign * tangent
+                ineq.append(cone @ lam / weight + RELAX_WEIGHTS * gap ** 2)
+                dineq.append(cone @ dlam / weight + 2.0 * RELAX_WEIGHTS * gap * dgap)
 
     def _guard_rows(self, dyn, transition, y_end, dy_end, torque, du, rows) -> None:
         """A phase ends on its guard, crossing it the right way; an impact only pushes."""
