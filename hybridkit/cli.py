@@ -10,6 +10,7 @@ import argparse
 import json
 import sys
 
+from .argtypes import non_negative_int
 from .errors import HybridkitError, SpecError
 from .spec import load_graph
 from .viz.cli import add_play_parser
@@ -144,7 +145,8 @@ def _gait_solve(args: argparse.Namespace) -> int:
     else:
         fp = solve_gait(system, constraints, starts=args.starts, seed=args.seed, initial=initial,
                         progress=_progress, accept=accept, jitter=args.jitter,
-                        max_iter=args.max_iter, robust_gain=gain)
+                        max_iter=args.max_iter, robust_gain=gain,
+                        robust_rounds=args.robust_rounds)
     summary = {"success": fp.success,
                "residual": fp.residual if np.isfinite(fp.residual) else None, "message": fp.message,
                "cot": fp.cot if fp.result.ok else None, "seconds": fp.seconds}
@@ -169,7 +171,7 @@ def _gait_solve(args: argparse.Namespace) -> int:
                                       "lift_acceleration": constraints.lift_acceleration,
                                       "max_torque": constraints.max_torque},
                       "robust": None if not args.robust else {
-                          "perturb": args.robust,
+                          "perturb": args.robust, "rounds": args.robust_rounds,
                           "controller": args.robust_controller or "controllers/pole_placement.yaml"}}
         save_gait(args.output, system, fp.x, fp.u, _json_metrics(pmap_metrics), provenance,
                   period=args.period)
@@ -416,6 +418,10 @@ def build_parser() -> argparse.ArgumentParser:
                    "C ||x(0) - x*||")
     p.add_argument("--robust-controller", metavar="SPEC.yaml", help="controller of --robust "
                    "(default controllers/pole_placement.yaml)")
+    p.add_argument("--robust-rounds", type=non_negative_int, default=4, metavar="N",
+                   help="with --robust: re-solves with the closed-loop branches per start "
+                   "(default 4); 0: no branches, keep the lowest-COT start the controller "
+                   "brings back (selection among starts)")
     p.add_argument("-o", "--output", help="gait file to write (atomically; only on success)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_gait_solve)

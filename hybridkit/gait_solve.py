@@ -268,7 +268,8 @@ def solve_gait(system: HybridSystem, constraints: GaitConstraints = GaitConstrai
     closed-loop branches from x* (1 +- p) (see GaitConstraints), the feedback gain being
     ``robust_gain(x, u)`` (the robustness controller designed at the current gait; None:
     open loop), frozen per solve and redesigned at its result (earlier gains kept), for up to
-    ``robust_rounds`` rounds or until ``accept`` passes.
+    ``robust_rounds`` rounds or until ``accept`` passes; with ``robust_rounds`` = 0 the
+    starts' gaits are only screened by ``accept`` (selection among multi-start solutions).
 
     ``initial`` = (x, u) warm-starts a single solve; otherwise ``starts`` random starts are
     tried and the lowest COT among the confirmed gaits is returned. ``progress(msg)`` gets a
@@ -301,7 +302,7 @@ def solve_gait(system: HybridSystem, constraints: GaitConstraints = GaitConstrai
             continue
         fp = _solve_from(pmap, shooting, problem, z0, nominal, max_iter)
         verdict = ""
-        if fp.success and constraints.robust_perturb > 0:
+        if fp.success and constraints.robust_perturb > 0 and robust_rounds > 0:
             fp, verdict = _robustify(pmap, constraints, fp, robust_gain, robust_rounds,
                                      max_iter, accept, progress)
         elif fp.success and accept is not None:

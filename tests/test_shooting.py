@@ -109,3 +109,27 @@ def test_phase_end_stays_inside_its_torque_interval(running):
     assert (lb[shooting.it[0]], ub[shooting.it[0]]) == pytest.approx(
         (0.061, system.modes["stance"].max_duration))
     assert shooting.bounds(None)[0][shooting.it[0]] == GaitConstraints().min_duration
+
+
+def test_robust_selection_screens_starts_without_branches():
+    """--robust-rounds 0: a confirmed gait is kept only if the robustness check accepts it,
+    and no closed-loop branch is solved (the gait comes back unchanged from its warm start)."""
+    from pathlib import Path
+
+    from hybridkit.gait_file import load_gait
+    from hybridkit.gait_solve import solve_gait
+
+    gait = load_gait(Path(__file__).resolve().parent.parent / "gaits" / "running_level.json")
+    constraints = GaitConstraints(speed=10.0, robust_perturb=0.05)
+    seen = []
+
+    def accept(fp):
+        seen.append(fp.x)
+        return len(seen) > 1, "verdict"
+    rejected = solve_gait(gait.system, constraints, initial=(gait.x, gait.u), accept=accept,
+                          robust_rounds=0, progress=lambda m: None)
+    assert not rejected.success and "rejected: verdict" in rejected.message
+    kept = solve_gait(gait.system, constraints, initial=(gait.x, gait.u), accept=accept,
+                      robust_rounds=0, progress=lambda m: None)
+    assert kept.success and len(seen) == 2
+    assert np.linalg.norm(kept.x - gait.x) <= 1e-6 * np.linalg.norm(gait.x)
