@@ -15,12 +15,20 @@ case "${1:-all}" in
     hybridkit gait solve gaits/running.yaml --slope 5 --warm-start gaits/running_slope5.json \
       --robust 0.05 --robust-controller controllers/dlqr.yaml -o gaits/running_slope5.json ;;&
   mincot|all)
-    # Lowest COT found: seed 5's first cold start (the best of the single-start seeds 0-5).
-    hybridkit gait solve gaits/running.yaml --starts 1 --seed 5 -o gaits/running_level_mincot.json
-    # At 5 deg the lowest found is the robust 5 deg gait itself (the 0.84 level gait does not
-    # complete a step on the slope; cold starts and other continuations gave 3.2-3.5).
-    hybridkit gait solve gaits/running.yaml --slope 5 --warm-start gaits/running_slope5.json \
-      -o gaits/running_slope5_mincot.json ;;&
+    # Lowest COT found: seed 2's cold start (COT 0.465; the other cold starts tried, seeds
+    # 0-6 and the 12 of seed 20, gave 1.70-5.31 or the default gait's 2.62). The 5 deg gait continues it uphill in 0.5 deg steps (larger
+    # steps do not complete a step on the new slope).
+    T=$(mktemp -d)
+    hybridkit gait solve gaits/running.yaml --starts 1 --seed 2 -o gaits/running_level_mincot.json
+    prev=gaits/running_level_mincot.json
+    for s in 0.5 1 1.5 2 2.5 3 3.5 4 4.5; do
+      hybridkit gait solve gaits/running.yaml --slope $s --warm-start $prev --max-iter 1000 \
+        -o $T/slope_$s.json
+      prev=$T/slope_$s.json
+    done
+    hybridkit gait solve gaits/running.yaml --slope 5 --warm-start $prev --max-iter 1000 \
+      -o gaits/running_slope5_mincot.json
+    rm -r "$T" ;;&
   var|all)
     # Piecewise-constant torques (paper 3.3): 4 + 4 intervals of 0.02 / 0.04 s, 8 + 8 of
     # 0.01 / 0.02 s. Minimum COT by continuation from the constant-torque default gait ...
