@@ -2,7 +2,8 @@
 
 Usage: python scripts/cot_vs_slope.py [GAIT.json] [-o OUTDIR] [--workers N] [--scheduler ADDRESS]
 
-Continuation from the gait file (default gaits/running_level.json) over slopes -5..10 deg; the
+Continuation from the gait file (default gaits/running_level_mincot.json, the lowest-COT
+branch; the robust default gait's branch stops short of 10 deg) over slopes -5..10 deg; the
 upward and downward branches run in parallel (local processes, or a Dask scheduler; an
 unreachable one exits 1 with a one-line message).
 The figure alone, from an existing CSV: hybridkit plot cot-slope OUTDIR/cot_vs_slope.csv -o
@@ -24,7 +25,7 @@ ROOT = Path(__file__).resolve().parent.parent
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("gait", nargs="?", default=str(ROOT / "gaits" / "running_level.json"))
+    parser.add_argument("gait", nargs="?", default=str(ROOT / "gaits" / "running_level_mincot.json"))
     parser.add_argument("-o", "--output", default=str(ROOT / "report"))
     parser.add_argument("--slopes", default="-5,-2.5,0,2.5,5,7.5,10")
     parser.add_argument("--workers", type=int, help="local processes (default: all cores)")

@@ -124,14 +124,14 @@ def plan_stage1(quick: bool) -> tuple[list[Step], dict]:
         steps.append(Step(f"gait-{case.label}", "gait_check" if quick else "gait_solve",
                           {"label": case.label}, {"gait": path}))
     slope_csv = repo_file("docs", "results", "cot_vs_slope.csv")
-    level = shipped_gait("running_level.json")
+    slope_start = shipped_gait("running_level_mincot.json")  # the lowest-COT branch
     if quick:
         steps.append(Step("slope-sweep", "sweep_csv", {"sweep": "slope"},
                           {"csv": slope_csv} if slope_csv else {}))
     else:
         slopes, skipped = _solved_slopes(slope_csv) if slope_csv else (DEFAULT_SLOPES, [])
         steps.append(Step("slope-sweep", "slope_sweep", {"slopes": slopes, "skipped": skipped},
-                          {"gait": level}, pooled=False))
+                          {"gait": slope_start}, pooled=False))
     interval_csv = repo_file("docs", "results", "cot_vs_intervals.csv")
     script = repo_file("scripts", "cot_vs_intervals.py")
     mincot = shipped_gait("running_level_mincot.json")
