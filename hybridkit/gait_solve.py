@@ -23,6 +23,7 @@ import numpy as np
 from .errors import SimulationError
 from .graph import HybridSystem
 from .linearize import linearize
+from .metrics import friction_ratios
 from .newton import damped_newton
 from .poincare import PoincareMap, PoincareResult
 from .shooting import GaitConstraints, MultipleShooting
@@ -32,6 +33,9 @@ __all__ = ["FixedPoint", "solve_gait", "polish_fixed_point", "random_start"]
 
 POLISH_VIOLATION = 1e-4
 """Largest constraint violation (scaled units) of an IPOPT point that Newton polishing may fix."""
+FRICTION_TOLERANCE = 1e-3
+"""A confirmed gait's friction ratio (hybridkit.metrics) may exceed the bound by this much:
+the NLP holds the cone at samples, the metric between them."""
 REFINEMENTS = 3
 """Times the path samples are refined (and the COT stage re-run) when a dense check finds a
 constraint broken between samples."""
@@ -361,13 +365,14 @@ def _robustify(pmap, constraints, fp, robust_gain, rounds, max_iter, accept, pro
 def _solve_from(pmap, shooting, problem, z0, constraints, max_iter) -> FixedPoint:
     """Two stages from z0: a feasible gait (no objective), then minimum COT from there.
 
-    A start that is already feasible (a known gait) skips the first stage. (IPOPT's own
+    A start that is already a confirmed gait skips the first stage. (IPOPT's own
     warm-start options, tried for the second stage, ended in Error_In_Step_Computation far
     more often along slope continuations, so they are not used.)"""
+    feasible = None
     if _violation(shooting, z0) <= WARM_VIOLATION:
         z_feasible, iterations = z0, 0
         feasible = _confirm(pmap, shooting, z0, constraints, "Solve_Succeeded", 0)
-    else:
+    if feasible is None or not feasible.success:   # e.g. a constraint broken between samples
         shooting.feasibility_only = True
         z_feasible, feasible, iterations = _refined_ipopt(pmap, shooting, problem, z0,
                                                           constraints, max_iter, 0)
@@ -462,6 +467,11 @@ def _confirm(pmap, shooting, z, constraints, status, iterations) -> FixedPoint:
     if not result.ok:
         return _failed(pmap, x, u, f"{status}; re-simulation fails: {result.message}", iterations)
     residual = float(np.linalg.norm(result.x_next - x))
+    if constraints.friction is not None and residual <= 1e-8:
+        ratio = friction_ratios(pmap, x, u)[0]
+        if ratio > constraints.friction + FRICTION_TOLERANCE:
+            return _failed(pmap, x, u, f"{status}; friction ratio {ratio:.4f} above the bound "
+                           f"{constraints.friction:g} between path samples", iterations)
     order_ok = tuple(t.source for t in result.transitions) == shooting.cycle
     # a confirmed fixed point is a gait even when IPOPT stopped before optimality
     success = residual <= 1e-8 and order_ok and status != "Infeasible_Problem_Detected"

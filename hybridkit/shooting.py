@@ -311,7 +311,7 @@ class MultipleShooting:
         sim, system, spec = self.sim, self.system, self.spec
         eq, deq, ineq, dineq = rows
         nz, ny, nq = self.nz, self.ny, sim.nq
-        normal, tangent = system.terrain.normal, system.terrain.tangent
+        normal = system.terrain.normal
         weight = system.robot.total_mass * system.gravity
         y_unit = np.concatenate((np.ones(nq), np.full(nq, RATE_UNIT)))
         durations = z[it]
@@ -400,6 +400,28 @@ class MultipleShooting:
             previous_contact = dyn.contact_frame
         return variations, y_plus, dy_plus
 
+    def _friction_fractions(self, dyn, torques, dt, duration, grid, samples) -> set:
+        """Fractions to sample the friction cone at, from a dense grid of one stance: where
+        N falls through the floor (linear interpolation between grid points; |T|/N is
+        steepest there) and where |T| > mu N most above the floor."""
+        nq, normal = dyn.nq, self.system.terrain.normal
+        tangent = self.system.terrain.tangent
+        forces = []
+        for s, (ys, _) in zip(grid, samples):
+            interval = 0 if dt is None else min(int(s * duration / dt), len(torques) - 1)
+            forces.append(dyn.contact_force(ys[:nq], ys[nq:], dyn.motor_matrix @ torques[interval]))
+        forces = np.array(forces)
+        n_force, t_force = forces @ normal, forces @ tangent
+        floor = FRICTION_FLOOR * n_force.max()
+        out = set()
+        for i in np.flatnonzero((n_force[:-1] >= floor) & (n_force[1:] < floor)):
+            w = (n_force[i] - floor) / (n_force[i] - n_force[i + 1])
+            out.add(round(grid[i] + w * (grid[i + 1] - grid[i]), 6))
+        excess = np.where(n_force >= floor, np.abs(t_force) - self.spec.friction * n_force, -np.inf)
+        if excess.max() > 0.0:
+            out.add(round(grid[int(np.argmax(excess))], 6))
+        return out
+
     def _friction_rows(self, samples, rows) -> None:
         """Friction cone |T| <= mu N at a stance's samples (lam, dlam), where it counts: the
         ratio of DESIGN.md section 2 is taken while N >= FRICTION_FLOOR N_max, so below
@@ -469,7 +491,8 @@ class MultipleShooting:
         The sampled constraints can miss a foot dipping between samples (the event-driven
         re-simulation then sees an early touchdown or a scuff). This checks each phase on a
         ``grid``-point grid and adds the fraction of the deepest violation of each limited
-        frame (a semi-infinite-programming exchange step). Returns how many were added.
+        frame (a semi-infinite-programming exchange step) and, with a friction bound, the
+        fractions of ``_friction_fractions``. Returns how many were added.
         """
         x, u, durations, states, _ = self.unpack(z)
         q0, v0 = self.pmap.section_map.to_full(x)
@@ -489,6 +512,9 @@ class MultipleShooting:
                        else np.zeros((1, n_motors)))
             flow = phase_flow(dyn, y, torques, None if phase is None else phase.dt, durations[k],
                               fractions=dense)
+            if dyn.contact_frame is not None and self.spec.friction is not None:
+                added |= self._friction_fractions(dyn, torques, None if phase is None else
+                                                  phase.dt, durations[k], dense, flow.samples)
             for frame, minimum in self._limited_frames(spec_mode, transition):
                 worst = None
                 for s, (ys, _) in zip(dense, flow.samples):

@@ -133,3 +133,23 @@ def test_robust_selection_screens_starts_without_branches():
                       robust_rounds=0, progress=lambda m: None)
     assert kept.success and len(seen) == 2
     assert np.linalg.norm(kept.x - gait.x) <= 1e-6 * np.linalg.norm(gait.x)
+
+
+def test_friction_bound_holds_between_samples():
+    """--friction MU on the default gait (ratio 1.20): the solve samples the cone where N
+    falls through the 5 % floor too, so the confirmed gait's ratio (measured by
+    hybridkit.metrics on the re-simulated stance, not at the NLP's samples) is within the
+    bound; the same gait under the old, sampled-only cone read 1.20 against a bound of 1.15."""
+    from pathlib import Path
+
+    from hybridkit.gait_file import load_gait
+    from hybridkit.gait_solve import FRICTION_TOLERANCE, solve_gait
+    from hybridkit.metrics import friction_ratios
+
+    gait = load_gait(Path(__file__).resolve().parent.parent / "gaits" / "running_level.json")
+    pmap = PoincareMap(gait.system)
+    assert friction_ratios(pmap, gait.x, gait.u)[0] > 1.2
+    fp = solve_gait(gait.system, GaitConstraints(speed=10.0, friction=1.15),
+                    initial=(gait.x, gait.u), progress=lambda m: None)
+    assert fp.success and fp.residual <= 1e-8
+    assert friction_ratios(pmap, fp.x, fp.u)[0] <= 1.15 + FRICTION_TOLERANCE
