@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Regenerates the shipped gait files with the project's own command (run from the repo root):
-#   bash gaits/make_gaits.sh [robust|mincot|var|compass|all]
+#   bash gaits/make_gaits.sh [robust|mincot|var|friction|compass|all]
 # Each file's provenance repeats its command.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -50,6 +50,17 @@ case "${1:-all}" in
       --clearance 0.06 --lift-acceleration 20 --max-iter 2000 -o gaits/running_level_var4.json
     hybridkit gait solve gaits/running.yaml --warm-start gaits/running_level_var8.json $V8 \
       --clearance 0.06 --lift-acceleration 20 --max-iter 2000 -o gaits/running_level_var8.json ;;&
+  friction|all)
+    # The default gait with the stance foot's friction ratio (DESIGN.md 2) bounded by 1.0,
+    # by continuation in the bound from its own 1.20.
+    prev=gaits/running_level.json
+    for mu in 1.15 1.1 1.05; do
+      hybridkit gait solve gaits/running.yaml --friction $mu --warm-start $prev --max-iter 1000 \
+        -o gaits/running_level_friction1.json
+      prev=gaits/running_level_friction1.json
+    done
+    hybridkit gait solve gaits/running.yaml --friction 1.0 --warm-start $prev --max-iter 1000 \
+      -o gaits/running_level_friction1.json ;;&
   compass|all)
     # The passive compass-gait walker at 0.0525 rad downhill: no controls, no objective.
     hybridkit gait solve gaits/compass_gait.yaml --slope -3.008 -o gaits/compass_gait.json ;;
