@@ -123,8 +123,13 @@ class ModeDynamics:
         da_dq = da_dq - da_dtau @ self.spring_stiffness_matrix
         return a, da_dq, np.array(da_dv), np.array(da_dtau), dn
 
-    def flow(self, tau_motor: np.ndarray):
-        """A lean ``f(t, y) -> dy/dt`` for constant motor torque (the integrator's hot path)."""
+    def flow(self, tau_motor: np.ndarray, *, in_place: bool = False):
+        """A lean ``f(t, y) -> dy/dt`` for constant motor torque (the integrator's hot path).
+
+        With ``in_place``, ``f(t, y, out)`` writes dy/dt into ``out`` (shape (2 nq,)) instead
+        (:class:`~hybridkit.integrator.LeanDOP853` with ``in_place=True``). In a contact mode
+        either leaves the contact force at y in ``self.data`` (:meth:`last_normal_force`).
+        """
         nq, model, data = self.nq, self.model, self.data
         tau_const = tau_motor + self.spring_offset
         stiffness = self.spring_stiffness_matrix.dot
@@ -135,6 +140,11 @@ class ModeDynamics:
             def f(_t, y):
                 q, v = y[:nq], y[nq:]
                 return concatenate((v, aba(model, data, q, v, tau_const - stiffness(q))))
+
+            def f_in_place(_t, y, out):
+                q, v = y[:nq], y[nq:]
+                out[:nq] = v
+                out[nq:] = aba(model, data, q, v, tau_const - stiffness(q))
         else:
             cms, cds, prox = self.constraints, self.constraint_data, self.prox
             dynamics = pin.constraintDynamics
@@ -143,7 +153,12 @@ class ModeDynamics:
                 q, v = y[:nq], y[nq:]
                 return concatenate((v, dynamics(model, data, q, v, tau_const - stiffness(q),
                                                 cms, cds, prox)))
-        return f
+
+            def f_in_place(_t, y, out):
+                q, v = y[:nq], y[nq:]
+                out[:nq] = v
+                out[nq:] = dynamics(model, data, q, v, tau_const - stiffness(q), cms, cds, prox)
+        return f_in_place if in_place else f
 
     def variational_flow(self, tau_motor: np.ndarray, shape: tuple[int, int], cols: slice):
         """``f(t, z) -> dz/dt`` of the state with its sensitivities, z = [q, v, Phi.ravel()].
@@ -220,6 +235,11 @@ class ModeDynamics:
     def normal_force(self, q: np.ndarray, v: np.ndarray, tau_motor: np.ndarray) -> float:
         """Normal component N of the ground reaction (the take-off guard, paper 2.2)."""
         self.acceleration(q, v, tau_motor)
+        return self.last_normal_force()
+
+    def last_normal_force(self) -> float:
+        """N at the state of the last :meth:`acceleration` or :meth:`flow` evaluation, as
+        :meth:`normal_force` computes it there (without solving the dynamics again)."""
         lam = self.data.lambda_c
         return float(self.normal[0] * lam[PLANE_AXES[0]] + self.normal[1] * lam[PLANE_AXES[1]])
 

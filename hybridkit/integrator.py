@@ -3,11 +3,12 @@
 Every phase of a step is integrated by the explicit Runge-Kutta method of order 8 (DOP853)
 at rtol = atol = 1e-11: about 50 steps of 12 stages per step of the robot. scipy's
 ``DOP853`` spends about as long around the stages as the right-hand side (a few Pinocchio
-microseconds) takes: each evaluation goes through two wrappers and each stage slices its
-stage array anew. :class:`LeanDOP853` keeps scipy's method, coefficients, step-size control
-and dense output and only reorganises that bookkeeping (views built once, the right-hand
-side called directly), so its steps, states and events equal ``DOP853``'s to the last bit
-(tests/test_integrator.py).
+microseconds) takes: each evaluation goes through two wrappers, each stage slices its stage
+array anew and allocates three temporaries, and the dense output is reached through two more
+layers. :class:`LeanDOP853` keeps scipy's method, coefficients, initial step, step-size
+control and dense output and only reorganises that bookkeeping (views built once, stage
+states in one buffer, a right-hand side that may write its result in place), so its steps,
+states and dense output equal ``DOP853``'s to the last bit (tests/test_integrator.py).
 """
 
 from __future__ import annotations
@@ -16,37 +17,126 @@ import math
 
 import numpy as np
 from scipy.integrate import DOP853
+from scipy.integrate._ivp.common import (
+    select_initial_step,
+    validate_first_step,
+    validate_max_step,
+    validate_tol,
+)
 
-__all__ = ["LeanDOP853"]
+__all__ = ["DenseStep", "LeanDOP853"]
 
 SAFETY, MIN_FACTOR, MAX_FACTOR = 0.9, 0.2, 10
 """scipy's step-size controller (scipy/integrate/_ivp/rk.py): safety factor, least and
 largest change of the step size per step."""
 
+TOO_SMALL_STEP = "Required step size is less than spacing between numbers."
+"""scipy's message when the step size falls below ten spacings of the time."""
 
-class LeanDOP853(DOP853):
-    """``scipy.integrate.DOP853`` with a leaner :meth:`_step_impl` (same arithmetic).
 
-    ``fun(t, y)`` must return a new float ndarray of shape (n,) (not a buffer it reuses):
-    unlike scipy's it is not passed through ``np.asarray``. Scalar (non-vectorised) use only.
+class LeanDOP853:
+    """``scipy.integrate.DOP853`` step for step, with less Python around the stages.
+
+    The interface is the part of scipy's ``OdeSolver`` the project uses: :meth:`step`,
+    :meth:`dense_output` and the attributes ``t, y, t_old, y_old, f, status, t_bound``.
+
+    Parameters
+    ----------
+    fun : callable
+        ``fun(t, y) -> dy/dt``, a new float ndarray of shape (n,) (not a buffer it reuses;
+        unlike scipy's it is not passed through ``np.asarray``), or with ``in_place=True``
+        ``fun(t, y, out) -> None`` writing dy/dt into ``out`` (shape (n,)). ``fun`` is handed
+        the solver's stage buffer as ``y`` (overwritten by the next stage): it must not keep
+        it. The last
+        evaluation of an accepted :meth:`step` is at ``(t, y)`` of the new state (DOP853's
+        first-same-as-last stage), so workspaces the right-hand side fills (Pinocchio
+        ``data``) describe that state until the next :meth:`step` or :meth:`dense_output`.
+    t0, y0, t_bound
+        Start time, start state (shape (n,), not modified) and end of the interval.
+    rtol, atol, max_step, first_step
+        As scipy's (scalar ``rtol``).
     """
 
-    def __init__(self, fun, t0, y0, t_bound, **options):
-        super().__init__(fun, t0, y0, t_bound, **options)
-        self._rhs = fun
-        k = self.K
-        self._stages = [(k[:s].T, a[:s], c)
+    n_stages = DOP853.n_stages
+    A, B, C, E3, E5, D = DOP853.A, DOP853.B, DOP853.C, DOP853.E3, DOP853.E5, DOP853.D
+    A_EXTRA, C_EXTRA = DOP853.A_EXTRA, DOP853.C_EXTRA
+    TOO_SMALL_STEP = TOO_SMALL_STEP
+
+    def __init__(self, fun, t0, y0, t_bound, *, rtol=1e-3, atol=1e-6, max_step=np.inf,
+                 first_step=None, in_place=False):
+        y0 = np.asarray(y0)
+        if y0.ndim != 1 or np.iscomplexobj(y0):
+            raise ValueError(f"y0: expected a real 1-d array, got shape {y0.shape}, "
+                             f"dtype {y0.dtype}")
+        y0 = y0.astype(float, copy=False)
+        if not np.isfinite(y0).all():
+            raise ValueError("All components of the initial state `y0` must be finite.")
+        n = self.n = y0.size
+        if in_place:
+            into = fun
+
+            def fun(t, y):                               # a new array, for the start only
+                out = np.empty(n)
+                into(t, y, out)
+                return out
+        else:
+            def into(t, y, out):
+                out[:] = fun(t, y)
+        self._into = into
+        self.t_old = None
+        self.t, self.y, self.t_bound = t0, y0, t_bound
+        self.direction = np.sign(t_bound - t0) if t_bound != t0 else 1
+        self.status = "running"
+        self.y_old = None
+        self.max_step = validate_max_step(max_step)
+        self.rtol, self.atol = validate_tol(rtol, atol, n)
+        self.f = fun(t0, y0)
+        if first_step is None:
+            self.h_abs = select_initial_step(fun, t0, y0, t_bound, max_step, self.f,
+                                             self.direction, DOP853.error_estimator_order,
+                                             self.rtol, self.atol)
+        else:
+            self.h_abs = validate_first_step(first_step, t0, t_bound)
+        self.error_exponent = -1 / (DOP853.error_estimator_order + 1)
+        self.h_previous = None
+        k_ext = self.K_extended = np.empty((16, n))      # scipy's stage storage, K = first 13
+        k = self.K = k_ext[:self.n_stages + 1]
+        self._stages = [(k[:s].T, a[:s], c, k[s])
                         for s, (a, c) in enumerate(zip(self.A[1:], self.C[1:]), start=1)]
+        self._extra_stages = [(k_ext[:s].T, a[:s], c, k_ext[s])
+                              for s, (a, c) in enumerate(zip(self.A_EXTRA, self.C_EXTRA),
+                                                         start=self.n_stages + 1)]
         self._solution_stages = k[:-1].T
         self._all_stages = k.T
+        self._stage_y = np.empty(n)                      # the state a stage is evaluated at
+        self._abs_y = self._abs_y_of = None              # |y| of the accepted state y
+
+    def step(self):
+        """One accepted step (scipy's ``OdeSolver.step``): returns None or a failure message."""
+        if self.status != "running":
+            raise RuntimeError("Attempt to step on a failed or finished solver.")
+        if self.n == 0 or self.t == self.t_bound:
+            self.t_old = self.t
+            self.t = self.t_bound
+            self.status = "finished"
+            return None
+        t = self.t
+        success, message = self._step_impl()
+        if not success:
+            self.status = "failed"
+        else:
+            self.t_old = t
+            if self.direction * (self.t - self.t_bound) >= 0:
+                self.status = "finished"
+        return message
 
     def _step_impl(self):
         t, y = self.t, self.y
-        rhs, k, stages = self._rhs, self.K, self._stages
+        into, k, stages, stage_y = self._into, self.K, self._stages, self._stage_y
         weights, e5, e3 = self.B, self.E5, self.E3
         direction, t_bound, rtol, atol = self.direction, self.t_bound, self.rtol, self.atol
         exponent = self.error_exponent
-        dot = np.dot
+        dot, multiply, add, absolute, maximum = np.dot, np.multiply, np.add, np.abs, np.maximum
         min_step = 10 * np.abs(np.nextafter(t, direction * np.inf) - t)
         if self.h_abs > self.max_step:
             h_abs = self.max_step
@@ -54,11 +144,12 @@ class LeanDOP853(DOP853):
             h_abs = min_step
         else:
             h_abs = self.h_abs
-        abs_y = np.abs(y)
+        abs_y = self._abs_y if self._abs_y_of is y else absolute(y)
+        f_new = k[-1]
         step_rejected = False
         while True:
             if h_abs < min_step:
-                return False, self.TOO_SMALL_STEP
+                return False, TOO_SMALL_STEP
             h = h_abs * direction
             t_new = t + h
             if direction * (t_new - t_bound) > 0:
@@ -66,12 +157,17 @@ class LeanDOP853(DOP853):
             h = t_new - t
             h_abs = np.abs(h)
             k[0] = self.f                                   # scipy's rk_step
-            for s, (stages_t, a, c) in enumerate(stages, start=1):
-                k[s] = rhs(t + c * h, y + dot(stages_t, a) * h)
-            y_new = y + h * dot(self._solution_stages, weights)
-            f_new = rhs(t + h, y_new)
-            k[-1] = f_new
-            scale = atol + np.maximum(abs_y, np.abs(y_new)) * rtol
+            for stages_t, a, c, row in stages:              # y + dot(K[:s].T, a) * h
+                dot(stages_t, a, out=stage_y)
+                multiply(stage_y, h, out=stage_y)
+                add(y, stage_y, out=stage_y)
+                into(t + c * h, stage_y, row)
+            dot(self._solution_stages, weights, out=stage_y)
+            multiply(stage_y, h, out=stage_y)               # y + h * dot(K[:-1].T, B)
+            y_new = y + stage_y
+            into(t + h, y_new, f_new)
+            abs_y_new = absolute(y_new)
+            scale = atol + maximum(abs_y, abs_y_new) * rtol
             err5 = dot(self._all_stages, e5) / scale        # DOP853._estimate_error_norm
             err3 = dot(self._all_stages, e3) / scale
             err5_norm_2 = math.sqrt(err5.dot(err5)) ** 2
@@ -94,6 +190,75 @@ class LeanDOP853(DOP853):
         self.y_old = y
         self.t = t_new
         self.y = y_new
+        self._abs_y, self._abs_y_of = abs_y_new, y_new
         self.h_abs = h_abs
-        self.f = f_new
+        self.f = f_new.copy()
         return True, None
+
+    def dense_output(self) -> DenseStep:
+        """The interpolant of the last step (scipy's ``Dop853DenseOutput``, same values)."""
+        if self.t_old is None:
+            raise RuntimeError("Dense output is available after a successful step was made.")
+        if self.n == 0 or self.t == self.t_old:
+            return DenseStep(self.t_old, self.t, self.y, np.zeros((7, self.n)))
+        into, stage_y, y_old, h = self._into, self._stage_y, self.y_old, self.h_previous
+        t_old = self.t_old
+        dot, multiply, add = np.dot, np.multiply, np.add
+        for stages_t, a, c, row in self._extra_stages:   # scipy's _dense_output_impl
+            dot(stages_t, a, out=stage_y)
+            multiply(stage_y, h, out=stage_y)
+            add(y_old, stage_y, out=stage_y)
+            into(t_old + c * h, stage_y, row)
+        f = np.empty((7, self.n))
+        f_old = self.K[0]
+        delta_y = self.y - y_old
+        f[0] = delta_y
+        f[1] = h * f_old - delta_y
+        f[2] = 2 * delta_y - h * (self.f + f_old)
+        f[3:] = h * np.dot(self.D, self.K_extended)
+        return DenseStep(t_old, self.t, y_old, f)
+
+
+class DenseStep:
+    """DOP853's interpolant over one step, ``y(t)`` for a scalar ``t`` (scipy's arithmetic).
+
+    ``y(t) = y_old + F_0 x + F_1 x (1 - x) + F_2 x^2 (1 - x) + ...`` with
+    x = (t - t_old) / (t - t_old), evaluated in scipy's nested order.
+    """
+
+    __slots__ = ("F", "_nested", "h", "t", "t_old", "y_old")
+
+    def __init__(self, t_old, t, y_old, F):
+        self.t_old, self.t, self.h = t_old, t, t - t_old
+        self.F, self.y_old = F, y_old
+        self._nested = tuple(F[::-1][1:])
+
+    def __call__(self, t) -> np.ndarray:
+        """The state at time ``t`` (float), a new array of shape (n,)."""
+        if self.h == 0:
+            return self.y_old.copy()
+        x = (t - self.t_old) / self.h
+        x_bar = 1 - x
+        y = self.F[-1] * x                                 # scipy: 0 + F_6, then * x
+        odd = True
+        for f in self._nested:
+            y += f
+            y *= x_bar if odd else x
+            odd = not odd
+        y += self.y_old
+        return y
+
+    def component(self, t, index: int) -> float:
+        """Component ``index`` of ``y(t)``, the same float as ``self(t)[index]``."""
+        if self.h == 0:
+            return float(self.y_old[index])
+        x = (t - self.t_old) / self.h
+        x_bar = 1 - x
+        column = self.F[:, index].tolist()
+        y = column[-1] * x
+        odd = True
+        for f in column[-2::-1]:
+            y += f
+            y *= x_bar if odd else x
+            odd = not odd
+        return y + float(self.y_old[index])

@@ -78,6 +78,7 @@ class Simulator:
         self.nq = self.model.nq
         self.normal_world = to_world(system.terrain.normal)
         self.tangent_world = to_world(system.terrain.tangent)
+        self._mode_events: dict[str, _Events] = {}
 
     # -- geometry ---------------------------------------------------------------------
     def position(self, frame: str, q: np.ndarray) -> np.ndarray:
@@ -170,9 +171,12 @@ class Simulator:
         else:
             torques, dt = u[sl].reshape(phase.intervals, self.n_motors), phase.dt
         n_int = len(torques)
-        events, event_values = self._events(dyn)
+        events = self._mode_events.get(mode)
+        if events is None:
+            events = self._mode_events[mode] = _Events(self, dyn)
         t_limit = t0 + spec.max_duration
         samples_t, samples_y, samples_i = [], [], []
+        samples = None if segments is None else (samples_t, samples_y, samples_i)
         y = np.concatenate((q, v))
         t = t0
         for i in range(n_int):
@@ -192,8 +196,8 @@ class Simulator:
             t_end = t_limit if i == n_int - 1 else min(t0 + (i + 1) * dt, t_limit)
             if t_end <= t:
                 continue
-            result = self._integrate(dyn, y, t, t_end, tau, abs_u, events, event_values, t0, record,
-                                     samples_t, samples_y, samples_i, i)
+            result = self._integrate(dyn, y, t, t_end, tau, abs_u, events, t0, record, samples,
+                                     i)
             status, message, t, y, fired = result
             if not status.ok or fired is not None:
                 self._store(segments, mode, dyn, samples_t, samples_y, samples_i, torques)
@@ -215,135 +219,92 @@ class Simulator:
     def _release_transition(spec):
         return next((tr for tr in spec.transitions if tr.guard.kind == "contact_release"), None)
 
-    def _events(self, dyn: ModeDynamics):
-        """Event list [(kind, payload, min_time)] and ``values(q, v, tau)`` of all of them.
+    def _integrate(self, dyn, y, t, t_end, tau, abs_u, events, t0, record, samples, interval):
+        """Integrate one torque interval from (t, y) to ``t_end``, or to the first event.
 
-        Each value crosses from > 0 to <= 0 at its event: guards (normal force, or height of
-        the touching frame) and limits (height above terrain minus the allowed minimum).
-        Frame heights share one forward-kinematics pass.
+        Events are checked at every accepted step (their values from one kinematics pass; N
+        of a contact mode from the step's last stage, which the integrator evaluates at the
+        new state) and their crossings located on the step's dense output, each from its own
+        value alone. Returns (status, message, t, y, fired), ``fired`` None or (kind, payload).
         """
-        events, frames, offsets, rows = [], [], [], []
-        release = None
-        for tr in dyn.mode.transitions:
-            if tr.guard.kind == "contact_release":
-                release = len(events)
-            else:
-                rows.append(len(events))
-                frames.append(self.system.robot.frame_id(tr.guard.frame))
-                offsets.append(0.0)
-            events.append(("guard", tr, tr.guard.min_time))
-        for frame, minimum in dyn.mode.min_height:
-            rows.append(len(events))
-            frames.append(self.system.robot.frame_id(frame))
-            offsets.append(minimum)
-            events.append(("limit", (frame, minimum), 0.0))
-        model, data, normal, n_events = self.model, self.data, self.normal_world, len(events)
-        offsets = np.array(offsets)
-        if rows and rows == list(range(rows[0], rows[-1] + 1)):
-            rows = slice(rows[0], rows[-1] + 1)           # a view: no fancy indexing per call
-
-        def values(q, v, tau):
-            out = np.empty(n_events)
-            if frames:
-                out[rows] = frame_heights(model, data, q, frames, normal) - offsets
-            if release is not None:
-                out[release] = dyn.normal_force(q, v, tau)
-            return out
-
-        return events, values
-
-    def _integrate(self, dyn, y, t, t_end, tau, abs_u, events, event_values, t0, record, samples_t,
-                   samples_y, samples_i, interval):
         nq = self.nq
-
-        rhs = dyn.flow(tau)
-
-        def values(yy):
-            return event_values(yy[:nq], yy[nq:], tau)
-
-        tol = self.tolerances
-        solver = LeanDOP853(rhs, t, y, t_end, rtol=tol.rtol, atol=tol.atol)
-        g_old = values(y)
-        self._margins(record, events, g_old)
-        samples_t.append(t)
-        samples_y.append(y.copy())
-        samples_i.append(interval)
-        broken = [j for j, ev in enumerate(events) if ev[0] == "limit" and g_old[j] <= 0.0]
-        if broken:                                  # already below a limit at the start
-            return Status.OK, "", t, y, (events[broken[0]][0], events[broken[0]][1])
+        motor_cols = self.motor_cols
+        solver = LeanDOP853(dyn.flow(tau, in_place=True), t, y, t_end, rtol=self.tolerances.rtol,
+                            atol=self.tolerances.atol, in_place=True)
+        g_old = events.values(y[:nq], y[nq:], tau)
+        events.record_margins(record, g_old)
+        if samples is not None:
+            samples[0].append(t)
+            samples[1].append(y.copy())
+            samples[2].append(interval)
+        for j in events.limits:
+            if g_old[j] <= 0.0:                      # already below a limit at the start
+                return Status.OK, "", t, y, events.fired(j)
+        motors_old = y.reshape(2, nq) @ motor_cols   # (theta, theta_dot) of the motors
+        checks = events.checks
+        isfinite = np.isfinite
         while solver.status == "running":
             t_old = solver.t
             message = solver.step()
-            if solver.status == "failed" or not np.isfinite(solver.y).all():
+            if solver.status == "failed" or not isfinite(solver.y).all():
                 return Status.INTEGRATION, message or "non-finite state", solver.t, solver.y, None
             t_new, y_new = solver.t, solver.y
-            g_new = values(y_new)
-            crossed = [j for j, ev in enumerate(events)
-                       if g_old[j] > 0.0 >= g_new[j] and t_new - t0 >= ev[2]]
+            g_new = events.values_after_step(y_new[:nq], y_new[nq:])
             dense, best = None, None
-            if crossed:
-                dense = solver.dense_output()
-                for j in crossed:
-                    def fun(s, j=j):
-                        return (values(dense(s))[j])
-                    lo = max(t_old, t0 + events[j][2])
-                    t_root = t_new if fun(lo) <= 0.0 and lo == t_new else \
-                        (lo if fun(lo) <= 0.0 else brentq(fun, lo, t_new, xtol=EVENT_TIME_TOLERANCE,
-                                                         rtol=4 * np.finfo(float).eps))
-                    if events[j][0] == "guard" and not self.ahead(events[j][1].guard,
-                                                                  dense(t_root)[:nq]):
-                        continue                     # behind the reference frame: a scuff
-                    if best is None or t_root < best[0]:
+            for j, min_time in checks:
+                if g_old[j] > 0.0 >= g_new[j] and t_new - t0 >= min_time:
+                    if dense is None:
+                        dense = solver.dense_output()
+                    t_root = events.locate(j, dense, max(t_old, t0 + min_time), t_new, tau)
+                    if t_root is not None and (best is None or t_root < best[0]):
                         best = (t_root, j)
             if best is not None:
                 t_ev, j = best
                 y_ev = dense(t_ev)
-                record.work += self._work(abs_u, (t_old, y), (t_ev, y_ev), dense)
-                self._margins(record, events, values(y_ev))
-                samples_t.append(t_ev)
-                samples_y.append(y_ev.copy())
-                samples_i.append(interval)
-                return Status.OK, "", t_ev, y_ev, (events[j][0], events[j][1])
-            record.work += self._work(abs_u, (t_old, y), (t_new, y_new),
-                                      dense or solver.dense_output)
-            y = y_new.copy()
-            self._margins(record, events, g_new)
-            samples_t.append(t_new)
-            samples_y.append(y_new.copy())
-            samples_i.append(interval)
+                record.work += self._work(abs_u, t_old, motors_old, t_ev,
+                                          y_ev.reshape(2, nq) @ motor_cols, dense or solver)
+                events.record_margins(record, events.values(y_ev[:nq], y_ev[nq:], tau))
+                if samples is not None:
+                    samples[0].append(t_ev)
+                    samples[1].append(y_ev.copy())
+                    samples[2].append(interval)
+                return Status.OK, "", t_ev, y_ev, events.fired(j)
+            motors_new = y_new.reshape(2, nq) @ motor_cols
+            record.work += self._work(abs_u, t_old, motors_old, t_new, motors_new,
+                                      dense or solver)
+            motors_old = motors_new
+            events.record_margins(record, g_new)
+            if samples is not None:
+                samples[0].append(t_new)
+                samples[1].append(y_new.copy())
+                samples[2].append(interval)
             g_old = g_new
         return Status.OK, "", solver.t, solver.y.copy(), None
 
-    def _work(self, abs_u: np.ndarray, start: tuple, end: tuple, dense) -> float:
+    def _work(self, abs_u: np.ndarray, t_old: float, motors_old: np.ndarray, t_new: float,
+              motors_new: np.ndarray, dense) -> float:
         """Motor work over one integrator step, sum_i |u_i| integral |theta_dot_i| dt (eq. 14).
 
         The integral is the total variation of theta_i = c_i . q: |delta theta| between the
-        zeros of theta_dot, located on the dense output. ``dense`` is the step's interpolant
-        (or a callable that makes it); ``start`` and ``end`` are (t, y) pairs.
+        zeros of theta_dot, located on the dense output. ``motors_old``, ``motors_new`` are
+        the motors' (theta, theta_dot) rows (2, n_motors) at the ends of the step; ``dense``
+        the step's interpolant or the solver that makes it.
         """
-        rows, nq = self.motor_rows, self.nq
-        (t_old, y_old), (t_new, y_new) = start, end
-        theta_old, rate_old = y_old.reshape(2, nq) @ self.motor_cols
-        theta_new, rate_new = y_new.reshape(2, nq) @ self.motor_cols
+        (theta_old, rate_old), (theta_new, rate_new) = motors_old, motors_new
         variation = np.abs(theta_new - theta_old)
         turning = rate_old * rate_new < 0.0
-        for i in np.flatnonzero(turning) if turning.any() else ():
-            if abs_u[i] == 0.0:
-                continue
-            if not hasattr(dense, "t_old"):
-                dense = dense()
-            t_zero = brentq(lambda s: rows[i] @ dense(s)[nq:], t_old, t_new,
-                            xtol=EVENT_TIME_TOLERANCE)
-            theta_zero = rows[i] @ dense(t_zero)[:nq]
-            variation[i] = abs(theta_zero - theta_old[i]) + abs(theta_new[i] - theta_zero)
+        if turning.any():
+            rows, nq = self.motor_rows, self.nq
+            for i in np.flatnonzero(turning):
+                if abs_u[i] == 0.0:
+                    continue
+                if isinstance(dense, LeanDOP853):
+                    dense = dense.dense_output()
+                t_zero = brentq(lambda s, i=i, dense=dense: rows[i] @ dense(s)[nq:], t_old,
+                                t_new, xtol=EVENT_TIME_TOLERANCE)
+                theta_zero = rows[i] @ dense(t_zero)[:nq]
+                variation[i] = abs(theta_zero - theta_old[i]) + abs(theta_new[i] - theta_zero)
         return float(abs_u @ variation)
-
-    @staticmethod
-    def _margins(record: StepRecord, events, values) -> None:
-        for (kind, obj, _), g in zip(events, values):
-            if kind == "limit":
-                frame = obj[0]
-                record.min_margin[frame] = min(record.min_margin.get(frame, np.inf), float(g))
 
     def _store(self, segments, mode, dyn, samples_t, samples_y, samples_i, torques) -> None:
         if segments is None or not samples_t:
@@ -386,6 +347,96 @@ class Simulator:
                                                    out.v.copy(), q.copy(), v.copy(), impulse,
                                                    out.at_switch))
         return Status.OK, "", q, v
+
+
+class _Events:
+    """The events of one mode: guards (normal force, or height of the touching frame) and
+    limits (height above terrain minus the allowed minimum), each a value that crosses from
+    > 0 to <= 0 at its event, in the order of the mode's transitions then its limits.
+    Frame heights share one forward-kinematics pass.
+    """
+
+    def __init__(self, sim: Simulator, dyn: ModeDynamics):
+        frame_id = sim.system.robot.frame_id
+        self.sim, self.dyn = sim, dyn
+        self.events = []                            # (kind, payload, min_time)
+        self.release = None                         # index of the contact-release guard
+        frames, offsets = [], []
+        for tr in dyn.mode.transitions:
+            if tr.guard.kind == "contact_release":
+                self.release = len(self.events)
+            else:
+                frames.append(frame_id(tr.guard.frame))
+                offsets.append(0.0)
+            self.events.append(("guard", tr, tr.guard.min_time))
+        for frame, minimum in dyn.mode.min_height:
+            frames.append(frame_id(frame))
+            offsets.append(minimum)
+            self.events.append(("limit", (frame, minimum), 0.0))
+        self.frames, self.offsets = frames, np.array(offsets)
+        self.frame_of = {}                          # event index -> row of frames
+        for j, (kind, obj, _) in enumerate(self.events):
+            if j != self.release:
+                self.frame_of[j] = len(self.frame_of)
+        self.limits = [j for j, ev in enumerate(self.events) if ev[0] == "limit"]
+        self.margin_frames = [(j, self.events[j][1][0]) for j in self.limits]
+        self.checks = [(j, ev[2]) for j, ev in enumerate(self.events)]
+        self.ahead_ids = {j: (frame_id(ev[1].guard.frame), frame_id(ev[1].guard.ahead_of),
+                              ev[1].guard.min_ahead)
+                          for j, ev in enumerate(self.events)
+                          if ev[0] == "guard" and ev[1].guard.ahead_of is not None}
+
+    def _heights(self, q: np.ndarray) -> list:
+        sim = self.sim
+        return (frame_heights(sim.model, sim.data, q, self.frames, sim.normal_world)
+                - self.offsets).tolist()
+
+    def values(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> list:
+        """All event values at (q, v) under the motor torque ``tau`` (floats)."""
+        out = self._heights(q) if self.frames else []
+        if self.release is not None:
+            out.insert(self.release, self.dyn.normal_force(q, v, tau))
+        return out
+
+    def values_after_step(self, q: np.ndarray, v: np.ndarray) -> list:
+        """:meth:`values` at the state an integrator step just reached: N is the one of the
+        step's last right-hand side evaluation, which was at that state."""
+        out = self._heights(q) if self.frames else []
+        if self.release is not None:
+            out.insert(self.release, self.dyn.last_normal_force())
+        return out
+
+    def value(self, j: int, y: np.ndarray, tau: np.ndarray) -> float:
+        """Value of event ``j`` alone at y = [q, v] (the same float as in :meth:`values`)."""
+        nq = self.sim.nq
+        if j == self.release:
+            return self.dyn.normal_force(y[:nq], y[nq:], tau)
+        return self._heights(y[:nq])[self.frame_of[j]]
+
+    def locate(self, j: int, dense, lo: float, hi: float, tau: np.ndarray):
+        """Crossing time of event ``j`` in [lo, hi] on the dense output (Brent's method), or
+        None when a guard's frame is not ahead of its reference frame there (a scuff)."""
+        def fun(s):
+            return self.value(j, dense(s), tau)
+        t_root = lo if fun(lo) <= 0.0 else brentq(fun, lo, hi, xtol=EVENT_TIME_TOLERANCE,
+                                                  rtol=4 * np.finfo(float).eps)
+        ahead = self.ahead_ids.get(j)
+        if ahead is not None:
+            sim = self.sim
+            frame, reference, min_ahead = ahead
+            along = frame_heights(sim.model, sim.data, dense(t_root)[:sim.nq], [frame, reference],
+                                  sim.tangent_world)
+            if not along[0] - along[1] > min_ahead:
+                return None                          # behind the reference frame: a scuff
+        return t_root
+
+    def fired(self, j: int) -> tuple:
+        return self.events[j][0], self.events[j][1]
+
+    def record_margins(self, record: StepRecord, values: list) -> None:
+        margins = record.min_margin
+        for j, frame in self.margin_frames:
+            margins[frame] = min(margins.get(frame, np.inf), values[j])
 
 
 def simulate(system: HybridSystem, x0: np.ndarray, u: np.ndarray, steps: int = 1, *,
