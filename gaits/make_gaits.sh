@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Regenerates the shipped gait files with the project's own command (run from the repo root):
-#   bash gaits/make_gaits.sh [robust|mincot|var|friction|compass|all]
+#   bash gaits/make_gaits.sh [robust|mincot|var|var-chain|friction|compass|metrics|all]
 # Each file's provenance repeats its command.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -42,6 +42,16 @@ case "${1:-all}" in
     # [0, 0.2]) brings back from x* (1 +- 5 %): a 6 cm clearance margin keeps the swing foot
     # clear in stance, then the old stance foot must leave the ground at >= 20 m/s^2 (the
     # minimum-COT gaits start flight at -11 m/s^2 and scuff it under any correction).
+    # The shipped var4 / var8 defaults are this chain's results at commit d8a5805. The chain
+    # runs 700-2000 IPOPT iterations per stage and is sensitive to the last digits of its
+    # start: re-run after a 1e-9 change of running_level.json it ended at a var4 gait of COT
+    # 0.194 with max |eig| 445, and a re-solve of the shipped gait from itself moves it off
+    # its torque-switch margin to COT 0.294, which pole placement no longer brings back from
+    # +5 %. So `var` does not overwrite them unless asked: `bash gaits/make_gaits.sh var-chain`.
+    ;;&
+  var-chain)
+    V4="--stance-intervals 4 --stance-dt 0.02 --flight-intervals 4 --flight-dt 0.04"
+    V8="--stance-intervals 8 --stance-dt 0.01 --flight-intervals 8 --flight-dt 0.02"
     hybridkit gait solve gaits/running.yaml --warm-start gaits/running_level_var4_mincot.json $V4 \
       --clearance 0.06 --max-iter 2000 -o gaits/running_level_var4.json
     hybridkit gait solve gaits/running.yaml --warm-start gaits/running_level_var4.json $V8 \
@@ -50,6 +60,10 @@ case "${1:-all}" in
       --clearance 0.06 --lift-acceleration 20 --max-iter 2000 -o gaits/running_level_var4.json
     hybridkit gait solve gaits/running.yaml --warm-start gaits/running_level_var8.json $V8 \
       --clearance 0.06 --lift-acceleration 20 --max-iter 2000 -o gaits/running_level_var8.json ;;&
+  metrics)
+    # Recompute the metrics of every shipped gait with this version (x, u kept; recorded in
+    # provenance.metrics_updated): run after a metric's definition changes.
+    for g in gaits/*.json; do hybridkit gait check "$g" --update > /dev/null; done ;;&
   friction|all)
     # The default gait with the stance foot's friction ratio (DESIGN.md 2) bounded by 1.0,
     # by continuation in the bound from its own 1.20.

@@ -299,6 +299,8 @@ def _gait_check(args: argparse.Namespace) -> int:
     out["real_eigenvalues_above_one"] = real_eigenvalues_above_one(eig)
     out["tdfc"] = tdfc_verdict(eig)
     ok = metrics["residual"] <= 1e-6
+    if args.update and ok:
+        _update_metrics(gait, _json_metrics(metrics), " ".join(args.command_line))
     if args.json:
         print(json.dumps(out))
     else:
@@ -317,6 +319,24 @@ def _gait_check(args: argparse.Namespace) -> int:
               f"{out['real_eigenvalues_above_one']}; TDFC: "
               f"{'excluded' if out['tdfc']['excluded'] else 'not excluded'} ({out['tdfc']['reason']})")
     return 0 if ok else 1
+
+
+def _update_metrics(gait, metrics: dict, command: str) -> None:
+    """``gait check --update``: the file's metrics recomputed by this version (e.g. after a
+    metric's definition was corrected), x, u and the solve's provenance unchanged, the
+    update recorded in ``provenance.metrics_updated``; written atomically."""
+    import datetime
+
+    from . import __version__
+    from .gait_file import write_json_atomic
+
+    data = dict(gait.data)
+    data["metrics"] = metrics
+    data["provenance"] = {**data.get("provenance", {}), "metrics_updated": {
+        "hybridkit": __version__, "command": command,
+        "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")}}
+    write_json_atomic(gait.path, data)
+    _progress(f"metrics of {gait.path} updated")
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -428,6 +448,9 @@ def build_parser() -> argparse.ArgumentParser:
     p = gsub.add_parser("check", help="re-simulate a gait: residual, COT, eigenvalues, TDFC")
     p.add_argument("gait", help="gait file (JSON)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--update", action="store_true", help="rewrite the file's metrics with "
+                   "these (x, u and the solve's provenance kept; the command is recorded); "
+                   "only for a periodic gait")
     p.set_defaults(func=_gait_check)
 
     p = sub.add_parser("run", help="closed-loop run on the full nonlinear hybrid model")

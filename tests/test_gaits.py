@@ -94,3 +94,25 @@ def test_friction_ratio_is_the_supremum_above_the_floor():
     assert dense <= ratio * (1 + 1e-9)
     assert ratio <= dense * 1.01
     assert ratio > 1.2                                # the take-off end, not mid-stance's 0.47
+
+
+def test_gait_check_update_rewrites_only_the_metrics(tmp_path, capsys):
+    """gait check --update: stale metrics are recomputed, x, u and provenance kept, the
+    update recorded; a gait that is not periodic is left as it was (exit 1)."""
+    source = json.loads((ROOT / "gaits" / "running_level.json").read_text())
+    stale = dict(source, graph=str(ROOT / "gaits" / "running.yaml"),
+                 metrics=dict(source["metrics"], max_friction_ratio=0.0, cot=9.0))
+    path = tmp_path / "gait.json"
+    path.write_text(json.dumps(stale))
+    assert main(["gait", "check", str(path), "--update"]) == 0
+    data = json.loads(path.read_text())
+    assert data["x"] == source["x"] and data["u"] == source["u"]
+    assert data["metrics"]["cot"] == pytest.approx(source["metrics"]["cot"], rel=1e-9)
+    assert data["metrics"]["max_friction_ratio"] > 1.0
+    assert data["provenance"]["command"] == source["provenance"]["command"]
+    assert "--update" in data["provenance"]["metrics_updated"]["command"]
+    broken = dict(stale, x=[v * 1.01 for v in source["x"]])
+    path.write_text(json.dumps(broken))
+    before = path.read_text()
+    assert main(["gait", "check", str(path), "--update"]) == 1
+    assert path.read_text() == before
