@@ -226,12 +226,13 @@ class DenseStep:
     x = (t - t_old) / (t - t_old), evaluated in scipy's nested order.
     """
 
-    __slots__ = ("F", "_nested", "h", "t", "t_old", "y_old")
+    __slots__ = ("F", "_columns", "_nested", "h", "t", "t_old", "y_old")
 
     def __init__(self, t_old, t, y_old, F):
         self.t_old, self.t, self.h = t_old, t, t - t_old
         self.F, self.y_old = F, y_old
         self._nested = tuple(F[::-1][1:])
+        self._columns = None                             # F's columns and y_old as floats
 
     def __call__(self, t) -> np.ndarray:
         """The state at time ``t`` (float), a new array of shape (n,)."""
@@ -250,15 +251,27 @@ class DenseStep:
 
     def component(self, t, index: int) -> float:
         """Component ``index`` of ``y(t)``, the same float as ``self(t)[index]``."""
+        return self.combination(t, ((index, 1.0),))
+
+    def combination(self, t, terms) -> float:
+        """sum c y_j(t) over ``terms`` = ((j, c), ...), in their order, in Python floats.
+
+        Each y_j(t) is the float ``self(t)[j]`` (scipy's nested order of operations, unrolled
+        for DOP853's seven coefficients); the sum is rounded term by term, so it equals a
+        dot product ``c @ self(t)`` bit for bit when at most two c are non-zero, each +-1
+        (exact products), and to rounding otherwise.
+        """
         if self.h == 0:
-            return float(self.y_old[index])
+            return sum(c * float(self.y_old[j]) for j, c in terms)
+        columns = self._columns
+        if columns is None:
+            columns = self._columns = (self.F[::-1].T.tolist(), self.y_old.tolist())
         x = (t - self.t_old) / self.h
         x_bar = 1 - x
-        column = self.F[:, index].tolist()
-        y = column[-1] * x
-        odd = True
-        for f in column[-2::-1]:
-            y += f
-            y *= x_bar if odd else x
-            odd = not odd
-        return y + float(self.y_old[index])
+        total = 0.0
+        for j, c in terms:
+            f6, f5, f4, f3, f2, f1, f0 = columns[0][j]
+            y = ((f6 * x + f5) * x_bar + f4) * x + f3
+            y = ((y * x_bar + f2) * x + f1) * x_bar + f0
+            total += c * (y * x + columns[1][j])
+        return total

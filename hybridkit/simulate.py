@@ -75,6 +75,10 @@ class Simulator:
         self.n_motors = len(system.motors)
         self.motor_rows = system.motor_matrix().T            # theta_dot = motor_rows @ v
         self.motor_cols = np.ascontiguousarray(self.motor_rows.T)   # (theta, theta_dot) rows
+        self.motor_terms = [([(j, c) for j, c in enumerate(row.tolist()) if c != 0.0],
+                             [(self.model.nq + j, c) for j, c in enumerate(row.tolist())
+                              if c != 0.0])
+                            for row in self.motor_rows]   # (theta, theta_dot) as y terms
         self.nq = self.model.nq
         self.normal_world = to_world(system.terrain.normal)
         self.tangent_world = to_world(system.terrain.tangent)
@@ -240,7 +244,7 @@ class Simulator:
         for j in events.limits:
             if g_old[j] <= 0.0:                      # already below a limit at the start
                 return Status.OK, "", t, y, events.fired(j)
-        motors_old = y.reshape(2, nq) @ motor_cols   # (theta, theta_dot) of the motors
+        motors_old = (y.reshape(2, nq) @ motor_cols).tolist()   # the motors' theta, theta_dot
         checks = events.checks
         isfinite = np.isfinite
         while solver.status == "running":
@@ -262,14 +266,14 @@ class Simulator:
                 t_ev, j = best
                 y_ev = dense(t_ev)
                 record.work += self._work(abs_u, t_old, motors_old, t_ev,
-                                          y_ev.reshape(2, nq) @ motor_cols, dense or solver)
+                                          (y_ev.reshape(2, nq) @ motor_cols).tolist(), dense)
                 events.record_margins(record, events.values(y_ev[:nq], y_ev[nq:], tau))
                 if samples is not None:
                     samples[0].append(t_ev)
                     samples[1].append(y_ev.copy())
                     samples[2].append(interval)
                 return Status.OK, "", t_ev, y_ev, events.fired(j)
-            motors_new = y_new.reshape(2, nq) @ motor_cols
+            motors_new = (y_new.reshape(2, nq) @ motor_cols).tolist()
             record.work += self._work(abs_u, t_old, motors_old, t_new, motors_new,
                                       dense or solver)
             motors_old = motors_new
@@ -281,30 +285,29 @@ class Simulator:
             g_old = g_new
         return Status.OK, "", solver.t, solver.y.copy(), None
 
-    def _work(self, abs_u: np.ndarray, t_old: float, motors_old: np.ndarray, t_new: float,
-              motors_new: np.ndarray, dense) -> float:
+    def _work(self, abs_u: np.ndarray, t_old: float, motors_old: list, t_new: float,
+              motors_new: list, dense) -> float:
         """Motor work over one integrator step, sum_i |u_i| integral |theta_dot_i| dt (eq. 14).
 
         The integral is the total variation of theta_i = c_i . q: |delta theta| between the
         zeros of theta_dot, located on the dense output. ``motors_old``, ``motors_new`` are
-        the motors' (theta, theta_dot) rows (2, n_motors) at the ends of the step; ``dense``
-        the step's interpolant or the solver that makes it.
+        the motors' [theta, theta_dot] (two lists of floats) at the ends of the step; ``dense``
+        the step's interpolant or the solver that makes it. theta_i and theta_dot_i on the
+        dense output are sums over the non-zero c_i (:meth:`DenseStep.combination`: the
+        same floats as c_i . y for the motors of a joint or a joint difference).
         """
         (theta_old, rate_old), (theta_new, rate_new) = motors_old, motors_new
-        variation = np.abs(theta_new - theta_old)
-        turning = rate_old * rate_new < 0.0
-        if turning.any():
-            rows, nq = self.motor_rows, self.nq
-            for i in np.flatnonzero(turning):
-                if abs_u[i] == 0.0:
-                    continue
+        variation = [abs(b - a) for a, b in zip(theta_old, theta_new)]
+        for i, (r_old, r_new) in enumerate(zip(rate_old, rate_new)):
+            if r_old * r_new < 0.0 and abs_u[i] != 0.0:
                 if isinstance(dense, LeanDOP853):
                     dense = dense.dense_output()
-                t_zero = brentq(lambda s, i=i, dense=dense: rows[i] @ dense(s)[nq:], t_old,
-                                t_new, xtol=EVENT_TIME_TOLERANCE)
-                theta_zero = rows[i] @ dense(t_zero)[:nq]
+                theta_terms, rate_terms = self.motor_terms[i]
+                t_zero = brentq(dense.combination, t_old, t_new, args=(rate_terms,),
+                                xtol=EVENT_TIME_TOLERANCE)
+                theta_zero = dense.combination(t_zero, theta_terms)
                 variation[i] = abs(theta_zero - theta_old[i]) + abs(theta_new[i] - theta_zero)
-        return float(abs_u @ variation)
+        return float(abs_u @ np.array(variation))
 
     def _store(self, segments, mode, dyn, samples_t, samples_y, samples_i, torques) -> None:
         if segments is None or not samples_t:
