@@ -227,22 +227,34 @@ def _robustness_check(system, perturb: float, spec: str | None):
     from pathlib import Path
 
     from . import controllers
-    from .closed_loop import design_controller, run_closed_loop
+    from .closed_loop import run_closed_loop
     from .controllers import load_controller
     from .gait_file import Gait
+    from .linearize import linearize
 
     spec = spec or str(Path(controllers.__file__).parent / "pole_placement.yaml")
+    pmap = _pmap(system)
+    linearised = {}                  # a round's gain is designed where the last check was
+
+    def designed(x, u):
+        key = (x.tobytes(), u.tobytes())
+        if key not in linearised:
+            linearised.clear()
+            linearised[key] = linearize(pmap, x, u)
+        controller, _ = load_controller(spec)
+        lin = linearised[key]
+        controller.attach(x, u, lin.A, lin.B)
+        return controller
 
     def accept(fp):
-        controller, _ = load_controller(spec)
         gait = Gait(path=None, system=system, x=fp.x, u=fp.u, period=1, data={})
         try:
-            design_controller(controller, gait)
+            controller = designed(fp.x, fp.u)
         except ValueError as exc:
             return False, f"design failed ({exc})"
         outcomes = []
         for sign in (1.0, -1.0):
-            run = run_closed_loop(gait, controller, sign * perturb, ROBUST_STEPS)
+            run = run_closed_loop(gait, controller, sign * perturb, ROBUST_STEPS, pmap=pmap)
             outcomes.append(f"{sign * perturb:+.0%}: {run.status}"
                             + (f" at {run.settled_at}" if run.settled_at is not None else "")
                             + (f" in step {run.steps[-1]['k']} ({run.steps[-1]['message']})"
@@ -252,9 +264,7 @@ def _robustness_check(system, perturb: float, spec: str | None):
         return True, "; ".join(outcomes)
 
     def gain(x, u):
-        controller, _ = load_controller(spec)
-        design_controller(controller, Gait(path=None, system=system, x=x, u=u, period=1, data={}))
-        return getattr(controller, "K", None)
+        return getattr(designed(x, u), "K", None)
     return accept, gain
 
 
