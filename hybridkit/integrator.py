@@ -101,14 +101,15 @@ class LeanDOP853:
         self.h_previous = None
         k_ext = self.K_extended = np.empty((16, n))      # scipy's stage storage, K = first 13
         k = self.K = k_ext[:self.n_stages + 1]
-        self._stages = [(k[:s].T, a[:s], c, k[s])
-                        for s, (a, c) in enumerate(zip(self.A[1:], self.C[1:]), start=1)]
+        self._stages = [(k[:s].T, a[:s], c, k[s])             # c as a float: cheaper t + c h
+                        for s, (a, c) in enumerate(zip(self.A[1:], self.C[1:].tolist()), start=1)]
         self._extra_stages = [(k_ext[:s].T, a[:s], c, k_ext[s])
-                              for s, (a, c) in enumerate(zip(self.A_EXTRA, self.C_EXTRA),
+                              for s, (a, c) in enumerate(zip(self.A_EXTRA, self.C_EXTRA.tolist()),
                                                          start=self.n_stages + 1)]
         self._solution_stages = k[:-1].T
         self._all_stages = k.T
         self._stage_y = np.empty(n)                      # the state a stage is evaluated at
+        self._h_array, self._rtol_array = np.empty(()), np.asarray(self.rtol, dtype=float)
         self._abs_y = self._abs_y_of = None              # |y| of the accepted state y
 
     def step(self):
@@ -137,6 +138,7 @@ class LeanDOP853:
         direction, t_bound, rtol, atol = self.direction, self.t_bound, self.rtol, self.atol
         exponent = self.error_exponent
         dot, multiply, add, absolute, maximum = np.dot, np.multiply, np.add, np.abs, np.maximum
+        h_array, rtol_array = self._h_array, self._rtol_array   # 0-d: cheaper ufunc operands
         min_step = 10 * np.abs(np.nextafter(t, direction * np.inf) - t)
         if self.h_abs > self.max_step:
             h_abs = self.max_step
@@ -155,19 +157,22 @@ class LeanDOP853:
             if direction * (t_new - t_bound) > 0:
                 t_new = t_bound
             h = t_new - t
-            h_abs = np.abs(h)
+            h_abs = abs(h)
+            h_array[()] = h
             k[0] = self.f                                   # scipy's rk_step
             for stages_t, a, c, row in stages:              # y + dot(K[:s].T, a) * h
                 dot(stages_t, a, out=stage_y)
-                multiply(stage_y, h, out=stage_y)
+                multiply(stage_y, h_array, out=stage_y)
                 add(y, stage_y, out=stage_y)
                 into(t + c * h, stage_y, row)
             dot(self._solution_stages, weights, out=stage_y)
-            multiply(stage_y, h, out=stage_y)               # y + h * dot(K[:-1].T, B)
+            multiply(stage_y, h_array, out=stage_y)         # y + h * dot(K[:-1].T, B)
             y_new = y + stage_y
             into(t + h, y_new, f_new)
             abs_y_new = absolute(y_new)
-            scale = atol + maximum(abs_y, abs_y_new) * rtol
+            scale = maximum(abs_y, abs_y_new)
+            multiply(scale, rtol_array, out=scale)
+            add(atol, scale, out=scale)                     # atol + max(|y|, |y_new|) * rtol
             err5 = dot(self._all_stages, e5) / scale        # DOP853._estimate_error_norm
             err3 = dot(self._all_stages, e3) / scale
             err5_norm_2 = math.sqrt(err5.dot(err5)) ** 2
@@ -176,7 +181,7 @@ class LeanDOP853:
                 error_norm = 0.0
             else:
                 denom = err5_norm_2 + 0.01 * err3_norm_2
-                error_norm = np.abs(h) * err5_norm_2 / np.sqrt(denom * len(scale))
+                error_norm = abs(h) * err5_norm_2 / math.sqrt(denom * len(scale))
             if error_norm < 1:
                 factor = MAX_FACTOR if error_norm == 0 else \
                     min(MAX_FACTOR, SAFETY * error_norm ** exponent)
@@ -202,11 +207,12 @@ class LeanDOP853:
         if self.n == 0 or self.t == self.t_old:
             return DenseStep(self.t_old, self.t, self.y, np.zeros((7, self.n)))
         into, stage_y, y_old, h = self._into, self._stage_y, self.y_old, self.h_previous
-        t_old = self.t_old
+        t_old, h_array = self.t_old, self._h_array
+        h_array[()] = h
         dot, multiply, add = np.dot, np.multiply, np.add
         for stages_t, a, c, row in self._extra_stages:   # scipy's _dense_output_impl
             dot(stages_t, a, out=stage_y)
-            multiply(stage_y, h, out=stage_y)
+            multiply(stage_y, h_array, out=stage_y)
             add(y_old, stage_y, out=stage_y)
             into(t_old + c * h, stage_y, row)
         f = np.empty((7, self.n))

@@ -419,10 +419,13 @@ class _Events:
     def locate(self, j: int, dense, lo: float, hi: float, tau: np.ndarray):
         """Crossing time of event ``j`` in [lo, hi] on the dense output (Brent's method), or
         None when a guard's frame is not ahead of its reference frame there (a scuff)."""
-        def fun(s):
-            return self.value(j, dense(s), tau)
-        t_root = lo if fun(lo) <= 0.0 else brentq(fun, lo, hi, xtol=EVENT_TIME_TOLERANCE,
-                                                  rtol=4 * np.finfo(float).eps)
+        value = self.value
+        f_lo = value(j, dense(lo), tau)
+
+        def fun(s):                                  # Brent's method starts at lo again
+            return f_lo if s == lo else value(j, dense(s), tau)
+        t_root = lo if f_lo <= 0.0 else brentq(fun, lo, hi, xtol=EVENT_TIME_TOLERANCE,
+                                               rtol=4 * np.finfo(float).eps)
         ahead = self.ahead_ids.get(j)
         if ahead is not None:
             sim = self.sim
