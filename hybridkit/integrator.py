@@ -47,10 +47,10 @@ class LeanDOP853:
         unlike scipy's it is not passed through ``np.asarray``), or with ``in_place=True``
         ``fun(t, y, out) -> None`` writing dy/dt into ``out`` (shape (n,)). ``fun`` is handed
         the solver's stage buffer as ``y`` (overwritten by the next stage): it must not keep
-        it. The last
-        evaluation of an accepted :meth:`step` is at ``(t, y)`` of the new state (DOP853's
-        first-same-as-last stage), so workspaces the right-hand side fills (Pinocchio
-        ``data``) describe that state until the next :meth:`step` or :meth:`dense_output`.
+        it. The last evaluation of an accepted :meth:`step` is at ``(t, y)`` of the new state
+        (DOP853's first-same-as-last stage), so workspaces the right-hand side fills
+        (Pinocchio ``data``) describe that state until the next :meth:`step` or
+        :meth:`dense_output`.
     t0, y0, t_bound
         Start time, start state (shape (n,), not modified) and end of the interval.
     rtol, atol, max_step, first_step
@@ -228,8 +228,8 @@ class LeanDOP853:
 class DenseStep:
     """DOP853's interpolant over one step, ``y(t)`` for a scalar ``t`` (scipy's arithmetic).
 
-    ``y(t) = y_old + F_0 x + F_1 x (1 - x) + F_2 x^2 (1 - x) + ...`` with
-    x = (t - t_old) / (t - t_old), evaluated in scipy's nested order.
+    ``y(t) = y_old + x (F_0 + (1 - x) (F_1 + x (F_2 + (1 - x) (F_3 + ...))))`` with
+    x = (t - t_old) / (t_new - t_old), evaluated in scipy's order of operations.
     """
 
     __slots__ = ("F", "_columns", "_nested", "h", "t", "t_old", "y_old")
