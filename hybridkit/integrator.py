@@ -86,6 +86,7 @@ class LeanDOP853:
         self.t_old = None
         self.t, self.y, self.t_bound = t0, y0, t_bound
         self.direction = np.sign(t_bound - t0) if t_bound != t0 else 1
+        self._sign = float(self.direction)               # the step loop's arithmetic in floats
         self.status = "running"
         self.y_old = None
         self.max_step = validate_max_step(max_step)
@@ -135,11 +136,11 @@ class LeanDOP853:
         t, y = self.t, self.y
         into, k, stages, stage_y = self._into, self.K, self._stages, self._stage_y
         weights, e5, e3 = self.B, self.E5, self.E3
-        direction, t_bound, rtol, atol = self.direction, self.t_bound, self.rtol, self.atol
+        direction, t_bound, rtol, atol = self._sign, self.t_bound, self.rtol, self.atol
         exponent = self.error_exponent
         dot, multiply, add, absolute, maximum = np.dot, np.multiply, np.add, np.abs, np.maximum
         h_array, rtol_array = self._h_array, self._rtol_array   # 0-d: cheaper ufunc operands
-        min_step = 10 * np.abs(np.nextafter(t, direction * np.inf) - t)
+        min_step = 10 * abs(math.nextafter(t, direction * math.inf) - t)
         if self.h_abs > self.max_step:
             h_abs = self.max_step
         elif self.h_abs < min_step:
