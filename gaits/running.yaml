@@ -47,7 +47,7 @@ modes:
       hip_spring: 200
       knee_1_spring: 1000
       knee_2_spring: 500
-    max_duration: 1.5
+    max_duration: 0.8                  # s: 4 x the longest shipped flight; longer is a fall
     min_height: {hip: 0.3, foot_1: -1.0e-6}
     transitions:
       - guard: {type: touchdown, frame: foot_2}  # swing foot reaches the terrain moving down

@@ -108,7 +108,8 @@ GRAPH_CASES = {
     "mode-not-mapping": (
         [(FLIGHT_TRANSITIONS, ""),
          ("  flight:\n    contact: null\n    springs:\n      hip_spring: 200\n"
-          "      knee_1_spring: 1000\n      knee_2_spring: 500\n    max_duration: 1.5\n"
+          "      knee_1_spring: 1000\n      knee_2_spring: 500\n    max_duration: 0.8"
+          "                  # s: 4 x the longest shipped flight; longer is a fall\n"
           "    min_height: {hip: 0.3, foot_1: -1.0e-6}\n", "  flight: [stance]\n")], [],
         "modes.flight", ("expected a mapping", "got list")),
     "unknown-contact-frame": (
@@ -212,7 +213,7 @@ GRAPH_CASES = {
         [("max_duration: 0.6", "max_duration: -0.6")], [],
         "modes.stance.max_duration", ("expected a positive number", "got -0.6")),
     "zero-max-duration": (
-        [("max_duration: 1.5", "max_duration: 0")], [],
+        [("max_duration: 0.8", "max_duration: 0")], [],
         "modes.flight.max_duration", ("expected a positive number", "got 0")),
     "zero-intervals": (
         [("{mode: stance, intervals: 1, dt: null}", "{mode: stance, intervals: 0, dt: null}")], [],
@@ -312,8 +313,8 @@ LINE_CASES = {
     "missing-transitions": ([(FLIGHT_TRANSITIONS, "")], "modes.flight", "  flight:", 1),
     "unreachable": ([("modes:\n", "modes:\n  hop:\n    transitions:\n      - {guard: {type: touchdown,"
                       " frame: foot_1}, target: stance}\n")], "modes.hop", "  hop:", 1),
-    "second-mode-key": ([("max_duration: 1.5", "max_duraton: 1.5")],
-                        "modes.flight.max_duraton", "max_duraton: 1.5", 1),
+    "second-mode-key": ([("max_duration: 0.8", "max_duraton: 0.8")],
+                        "modes.flight.max_duraton", "max_duraton: 0.8", 1),
 }
 
 
