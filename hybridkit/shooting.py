@@ -44,9 +44,9 @@ class GaitConstraints:
     for a foot that has just left the ground (or is about to land) the margin ramps from zero
     over the first (last) eighth of the phase, where extra samples are taken. ``friction``
     bounds |T| / N at the stance samples where N is at least 5 % of its sampled maximum, the
-    ratio DESIGN.md section 2 reports (below that the cone relaxes smoothly; holding it down
-    to N = 0 asks the tangential force to vanish with N at take-off, which no gait shipped
-    here does: even a 5 deg gait of ratio 0.98 became infeasible under a bound of 1).
+    ratio DESIGN.md section 2 reports (below that the cone relaxes smoothly: holding it down
+    to N = 0 would ask the tangential force to vanish with N at take-off, which no shipped
+    gait's does); it is also sampled where N falls through that floor (``refine_samples``).
     ``samples`` is the number of path samples per phase; ``min_normal_force`` (N) the least
     normal force at stance samples (take-off only at the guard); ``entry_force`` (body
     weights) the least normal force at the start of the section's contact mode. With
