@@ -23,7 +23,7 @@ from .errors import SimulationError
 from .linearize import reset_jacobian, section_tangent
 from .phase_flow import phase_flow
 from .poincare import PoincareMap
-from .terrain import PLANE_AXES, to_plane, to_world
+from .terrain import PLANE_AXES, to_plane
 
 __all__ = ["GaitConstraints", "MultipleShooting"]
 
@@ -560,7 +560,7 @@ class MultipleShooting:
         """Height above terrain and its gradient with respect to q."""
         ids = [self.system.robot.frame_id(frame)]
         h, dh_dq = frame_heights(self.sim.model, self.sim.data, q, ids,
-                                 to_world(self.system.terrain.normal), jacobian=True)
+                                 self.sim.normal_world, jacobian=True)
         return float(h[0]), dh_dq[0]
 
     def _ahead(self, guard, q: np.ndarray):
@@ -568,7 +568,7 @@ class MultipleShooting:
         and the gradient with respect to q."""
         ids = [self.system.robot.frame_id(f) for f in (guard.frame, guard.ahead_of)]
         along, d_dq = frame_heights(self.sim.model, self.sim.data, q, ids,
-                                    to_world(self.system.terrain.tangent), jacobian=True)
+                                    self.sim.tangent_world, jacobian=True)
         return float(along[0] - along[1]), d_dq[0] - d_dq[1]
 
     def _lift_acceleration(self, dyn, frame: str, y: np.ndarray, torque: np.ndarray):
