@@ -12,7 +12,8 @@ from .errors import SimulationError
 from .periodic import linearize_period
 from .poincare import PoincareMap
 
-__all__ = ["gait_metrics", "friction_ratios", "real_eigenvalues_above_one", "tdfc_verdict"]
+__all__ = ["gait_metrics", "friction_ratios", "contact_force_pieces", "real_eigenvalues_above_one",
+           "tdfc_verdict"]
 
 
 
@@ -31,6 +32,24 @@ def tdfc_verdict(eigenvalues: np.ndarray) -> dict:
                 "theorem rules out stabilisation by delayed feedback"}
     return {"excluded": False, "reason": f"{count} real eigenvalue(s) > 1 (even): Ushio's "
             "necessary condition does not exclude delayed feedback"}
+
+
+def contact_force_pieces(dyn, seg, samples: int):
+    """A recorded contact segment re-integrated between its steps with dense output:
+    [(force(t) -> ground reaction (paper X, Y), uniform sample times)] per step, about
+    ``samples`` times in all (the mode's anchor must still be the segment's)."""
+    pieces = []
+    for k in range(len(seg.t) - 1):
+        tau = dyn.motor_matrix @ seg.motor_torque[k]
+        sol = solve_ivp(lambda t, y, tau=tau: dyn.rhs(y, tau), (seg.t[k], seg.t[k + 1]),
+                        np.concatenate((seg.q[k], seg.v[k])), method="DOP853",
+                        rtol=1e-10, atol=1e-10, dense_output=True)
+
+        def force(t, sol=sol, tau=tau):
+            y = sol.sol(t)
+            return dyn.contact_force(y[:dyn.nq], y[dyn.nq:], tau)
+        pieces.append((force, np.linspace(seg.t[k], seg.t[k + 1], max(2, samples // len(seg.t)))))
+    return pieces
 
 
 def friction_ratios(pmap: PoincareMap, x: np.ndarray, u: np.ndarray, samples: int = 400):
@@ -52,18 +71,7 @@ def friction_ratios(pmap: PoincareMap, x: np.ndarray, u: np.ndarray, samples: in
         dyn = sim.dynamics[seg.mode]
         if dyn.contact_frame is None:
             continue
-        pieces = []                                   # (force(t), sample times) per step
-        for k in range(len(seg.t) - 1):
-            tau = dyn.motor_matrix @ seg.motor_torque[k]
-            sol = solve_ivp(lambda t, y: dyn.rhs(y, tau), (seg.t[k], seg.t[k + 1]),
-                            np.concatenate((seg.q[k], seg.v[k])), method="DOP853",
-                            rtol=1e-10, atol=1e-10, dense_output=True)
-
-            def force(t, sol=sol, tau=tau):
-                y = sol.sol(t)
-                return dyn.contact_force(y[:dyn.nq], y[dyn.nq:], tau)
-            pieces.append((force, np.linspace(seg.t[k], seg.t[k + 1],
-                                              max(2, samples // len(seg.t)))))
+        pieces = contact_force_pieces(dyn, seg, samples)
         forces = [np.array([force(t) for t in times]) for force, times in pieces]
         floor = FRICTION_FLOOR * max(float(np.max(f @ normal)) for f in forces)
         kept = []

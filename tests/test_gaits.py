@@ -66,10 +66,8 @@ def test_friction_ratio_is_the_supremum_above_the_floor():
     """max_friction_ratio is max |T|/N over the stance while N >= 5 % of its peak (DESIGN 2):
     against 20000 uniform samples of the same stance, it is never below them and it reaches
     the steep end at take-off, where N crosses the floor (sampling alone missed it)."""
-    from scipy.integrate import solve_ivp
-
     from hybridkit.dynamics import FRICTION_FLOOR
-    from hybridkit.metrics import friction_ratios
+    from hybridkit.metrics import contact_force_pieces, friction_ratios
 
     gait = load_gait(ROOT / "gaits" / "running_slope5.json")
     pmap = PoincareMap(gait.system)
@@ -77,17 +75,8 @@ def test_friction_ratio_is_the_supremum_above_the_floor():
     sim, terrain = pmap.simulator, gait.system.terrain
     run = sim.run(gait.x, gait.u, 1, record=True)
     seg = next(s for s in run.segments if sim.dynamics[s.mode].contact_frame is not None)
-    dyn = sim.dynamics[seg.mode]
-    forces = []
-    for k in range(len(seg.t) - 1):
-        tau = dyn.motor_matrix @ seg.motor_torque[k]
-        sol = solve_ivp(lambda t, y: dyn.rhs(y, tau), (seg.t[k], seg.t[k + 1]),
-                        np.concatenate((seg.q[k], seg.v[k])), method="DOP853", rtol=1e-10,
-                        atol=1e-10, dense_output=True)
-        for t in np.linspace(seg.t[k], seg.t[k + 1], 20000 // len(seg.t)):
-            y = sol.sol(t)
-            forces.append(dyn.contact_force(y[:dyn.nq], y[dyn.nq:], tau))
-    forces = np.array(forces)
+    forces = np.array([force(t) for force, times in
+                       contact_force_pieces(sim.dynamics[seg.mode], seg, 20000) for t in times])
     n_force, t_force = forces @ terrain.normal, forces @ terrain.tangent
     keep = n_force >= FRICTION_FLOOR * n_force.max()
     dense = np.max(np.abs(t_force[keep]) / n_force[keep])
