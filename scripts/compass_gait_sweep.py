@@ -59,21 +59,30 @@ def rows_of(slope_rad, fp, lin):
     return rows
 
 
+def continue_branch(system, slopes, x, u, period, progress):
+    """{slope: (fp, pmap, lin)} of the period-p gait along ``slopes`` in order, each solved
+    from its neighbour's x; stops at the first slope without a gait."""
+    branch = {}
+    for slope in slopes:
+        found = gait_at(system, slope, x, u, period)
+        if found is None:
+            progress(f"period {period}: no gait at {slope:.4f} rad; continuation stops")
+            break
+        branch[slope] = found
+        x = found[0].x
+        progress(f"period {period} at {slope:.4f} rad: step"
+                 + (f" {found[0].result.durations['stance']:.4f}" if period == 1 else
+                    "s " + ", ".join(f"{r.durations['stance']:.4f}" for r in found[2].results))
+                 + f" s, max |eig| {np.abs(found[2].eigenvalues).max():.3f}")
+    return branch
+
+
 def period_one_branch(gait, slopes, progress):
     """{slope: (fp, pmap, lin)} by continuation from the gait's slope both ways."""
     start = -gait.system.terrain.slope_rad
     branch = {}
     for direction in (slopes[slopes >= start], slopes[slopes < start][::-1]):
-        x = gait.x
-        for slope in direction:
-            found = gait_at(gait.system, slope, x, gait.u, 1)
-            if found is None:
-                progress(f"period 1: no gait at {slope:.4f} rad; continuation stops")
-                break
-            branch[slope] = found
-            x = found[0].x
-            progress(f"period 1 at {slope:.4f} rad: step {found[0].result.durations['stance']:.4f} s, "
-                     f"max |eig| {np.abs(found[2].eigenvalues).max():.3f}")
+        branch |= continue_branch(gait.system, direction, gait.x, gait.u, 1, progress)
     return dict(sorted(branch.items()))
 
 
@@ -94,28 +103,19 @@ def flip_slope(gait, branch):
 
 
 def period_two_branch(gait, slopes, branch, flip, progress):
-    """{slope: (fp, pmap, lin)} of the period-two gait above the flip, by continuation."""
-    out = {}
-    x = None
-    for slope in slopes[slopes > flip]:
-        if x is None:                    # leave the period-one gait along the flipping direction
-            fp1, pmap, lin = branch[slope]
-            eig, vec = np.linalg.eig(lin.A)
-            v = np.real(vec[:, np.argmin(eig.real)])
-            start = follow(pmap, fp1.x + KICK * np.linalg.norm(fp1.x) * v, fp1.u, FOLLOW)
-            if start is None:
-                continue
-            x = start
-        found = gait_at(gait.system, slope, x, np.zeros(2 * gait.u.size), 2)
-        if found is None:
-            progress(f"period 2: no gait at {slope:.4f} rad; continuation stops")
-            break
-        out[slope] = found
-        x = found[0].x
-        progress(f"period 2 at {slope:.4f} rad: steps "
-                 + ", ".join(f"{r.durations['stance']:.4f}" for r in found[2].results)
-                 + f" s, max |eig| {np.abs(found[2].eigenvalues).max():.3f}")
-    return out
+    """{slope: (fp, pmap, lin)} of the period-two gait above the flip, by continuation from
+    the first slope where the period-one gait, kicked along its flipping direction, follows
+    the map to a start."""
+    above = slopes[slopes > flip]
+    for i, slope in enumerate(above):
+        fp1, pmap, lin = branch[slope]
+        eig, vec = np.linalg.eig(lin.A)
+        v = np.real(vec[:, np.argmin(eig.real)])
+        start = follow(pmap, fp1.x + KICK * np.linalg.norm(fp1.x) * v, fp1.u, FOLLOW)
+        if start is not None:
+            return continue_branch(gait.system, above[i:], start, np.zeros(2 * gait.u.size), 2,
+                                   progress)
+    return {}
 
 
 def plot(rows, flip, stem):
