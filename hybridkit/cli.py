@@ -125,7 +125,8 @@ def _gait_solve(args: argparse.Namespace) -> int:
         friction=system.gait.friction if args.friction is None else args.friction,
         entry_force=args.entry_force, robust_perturb=args.robust or 0.0,
         robust_contraction=args.robust_contraction, lift_acceleration=args.lift_acceleration,
-        max_torque=args.max_torque)
+        max_torque=args.max_torque,
+        **({} if args.impact_speed is None else {"min_impact_speed": args.impact_speed}))
     initial = None
     if args.warm_start:
         warm = load_gait(args.warm_start)
@@ -169,6 +170,7 @@ def _gait_solve(args: argparse.Namespace) -> int:
                                       "robust_perturb": constraints.robust_perturb,
                                       "robust_contraction": constraints.robust_contraction,
                                       "lift_acceleration": constraints.lift_acceleration,
+                                      "impact_speed": constraints.min_impact_speed,
                                       "max_torque": constraints.max_torque},
                       "robust": None if not args.robust else {
                           "perturb": args.robust, "rounds": args.robust_rounds,
@@ -424,6 +426,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="least normal force at touchdown, in body weights (default 0)")
     p.add_argument("--lift-acceleration", type=float, metavar="A", help="the foot that has "
                    "just left the ground starts accelerating away from it at least at A m/s^2")
+    p.add_argument("--impact-speed", type=float, metavar="V", help="the landing foot arrives "
+                   "moving down at least at V m/s (default 0.05): a grazing touchdown makes "
+                   "the map's touchdown time, and so the map, very sensitive")
     p.add_argument("--max-torque", type=float, metavar="NM",
                    help="tighter bound on every motor torque (N m; default: URDF efforts)")
     p.add_argument("--starts", type=int, default=8, help="random starts (default 8)")
