@@ -126,6 +126,7 @@ def _gait_solve(args: argparse.Namespace) -> int:
         entry_force=args.entry_force, robust_perturb=args.robust or 0.0,
         robust_contraction=args.robust_contraction, lift_acceleration=args.lift_acceleration,
         max_torque=args.max_torque,
+        impulse_friction=args.impulse_friction,
         **({} if args.impact_speed is None else {"min_impact_speed": args.impact_speed}))
     initial = None
     if args.warm_start:
@@ -171,6 +172,7 @@ def _gait_solve(args: argparse.Namespace) -> int:
                                       "robust_contraction": constraints.robust_contraction,
                                       "lift_acceleration": constraints.lift_acceleration,
                                       "impact_speed": constraints.min_impact_speed,
+                                      "impulse_friction": constraints.impulse_friction,
                                       "max_torque": constraints.max_torque},
                       "robust": None if not args.robust else {
                           "perturb": args.robust, "rounds": args.robust_rounds,
@@ -429,6 +431,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--impact-speed", type=float, metavar="V", help="the landing foot arrives "
                    "moving down at least at V m/s (default 0.05): a grazing touchdown makes "
                    "the map's touchdown time, and so the map, very sensitive")
+    p.add_argument("--impulse-friction", type=float, metavar="MU", help="bound on |T|/N of "
+                   "the touchdown impulse (small: the foot lands at the ground's speed)")
     p.add_argument("--max-torque", type=float, metavar="NM",
                    help="tighter bound on every motor torque (N m; default: URDF efforts)")
     p.add_argument("--starts", type=int, default=8, help="random starts (default 8)")

@@ -54,13 +54,18 @@ class GaitConstraints:
     experiments must complete their first step under the feedback u* - K (x - x*), K the
     ``robust_gains`` given to :class:`MultipleShooting` (frozen during a solve; none: open
     loop; several: every one of them): each is a further multiple-shooting branch with its own phase durations and
-    phase starts, held to the guards, the feet above the terrain (no margin) and a positive
-    normal force in stance, but not to periodicity; with ``robust_contraction`` c the step
+    phase starts, held to the guards, the feet above the terrain (no margin), a positive
+    normal force in stance and, with ``lift_acceleration``, a lifted foot accelerating away
+    at min(A, 1 g) (it would scuff between the samples otherwise), but not to periodicity; with ``robust_contraction`` c the step
     must also contract, ||x(1) - x*|| <= c ||x(0) - x*|| (the nonlinear map under the
     feedback, where the linear model's prediction can be far off).
     ``max_torque`` (N m) tightens the motors' effort limits of the URDF. At an impact the normal
     impulse is at least ``min_impulse`` (N s) and the foot arrives moving down at least at
-    ``min_impact_speed`` (m/s); the normal force falls through zero at take-off at least at
+    ``min_impact_speed`` (m/s), and with ``impulse_friction`` mu its tangential part is at most
+    mu times its normal part (mu -> 0: the foot lands with the ground's speed, no scuffing
+    impulse; the gaits that pole placement brings back from 5 % land so, at ratios 0.02-0.04,
+    while an impulse ratio of 0.1-3 turns negative under corrections of ~100 N m); the normal
+    force falls through zero at take-off at least at
     ``min_release_rate`` (N/s); every phase lasts at least ``min_duration`` (s). With
     ``lift_acceleration`` (m/s^2) the foot that has just left the ground starts the next mode
     accelerating away from it at least that fast: the torques switch at take-off, and a gait
@@ -80,6 +85,7 @@ class GaitConstraints:
     max_torque: float | None = None
     min_impulse: float = 1.0
     min_impact_speed: float = 0.05
+    impulse_friction: float | None = None
     min_release_rate: float = 100.0
     min_duration: float = 0.01
     lift_acceleration: float | None = None
@@ -356,10 +362,13 @@ class MultipleShooting:
                         row[w_col] += 1.0
                         ineq.append(z[w_col] - sign * u_j * var[j])
                         dineq.append(row)
-            # a foot that has just left the ground accelerates away from it
-            if nominal and previous_contact is not None and spec.lift_acceleration is not None:
+            # a foot that has just left the ground accelerates away from it (a perturbed
+            # start's branch: at least at 1 g, so that it lifts between the path samples)
+            if previous_contact is not None and spec.lift_acceleration is not None:
+                lift = (spec.lift_acceleration if nominal
+                        else min(spec.lift_acceleration, system.gravity))
                 acc, dacc_dy, dacc_du = self._lift_acceleration(dyn, previous_contact, y, torques[0])
-                ineq.append((acc - spec.lift_acceleration) / system.gravity)
+                ineq.append((acc - lift) / system.gravity)
                 dineq.append((dacc_dy @ dy + dacc_du @ du_phase[:n_motors]) / system.gravity)
             # path samples
             cone_samples = []
@@ -389,7 +398,7 @@ class MultipleShooting:
             last = len(torques) - 1 if dt is None else min(
                 int(np.floor(durations[k] / dt - 1e-12)) if durations[k] > dt else 0, len(torques) - 1)
             self._guard_rows(dyn, transition, y_end, dy_end, torques[last],
-                             du_phase[last * n_motors:(last + 1) * n_motors], rows)
+                             du_phase[last * n_motors:(last + 1) * n_motors], rows, nominal)
             q_plus, v_plus, r_y = reset_jacobian(sim, transition, y_end[:nq], y_end[nq:])
             y_plus, dy_plus = np.concatenate((q_plus, v_plus)), r_y @ dy_end
             if k < len(self.cycle) - 1:                    # phases join through their resets
@@ -444,8 +453,9 @@ class MultipleShooting:
                 ineq.append(cone @ lam / weight + RELAX_WEIGHTS * gap ** 2)
                 dineq.append(cone @ dlam / weight + 2.0 * RELAX_WEIGHTS * gap * dgap)
 
-    def _guard_rows(self, dyn, transition, y_end, dy_end, torque, du, rows) -> None:
-        """A phase ends on its guard, crossing it the right way; an impact only pushes."""
+    def _guard_rows(self, dyn, transition, y_end, dy_end, torque, du, rows, nominal) -> None:
+        """A phase ends on its guard, crossing it the right way; an impact only pushes (and,
+        on the nominal step, within ``impulse_friction``)."""
         sim, system, spec = self.sim, self.system, self.spec
         eq, deq, ineq, dineq = rows
         nq = sim.nq
@@ -481,6 +491,12 @@ class MultipleShooting:
                                                     y_end[nq:])
             ineq.append((normal @ impulse - spec.min_impulse) / mass)
             dineq.append(np.concatenate((normal @ di_dq, normal @ di_dv)) @ dy_end / mass)
+            if nominal and spec.impulse_friction is not None:   # |T| <= mu N of the impulse
+                tangent = system.terrain.tangent
+                for sign in (1.0, -1.0):
+                    cone = spec.impulse_friction * normal - sign * tangent
+                    ineq.append(cone @ impulse / mass)
+                    dineq.append(np.concatenate((cone @ di_dq, cone @ di_dv)) @ dy_end / mass)
             rate, drate = self._descent(impacts[0].frame, y_end)
             ineq.append(-rate - spec.min_impact_speed)
             dineq.append(-drate @ dy_end)

@@ -11,7 +11,8 @@ from .test_physics import U_STEP, X_STEP
 
 def test_nlp_jacobians_match_finite_differences(running):
     shooting = MultipleShooting(PoincareMap(running), GaitConstraints(speed=10.0, friction=1.0,
-                                                                      lift_acceleration=5.0))
+                                                                      lift_acceleration=5.0,
+                                                                      impulse_friction=0.5))
     z = shooting.initial_guess(X_STEP, U_STEP)
     e = shooting.evaluate(z)
     # the initial guess comes from a simulated step: the take-off guard, the junction of the
@@ -59,7 +60,7 @@ def test_solver_keeps_its_best_feasible_iterate():
 
 def test_robust_branches_jacobians_match_finite_differences():
     """The closed-loop branches from x* (1 +- p) under u* - K (x - x*): exact Jacobians of
-    their rows (guards, junctions, heights, forces) against central differences."""
+    their rows (guards, junctions, heights, forces, lift-off) against central differences."""
     from pathlib import Path
 
     from hybridkit.gait_file import load_gait
@@ -68,7 +69,8 @@ def test_robust_branches_jacobians_match_finite_differences():
     gain = np.random.default_rng(3).normal(scale=20.0, size=(gait.u.size, gait.x.size))
     shooting = MultipleShooting(PoincareMap(gait.system),
                                 GaitConstraints(speed=10.0, robust_perturb=0.01,
-                                                robust_contraction=1.0), [gain])
+                                                robust_contraction=1.0, lift_acceleration=5.0),
+                                [gain])
     z = shooting.initial_guess(gait.x, gait.u)
     e = shooting.evaluate(z)
     # the columns the branches depend on: x and u (through x0 and the feedback), their own
