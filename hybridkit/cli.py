@@ -10,7 +10,7 @@ import argparse
 import json
 import sys
 
-from .argtypes import non_negative_int
+from .argtypes import non_negative_int, positive_int
 from .errors import HybridkitError, SpecError
 from .spec import load_graph
 from .viz.cli import add_play_parser
@@ -124,7 +124,8 @@ def _gait_solve(args: argparse.Namespace) -> int:
         clearance=system.gait.clearance if args.clearance is None else args.clearance,
         friction=system.gait.friction if args.friction is None else args.friction,
         entry_force=args.entry_force, robust_perturb=args.robust or 0.0,
-        robust_contraction=args.robust_contraction, lift_acceleration=args.lift_acceleration,
+        robust_contraction=args.robust_contraction, robust_steps=args.robust_steps,
+        lift_acceleration=args.lift_acceleration,
         max_torque=args.max_torque,
         impulse_friction=args.impulse_friction,
         **({} if args.impact_speed is None else {"min_impact_speed": args.impact_speed}))
@@ -170,6 +171,7 @@ def _gait_solve(args: argparse.Namespace) -> int:
                                       "entry_force": constraints.entry_force,
                                       "robust_perturb": constraints.robust_perturb,
                                       "robust_contraction": constraints.robust_contraction,
+                                      "robust_steps": constraints.robust_steps,
                                       "lift_acceleration": constraints.lift_acceleration,
                                       "impact_speed": constraints.min_impact_speed,
                                       "impulse_friction": constraints.impulse_friction,
@@ -455,6 +457,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--robust-contraction", type=float, metavar="C", help="with --robust: "
                    "the first closed-loop step must also shrink the error, ||x(1) - x*|| <= "
                    "C ||x(0) - x*||")
+    p.add_argument("--robust-steps", type=positive_int, default=1, metavar="S",
+                   help="with --robust: closed-loop steps per branch (default 1; the "
+                   "contraction is then asked after S steps)")
     p.add_argument("--robust-controller", metavar="SPEC.yaml", help="controller of --robust "
                    "(default controllers/pole_placement.yaml)")
     p.add_argument("--robust-rounds", type=non_negative_int, default=4, metavar="N",

@@ -56,8 +56,10 @@ class GaitConstraints:
     loop; several: every one of them): each is a further multiple-shooting branch with its own phase durations and
     phase starts, held to the guards, the feet above the terrain (no margin), a positive
     normal force in stance and, with ``lift_acceleration``, a lifted foot accelerating away
-    at min(A, 1 g) (it would scuff between the samples otherwise), but not to periodicity; with ``robust_contraction`` c the step
-    must also contract, ||x(1) - x*|| <= c ||x(0) - x*|| (the nonlinear map under the
+    at min(A, 1 g) (it would scuff between the samples otherwise), but not to periodicity.
+    Each branch runs ``robust_steps`` closed-loop steps (the feedback acting on each step's
+    start); with ``robust_contraction`` c they must also contract, ||x(s) - x*|| <= c
+    ||x(0) - x*|| after the s steps (the nonlinear map under the
     feedback, where the linear model's prediction can be far off).
     ``max_torque`` (N m) tightens the motors' effort limits of the URDF. At an impact the normal
     impulse is at least ``min_impulse`` (N s) and the foot arrives moving down at least at
@@ -82,6 +84,7 @@ class GaitConstraints:
     entry_force: float = 0.0
     robust_perturb: float = 0.0
     robust_contraction: float | None = None
+    robust_steps: int = 1
     max_torque: float | None = None
     min_impulse: float = 1.0
     min_impact_speed: float = 0.05
@@ -135,14 +138,17 @@ class MultipleShooting:
         for k in gains:
             if k.shape != (self.nu, self.n):
                 raise ValueError(f"robust_gains: expected shape {(self.nu, self.n)}, got {k.shape}")
-        self.branches = []       # (sign, gain, durations, phase starts) per perturbed start
+        self.branches = []       # (sign, gain, [(durations, phase starts) per step]) per start
         for gain in (gains if constraints.robust_perturb > 0 else ()):
             for sign in (1.0, -1.0):
-                it = start + np.arange(n_phase)
-                start += n_phase
-                iy = [start + k * self.ny + np.arange(self.ny) for k in range(n_phase - 1)]
-                start += (n_phase - 1) * self.ny
-                self.branches.append((sign, gain, it, iy))
+                legs = []
+                for _ in range(constraints.robust_steps):
+                    it = start + np.arange(n_phase)
+                    start += n_phase
+                    iy = [start + k * self.ny + np.arange(self.ny) for k in range(n_phase - 1)]
+                    start += (n_phase - 1) * self.ny
+                    legs.append((it, iy))
+                self.branches.append((sign, gain, legs))
         self.nz = start
         uniform = np.linspace(0.0, 1.0, constraints.samples + 1)[:-1]
         ends = [RAMP * f for f in (1 / 16, 1 / 8, 1 / 4, 1 / 2)]      # where feet lift or land
@@ -170,15 +176,17 @@ class MultipleShooting:
         durations = [result.durations[m] for m in self.cycle]
         states = [np.concatenate((t.q_after, t.v_after)) for t in result.transitions[:-1]]
         z = self.pack(x, u, durations, states, np.zeros(self.nu))
-        for sign, gain, it, iy in self.branches:  # the perturbed step as simulated, if it runs
-            p = sign * self.spec.robust_perturb
-            perturbed = self.pmap(x * (1.0 + p), u - p * gain @ x)
-            ok = perturbed.ok and tuple(t.source for t in perturbed.transitions) == self.cycle
-            z[it] = [perturbed.durations[m] for m in self.cycle] if ok else durations
-            starts = ([np.concatenate((t.q_after, t.v_after)) for t in perturbed.transitions[:-1]]
-                      if ok else states)
-            for idx, y in zip(iy, starts):
-                z[idx] = y
+        for sign, gain, legs in self.branches:  # the perturbed steps as simulated, if they run
+            xb = x * (1.0 + sign * self.spec.robust_perturb)
+            for it, iy in legs:
+                perturbed = self.pmap(xb, u - gain @ (xb - x))
+                ok = perturbed.ok and tuple(t.source for t in perturbed.transitions) == self.cycle
+                z[it] = [perturbed.durations[m] for m in self.cycle] if ok else durations
+                starts = ([np.concatenate((t.q_after, t.v_after))
+                           for t in perturbed.transitions[:-1]] if ok else states)
+                for idx, y in zip(iy, starts):
+                    z[idx] = y
+                xb = perturbed.x_next if ok else x
         z[self.iw] = np.abs(u) * self.evaluate(z)["variation"] + 1e-9
         return z
 
@@ -188,7 +196,7 @@ class MultipleShooting:
         k = self.n // 2
         scale[self.ix[k:]] = 10.0
         scale[self.iu] = 100.0
-        for it, iy in [(self.it, self.iy)] + [(b[2], b[3]) for b in self.branches]:
+        for it, iy in [(self.it, self.iy)] + [leg for b in self.branches for leg in b[2]]:
             scale[it] = 0.1
             for idx in iy:
                 scale[idx[self.sim.nq:]] = 10.0
@@ -214,7 +222,7 @@ class MultipleShooting:
         if self.spec.max_torque is not None:
             effort = np.minimum(effort, self.spec.max_torque)
         lb[self.iu], ub[self.iu] = -effort, effort
-        for it in [self.it] + [b[2] for b in self.branches]:
+        for it in [self.it] + [leg[0] for b in self.branches for leg in b[2]]:
             for j, mode in enumerate(self.cycle):
                 lb[it[j]], ub[it[j]] = self.spec.min_duration, self.system.modes[mode].max_duration
         margin = self.spec.switch_margin
@@ -261,7 +269,9 @@ class MultipleShooting:
         weight = self.system.robot.total_mass * self.system.gravity
         du = np.zeros((self.nu, nz))
         du[:, self.iu] = np.eye(self.nu)
-        variations, y_plus, dy_plus = self._step(z, rows, x, np.eye(self.n), u, du, self.it,
+        x_of_z = np.zeros((self.n, nz))
+        x_of_z[:, self.ix] = np.eye(self.n)
+        variations, y_plus, dy_plus = self._step(z, rows, x, x_of_z, u, du, self.it,
                                                  self.iy, nominal=True)
         eq, deq, ineq, dineq = rows
         nq = self.sim.nq
@@ -273,17 +283,17 @@ class MultipleShooting:
         block[:, self.ix] -= np.eye(self.n)
         deq.extend(block / y_unit[:, None])
         step, dstep = self._anchor(y_plus[:nq], dy_plus[:nq])
-        for sign, gain, it, iy in self.branches:          # the perturbed starts, closed loop
+        for sign, gain, legs in self.branches:            # the perturbed starts, closed loop
             p = sign * spec.robust_perturb
-            du_branch = du.copy()
-            du_branch[:, self.ix] -= p * gain
-            _, yb, dyb = self._step(z, rows, x * (1.0 + p), (1.0 + p) * np.eye(self.n),
-                                    u - p * gain @ x, du_branch, it, iy, nominal=False)
+            xb, dxb = x * (1.0 + p), (1.0 + p) * x_of_z
+            for it, iy in legs:                           # u(k) = u* - K (x(k) - x*)
+                _, yb, dyb = self._step(z, rows, xb, dxb, u - gain @ (xb - x),
+                                        du - gain @ (dxb - x_of_z), it, iy, nominal=False)
+                xb, dxb = yb[independent], dyb[independent]
             if spec.robust_contraction is not None:
-                # ||x(1) - x*||^2 <= c^2 ||x(0) - x*||^2, x(0) - x* = p x*
-                err = yb[independent] - x
-                derr = dyb[independent]
-                derr[:, self.ix] -= np.eye(self.n)
+                # ||x(s) - x*||^2 <= c^2 ||x(0) - x*||^2 after the s steps, x(0) - x* = p x*
+                err = xb - x
+                derr = dxb - x_of_z
                 scale = p * p * float(x @ x)
                 ratio = float(err @ err) / scale
                 dratio = 2.0 * err @ derr / scale
@@ -308,10 +318,10 @@ class MultipleShooting:
                 "g_in": np.array(ineq), "dg_in": np.array(dineq).reshape(len(ineq), nz),
                 "variation": variations, "step": step}
 
-    def _step(self, z, rows, x0, dx0_dx, u, du, it, iy, *, nominal: bool):
+    def _step(self, z, rows, x0, dx0, u, du, it, iy, *, nominal: bool):
         """Constraint rows of one step from section state x0 under controls u (phase
-        durations z[it], later phase starts z[iy]); dx0_dx and du (n_u x nz) give x0's and
-        u's derivatives. The nominal step also gets the work slacks, clearance margins and
+        durations z[it], later phase starts z[iy]); dx0 (n x nz) and du (n_u x nz) give x0's
+        and u's derivatives. The nominal step also gets the work slacks, clearance margins and
         friction cone; it returns the motor variations and the state after the last reset
         with its derivative."""
         sim, system, spec = self.sim, self.system, self.spec
@@ -324,7 +334,7 @@ class MultipleShooting:
         q0, v0 = self.pmap.section_map.to_full(x0)
         y = np.concatenate((q0, v0))
         dy = np.zeros((ny, nz))
-        dy[:, self.ix] = section_tangent(self.pmap, x0) @ dx0_dx
+        dy[:] = section_tangent(self.pmap, x0) @ dx0
         n_motors = sim.n_motors
         variations = np.zeros(self.nu)
         previous_contact = None

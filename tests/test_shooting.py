@@ -59,7 +59,7 @@ def test_solver_keeps_its_best_feasible_iterate():
 
 
 def test_robust_branches_jacobians_match_finite_differences():
-    """The closed-loop branches from x* (1 +- p) under u* - K (x - x*): exact Jacobians of
+    """The closed-loop branches from x* (1 +- p) under u* - K (x - x*), two steps each: exact Jacobians of
     their rows (guards, junctions, heights, forces, lift-off) against central differences."""
     from pathlib import Path
 
@@ -69,12 +69,14 @@ def test_robust_branches_jacobians_match_finite_differences():
     gain = np.random.default_rng(3).normal(scale=20.0, size=(gait.u.size, gait.x.size))
     shooting = MultipleShooting(PoincareMap(gait.system),
                                 GaitConstraints(speed=10.0, robust_perturb=0.01,
-                                                robust_contraction=1.0, lift_acceleration=5.0),
+                                                robust_contraction=1.0, lift_acceleration=5.0,
+                                                robust_steps=2),
                                 [gain])
     z = shooting.initial_guess(gait.x, gait.u)
     e = shooting.evaluate(z)
     # the columns the branches depend on: x and u (through x0 and the feedback), their own
-    branch_cols = np.concatenate([np.concatenate([b[2], *b[3]]) for b in shooting.branches])
+    branch_cols = np.concatenate([np.concatenate([it, *iy]) for b in shooting.branches
+                                  for it, iy in b[2]])
     columns = np.concatenate((shooting.ix, shooting.iu, branch_cols))
     exact = np.vstack((e["dg_eq"], e["dg_in"]))[:, columns]
     cols = []
