@@ -340,6 +340,8 @@ def _robustify(pmap, constraints, fp, robust_gain, rounds, max_iter, accept, pro
         if robust_gain is not None:
             gains.append(robust_gain(fp.x, fp.u))
         shooting = MultipleShooting(pmap, constraints, gains)
+        progress(f"  robust round {round_}: {len(shooting.branches)} closed-loop branches of "
+                 f"{constraints.robust_steps} step(s) from x* (1 +- {constraints.robust_perturb:g})")
         try:
             z0 = shooting.initial_guess(fp.x, fp.u)
         except SimulationError as exc:
