@@ -306,14 +306,16 @@ def _json_metrics(metrics: dict) -> dict:
 
 def _gait_check(args: argparse.Namespace) -> int:
     from .gait_file import load_gait
-    from .metrics import gait_metrics, real_eigenvalues_above_one, tdfc_verdict
+    from .metrics import event_margins, gait_metrics, real_eigenvalues_above_one, tdfc_verdict
 
     gait = load_gait(args.gait)
-    metrics = gait_metrics(_pmap(gait.system), gait.x, gait.u, gait.period)
+    pmap = _pmap(gait.system)
+    metrics = gait_metrics(pmap, gait.x, gait.u, gait.period)
     eig = [complex(re, im) for re, im in metrics["eigenvalues"]]
     out = _json_metrics(metrics)
     out["real_eigenvalues_above_one"] = real_eigenvalues_above_one(eig)
     out["tdfc"] = tdfc_verdict(eig)
+    out["margins"] = event_margins(pmap, gait.x, gait.u[:pmap.n_controls])
     ok = metrics["residual"] <= 1e-6
     if args.update and ok:
         _update_metrics(gait, _json_metrics(metrics), " ".join(args.command_line))
@@ -330,6 +332,13 @@ def _gait_check(args: argparse.Namespace) -> int:
         print(f"  step length {out['step_length']:.4f} m, Froude {out['froude']:.3f}")
         print(f"  friction |T|/N max {out['max_friction_ratio']:.3f}, at impact "
               f"{out['impulse_friction_ratio']:.3f}")
+        margins = out["margins"]
+        parts = [f"lift-off {f} {a:.1f} m/s^2" for f, a in margins["lift_off"].items()]
+        parts += [f"touchdown {f} {t['speed']:.2f} m/s down, impulse {t['normal_impulse']:.1f} N s"
+                  for f, t in margins["touchdown"].items()]
+        parts.append("least height above limit " + ", ".join(
+            f"{f} {h:.4f} m" for f, h in margins["least_height"].items()))
+        print("  margins: " + "; ".join(parts))
         print("  eigenvalues " + ", ".join(f"{e.real:.4f}{e.imag:+.4f}j" for e in eig))
         print(f"  max |eigenvalue| {out['max_abs_eigenvalue']:.4f}; real eigenvalues > 1: "
               f"{out['real_eigenvalues_above_one']}; TDFC: "

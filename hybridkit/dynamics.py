@@ -19,7 +19,8 @@ import pinocchio as pin
 from .graph import HybridSystem
 from .terrain import PLANE_AXES, to_plane
 
-__all__ = ["ModeDynamics", "impact", "frame_position", "frame_velocity", "frame_heights"]
+__all__ = ["ModeDynamics", "impact", "frame_acceleration", "frame_position", "frame_velocity",
+           "frame_heights"]
 
 BAUMGARTE_RATE = 40.0
 """Natural frequency (rad/s) of the critically damped contact-drift correction."""
@@ -299,6 +300,15 @@ def frame_velocity(model: pin.Model, data: pin.Data, frame_id: int, q: np.ndarra
     """Linear velocity of the frame origin in the URDF world frame (3-vector)."""
     pin.forwardKinematics(model, data, q, v)
     return pin.getFrameVelocity(model, data, frame_id, pin.LOCAL_WORLD_ALIGNED).linear.copy()
+
+
+def frame_acceleration(model: pin.Model, data: pin.Data, frame_id: int, q: np.ndarray,
+                       v: np.ndarray, a: np.ndarray) -> np.ndarray:
+    """Classical linear acceleration of the frame origin in the URDF world frame (3-vector)."""
+    pin.forwardKinematics(model, data, q, v, a)
+    pin.updateFramePlacements(model, data)
+    return pin.getFrameClassicalAcceleration(model, data, frame_id,
+                                             pin.LOCAL_WORLD_ALIGNED).linear.copy()
 
 
 def impact(model: pin.Model, data: pin.Data, frame_id: int, q: np.ndarray,

@@ -7,13 +7,14 @@ import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
-from .dynamics import FRICTION_FLOOR
+from .dynamics import FRICTION_FLOOR, frame_acceleration, frame_velocity
 from .errors import SimulationError
 from .periodic import linearize_period
 from .poincare import PoincareMap
+from .terrain import to_plane
 
-__all__ = ["gait_metrics", "friction_ratios", "contact_force_pieces", "real_eigenvalues_above_one",
-           "tdfc_verdict"]
+__all__ = ["gait_metrics", "friction_ratios", "contact_force_pieces", "event_margins",
+           "real_eigenvalues_above_one", "tdfc_verdict"]
 
 
 
@@ -87,6 +88,44 @@ def friction_ratios(pmap: PoincareMap, x: np.ndarray, u: np.ndarray, samples: in
     impulse = next((t.impulse for t in run.transitions if t.impulse is not None), None)
     ratio = float(abs(tangent @ impulse) / (normal @ impulse)) if impulse is not None else 0.0
     return worst, ratio
+
+
+def event_margins(pmap: PoincareMap, x: np.ndarray, u: np.ndarray) -> dict:
+    """How far one step's events are from failing, the margins a perturbed start eats into.
+
+    ``lift_off`` per released frame: its acceleration away from the terrain (m/s^2) just
+    after the release, under the next mode's dynamics and first torques (it leaves at rest,
+    so this decides whether it rises or scuffs; a torque change of the next phase moves it
+    by J M^-1 S per N m). ``touchdown`` per landing frame: its speed towards the terrain
+    just before the impact (m/s) and the impulse's normal part (N s). ``least_height``: each
+    limited frame's least height above its allowed minimum over the step (m).
+    """
+    system, sim = pmap.system, pmap.simulator
+    result = pmap(x, u)
+    if not result.ok:
+        raise SimulationError(result.message)
+    normal = system.terrain.normal
+    out = {"lift_off": {}, "touchdown": {}, "least_height": dict(result.min_margin)}
+    for record in result.transitions:
+        spec = next(t for t in system.modes[record.source].transitions if t.target == record.target)
+        released = system.modes[record.source].contact
+        if spec.guard.kind == "contact_release" and released is not None:
+            dyn = sim.dynamics[record.target]
+            phase, sl = system.phase(record.target)
+            torque = (u[sl].reshape(phase.intervals, sim.n_motors)[0] if phase is not None
+                      else np.zeros(sim.n_motors))
+            q, v = record.q_after, record.v_after
+            a = dyn.derivatives(q, v, dyn.motor_matrix @ torque)[0]
+            acc = frame_acceleration(sim.model, sim.data, system.robot.frame_id(released), q, v, a)
+            out["lift_off"][released] = float(normal @ to_plane(acc))
+        for reset in spec.resets:
+            if reset.kind == "plastic_impact":
+                vel = frame_velocity(sim.model, sim.data, system.robot.frame_id(reset.frame),
+                                     record.q_before, record.v_before)
+                out["touchdown"][reset.frame] = {
+                    "speed": float(-normal @ to_plane(vel)),
+                    "normal_impulse": float(normal @ record.impulse)}
+    return out
 
 
 def gait_metrics(pmap: PoincareMap, x: np.ndarray, u: np.ndarray, period: int = 1) -> dict:

@@ -18,7 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from .dynamics import FRICTION_FLOOR, frame_heights, impact, impact_derivatives
+from .dynamics import (FRICTION_FLOOR, frame_acceleration, frame_heights, impact,
+                       impact_derivatives)
 from .errors import SimulationError
 from .linearize import reset_jacobian, section_tangent
 from .phase_flow import phase_flow
@@ -610,10 +611,7 @@ class MultipleShooting:
         def acceleration(p):
             q, v = p[:nq], p[nq:2 * nq]
             a = dyn.derivatives(q, v, dyn.motor_matrix @ p[2 * nq:])[0]
-            pin.forwardKinematics(model, data, q, v, a)
-            pin.updateFramePlacements(model, data)
-            acc = pin.getFrameClassicalAcceleration(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
-            return float(normal @ to_plane(acc.linear))
+            return float(normal @ to_plane(frame_acceleration(model, data, fid, q, v, a)))
 
         value, grad = _central_gradient(acceleration, point)
         return value, grad[:len(y)], grad[len(y):]

@@ -45,7 +45,7 @@ def test_gait_check_json(gait, capsys):
     out = json.loads(capsys.readouterr().out)
     for key in ("cot", "speed", "stance_time", "flight_time", "step_length", "froude", "residual",
                 "max_friction_ratio", "impulse_friction_ratio", "eigenvalues", "max_abs_eigenvalue",
-                "real_eigenvalues_above_one", "tdfc"):
+                "real_eigenvalues_above_one", "tdfc", "margins"):
         assert key in out
     eig = np.array([complex(re, im) for re, im in out["eigenvalues"]])
     assert out["max_abs_eigenvalue"] == pytest.approx(np.abs(eig).max())
@@ -105,3 +105,35 @@ def test_gait_check_update_rewrites_only_the_metrics(tmp_path, capsys):
     before = path.read_text()
     assert main(["gait", "check", str(path), "--update"]) == 1
     assert path.read_text() == before
+
+
+def test_event_margins_are_the_events_own_kinematics():
+    """The lift-off acceleration of event_margins is what the released foot does: it leaves
+    at rest, so its height after a short flight is a t^2 / 2 (to the jerk's O(t^3)); the
+    touchdown speed is the foot's descent rate just before it lands."""
+    from scipy.integrate import solve_ivp
+
+    from hybridkit.metrics import event_margins
+
+    gait = load_gait(ROOT / "gaits" / "running_level.json")
+    pmap = PoincareMap(gait.system)
+    sim = pmap.simulator
+    margins = event_margins(pmap, gait.x, gait.u)
+    lift = margins["lift_off"]["foot_1"]
+    assert lift > 0.0
+    take_off = pmap(gait.x, gait.u).transitions[0]
+    dyn = sim.dynamics["flight"]
+    tau = dyn.motor_matrix @ gait.u[3:6]
+    for dt in (2e-5, 4e-5):
+        sol = solve_ivp(lambda t, y: dyn.rhs(y, tau), (0.0, dt),
+                        np.concatenate((take_off.q_after, take_off.v_after)),
+                        rtol=1e-12, atol=1e-14)
+        height = sim.height("foot_1", sol.y[:sim.nq, -1])
+        assert 2.0 * height / dt ** 2 == pytest.approx(lift, rel=2e-2)
+    landing = margins["touchdown"]["foot_2"]
+    touchdown = pmap(gait.x, gait.u).transitions[-1]
+    h = 1e-7
+    q, v = touchdown.q_before, touchdown.v_before
+    descent = (sim.height("foot_2", q) - sim.height("foot_2", q + h * v)) / h
+    assert landing["speed"] == pytest.approx(descent, rel=1e-5)
+    assert landing["normal_impulse"] > 0.0
