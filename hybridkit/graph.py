@@ -157,6 +157,19 @@ class HybridSystem:
             start += width
         return None, slice(0, 0)
 
+    def phase_torques(self, mode: str, u: np.ndarray) -> tuple[np.ndarray, float | None]:
+        """(torques, dt) of ``mode`` in one step's controls u: one row of motor torques per
+        interval, and the interval duration (None: one interval for the whole phase); a mode
+        without a control phase gets one row of zeros."""
+        phase, sl = self.phase(mode)
+        if phase is None:
+            return np.zeros((1, len(self.motors))), None
+        return u[sl].reshape(phase.intervals, len(self.motors)), phase.dt
+
+    def transition(self, source: str, target: str) -> Transition:
+        """The edge of mode ``source`` that leads to ``target`` (as a recorded switch names it)."""
+        return next(t for t in self.modes[source].transitions if t.target == target)
+
     def step_cycle(self) -> tuple[str, ...]:
         """Modes visited in one step, from the section mode back to it (first transitions)."""
         cycle = [self.section.mode]

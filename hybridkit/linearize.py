@@ -108,7 +108,7 @@ def linearize(pmap: PoincareMap, x: np.ndarray, u: np.ndarray) -> LinearMap:
         f_minus = np.concatenate((v_m, a))
         dt_row = np.zeros(ncol)
         if not tr.at_switch:
-            guard = next(t.guard for t in dyn.mode.transitions if t.target == tr.target)
+            guard = system.transition(tr.source, tr.target).guard
             g_y, g_u = _guard_gradient(sim, guard, q_m, n_motors)
             if dn is not None and guard.kind == "contact_release":
                 normal = system.terrain.normal
@@ -118,7 +118,7 @@ def linearize(pmap: PoincareMap, x: np.ndarray, u: np.ndarray) -> LinearMap:
             if phase is not None:
                 g_cols[n + sl.start + active * n_motors: n + sl.start + (active + 1) * n_motors] = g_u
             dt_row = -(g_y @ phi + g_cols) / (g_y @ f_minus)
-        transition = next(t for t in dyn.mode.transitions if t.target == tr.target)
+        transition = system.transition(tr.source, tr.target)
         _, _, r_y = reset_jacobian(sim, transition, tr.q_before, tr.v_before)
         phi = r_y @ (phi + np.outer(f_minus, dt_row))
         mode, t_start, q, v = tr.target, tr.time, tr.q_after, tr.v_after

@@ -107,13 +107,11 @@ def event_margins(pmap: PoincareMap, x: np.ndarray, u: np.ndarray) -> dict:
     normal = system.terrain.normal
     out = {"lift_off": {}, "touchdown": {}, "least_height": dict(result.min_margin)}
     for record in result.transitions:
-        spec = next(t for t in system.modes[record.source].transitions if t.target == record.target)
+        spec = system.transition(record.source, record.target)
         released = system.modes[record.source].contact
         if spec.guard.kind == "contact_release" and released is not None:
             dyn = sim.dynamics[record.target]
-            phase, sl = system.phase(record.target)
-            torque = (u[sl].reshape(phase.intervals, sim.n_motors)[0] if phase is not None
-                      else np.zeros(sim.n_motors))
+            torque = system.phase_torques(record.target, u)[0][0]
             q, v = record.q_after, record.v_after
             a = dyn.derivatives(q, v, dyn.motor_matrix @ torque)[0]
             acc = frame_acceleration(sim.model, sim.data, system.robot.frame_id(released), q, v, a)

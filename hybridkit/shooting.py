@@ -526,7 +526,6 @@ class MultipleShooting:
         dense = tuple(np.linspace(0.0, 1.0, grid + 1)[1:-1])
         added = set()
         previous_contact = None
-        n_motors = self.sim.n_motors
         for k, mode in enumerate(self.cycle):
             y = np.concatenate((q0, v0)) if k == 0 else states[k - 1]
             dyn = self.sim.dynamics[mode]
@@ -534,14 +533,11 @@ class MultipleShooting:
             transition = spec_mode.transitions[0]
             if dyn.contact_frame is not None:
                 dyn.set_anchor(np.zeros(3))
-            phase, sl = self.system.phase(mode)
-            torques = (u[sl].reshape(phase.intervals, n_motors) if phase is not None
-                       else np.zeros((1, n_motors)))
-            flow = phase_flow(dyn, y, torques, None if phase is None else phase.dt, durations[k],
-                              fractions=dense)
+            torques, dt = self.system.phase_torques(mode, u)
+            flow = phase_flow(dyn, y, torques, dt, durations[k], fractions=dense)
             if dyn.contact_frame is not None and self.spec.friction is not None:
-                added |= self._friction_fractions(dyn, torques, None if phase is None else
-                                                  phase.dt, durations[k], dense, flow.samples)
+                added |= self._friction_fractions(dyn, torques, dt, durations[k], dense,
+                                                  flow.samples)
             for frame, minimum in self._limited_frames(spec_mode, transition):
                 worst = None
                 for s, (ys, _) in zip(dense, flow.samples):

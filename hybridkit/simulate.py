@@ -169,11 +169,7 @@ class Simulator:
         if dyn.contact_frame is not None:
             dyn.set_anchor(frame_position(self.model, self.data,
                                           system.robot.frame_id(dyn.contact_frame), q))
-        phase, sl = system.phase(mode)
-        if phase is None:
-            torques, dt = np.zeros((1, self.n_motors)), None
-        else:
-            torques, dt = u[sl].reshape(phase.intervals, self.n_motors), phase.dt
+        torques, dt = system.phase_torques(mode, u)
         n_int = len(torques)
         events = self._mode_events.get(mode)
         if events is None:

@@ -69,7 +69,7 @@ class PhaseData:
 def _relabel(system, record) -> np.ndarray:
     """Composite permutation of the relabel resets of a transition (new i <- old perm[i])."""
     perm = np.arange(system.robot.nv)
-    edge = next(tr for tr in system.modes[record.source].transitions if tr.target == record.target)
+    edge = system.transition(record.source, record.target)
     for reset in edge.resets:
         if reset.kind == "relabel":
             perm = perm[np.array(reset.permutation)]
