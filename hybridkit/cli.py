@@ -125,10 +125,10 @@ def _gait_solve(args: argparse.Namespace) -> int:
         friction=system.gait.friction if args.friction is None else args.friction,
         entry_force=args.entry_force, robust_perturb=args.robust or 0.0,
         robust_contraction=args.robust_contraction, robust_steps=args.robust_steps,
-        lift_acceleration=args.lift_acceleration,
-        max_torque=args.max_torque,
-        impulse_friction=args.impulse_friction,
-        **({} if args.impact_speed is None else {"min_impact_speed": args.impact_speed}))
+        lift_acceleration=args.lift_acceleration, max_torque=args.max_torque,
+        min_impact_speed=(GaitConstraints.min_impact_speed if args.impact_speed is None
+                          else args.impact_speed),
+        impulse_friction=args.impulse_friction)
     initial = None
     if args.warm_start:
         warm = load_gait(args.warm_start)

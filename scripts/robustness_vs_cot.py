@@ -12,7 +12,6 @@ running gaits; default controllers: pole placement (poles in [0, 0.2]) and DLQR.
 
 import argparse
 import csv
-import json
 import sys
 from pathlib import Path
 
@@ -53,7 +52,7 @@ def main():
     rows = []
     for path in args.gaits:
         gait = load_gait(path)
-        cot = json.loads(Path(path).read_text())["metrics"]["cot"]
+        cot = gait.data["metrics"]["cot"]
         for spec in specs:
             controller, _ = load_controller(spec)
             design_controller(controller, gait)
@@ -64,7 +63,6 @@ def main():
             print(f"{Path(path).name:32s} COT {cot:6.3f}  {Path(spec).stem:15s} largest +-p "
                   f"settled: {best:g}   ({rows[-1]['runs']})", file=sys.stderr, flush=True)
     out = Path(args.output)
-    out.parent.mkdir(parents=True, exist_ok=True)
     with atomic_open(out, newline="") as fh:
         writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
         writer.writeheader()
