@@ -8,6 +8,9 @@ gaits/running_level.json, re-solved for minimum COT), and each n > 1 warm-starts
 0.08 / n s and n flight intervals of 0.16 / n s (n = 4 and 8 are the paper's section 3.3
 cases). Every point's gait file (with its command in the provenance) goes to
 OUTDIR/intervals/, the table to OUTDIR/cot_vs_intervals.csv, the plot beside it.
+With --tabulate nothing is solved: the table and plot are rebuilt from the gait files
+already in OUTDIR/intervals/ (their stored metrics; refresh those after a metric change
+with ``hybridkit gait check --update``).
 """
 
 import argparse
@@ -42,6 +45,18 @@ def solve_point(graph: Path, warm: Path, n: int, out: Path, max_iter: int) -> di
     return json.loads(out.read_text())["metrics"]
 
 
+def point_row(n: int, metrics: dict | None, gait_path: Path, out: Path) -> dict:
+    """The table row of the n-interval point (blank beyond the counts if not solved)."""
+    row = {"stance_intervals": n, "flight_intervals": n,
+           "interval_s": metrics["stance_time"] if n == 1 and metrics else STANCE_SPAN_S / n,
+           "flight_dt": "" if n == 1 else FLIGHT_SPAN_S / n}
+    if metrics is not None:
+        row |= {k: metrics[k] for k in ("cot", "stance_time", "flight_time", "residual",
+                                        "max_friction_ratio")}
+        row["gait"] = str(gait_path.relative_to(out))
+    return row
+
+
 def write_csv(path: Path, rows: list[dict]) -> None:
     """Atomically write the sweep table."""
     with atomic_open(path, "w", newline="") as f:
@@ -57,23 +72,21 @@ def main():
     parser.add_argument("-o", "--output", default=str(ROOT / "report"))
     parser.add_argument("--counts", default="1,2,4,6,8", help="interval counts per phase")
     parser.add_argument("--max-iter", type=int, default=2000, help="IPOPT iterations per stage")
+    parser.add_argument("--tabulate", action="store_true",
+                        help="solve nothing: rebuild the table from OUTDIR/intervals/*.json")
     args = parser.parse_args()
     out = Path(args.output)
     graph = ROOT / "gaits" / "running.yaml"
     warm, rows = Path(args.gait), []
     for n in (int(c) for c in args.counts.split(",")):
         gait_path = out / "intervals" / f"intervals_{n}.json"
-        gait_path.parent.mkdir(parents=True, exist_ok=True)
-        m = solve_point(graph, warm, n, gait_path, args.max_iter)
-        row = {"stance_intervals": n, "flight_intervals": n,
-               "interval_s": m["stance_time"] if n == 1 and m else STANCE_SPAN_S / n,
-               "flight_dt": "" if n == 1 else FLIGHT_SPAN_S / n}
-        if m is not None:
-            row |= {k: m[k] for k in ("cot", "stance_time", "flight_time", "residual",
-                                      "max_friction_ratio")}
-            row["gait"] = str(gait_path.relative_to(out))
-            warm = gait_path
-        rows.append(row)
+        if args.tabulate:
+            m = json.loads(gait_path.read_text())["metrics"] if gait_path.exists() else None
+        else:
+            gait_path.parent.mkdir(parents=True, exist_ok=True)
+            m = solve_point(graph, warm, n, gait_path, args.max_iter)
+            warm = gait_path if m is not None else warm
+        rows.append(point_row(n, m, gait_path, out))
         write_csv(out / "cot_vs_intervals.csv", rows)
     save_figure(cot_intervals_plot(out / "cot_vs_intervals.csv").figure, out / "cot_vs_intervals")
     solved = sum(1 for r in rows if r.get("cot") not in (None, ""))
