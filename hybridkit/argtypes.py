@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import math
 
-__all__ = ["int_at_least", "non_negative_int", "positive_float", "positive_int"]
+__all__ = ["int_at_least", "mode_seconds", "non_negative_int", "positive_float", "positive_int"]
 
 
 def int_at_least(low: int):
@@ -37,3 +37,15 @@ def positive_float(text: str) -> float:
     if not value > 0 or not math.isfinite(value):
         raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
     return value
+
+
+def mode_seconds(text: str) -> tuple[str, float]:
+    """An argparse type: MODE=S, a mode name and a positive duration in seconds."""
+    mode, sep, value = text.partition("=")
+    if not sep or not mode:
+        raise argparse.ArgumentTypeError(f"expected MODE=SECONDS, got {text!r}")
+    try:
+        return mode, positive_float(value)
+    except argparse.ArgumentTypeError:
+        raise argparse.ArgumentTypeError(f"expected MODE=SECONDS with a positive number of "
+                                         f"seconds, got {text!r}") from None

@@ -10,7 +10,7 @@ import argparse
 import json
 import sys
 
-from .argtypes import non_negative_int, positive_int
+from .argtypes import mode_seconds, non_negative_int, positive_int
 from .errors import HybridkitError, SpecError
 from .spec import load_graph
 from .viz.cli import add_play_parser
@@ -102,6 +102,19 @@ def _phases_from_args(system, args):
     return tuple(phases)
 
 
+def _mode_min_durations(system, pairs) -> tuple:
+    """--min-duration MODE=S pairs, each MODE one of the graph's modes with S below its
+    max_duration."""
+    for mode, seconds in pairs or ():
+        if mode not in system.modes:
+            raise SpecError(system.path, "--min-duration", f"unknown mode {mode!r}; expected "
+                            f"one of {', '.join(system.modes)}")
+        if seconds >= system.modes[mode].max_duration:
+            raise SpecError(system.path, "--min-duration", f"{mode}={seconds:g} s is not below "
+                            f"the mode's max_duration ({system.modes[mode].max_duration:g} s)")
+    return tuple(pairs or ())
+
+
 def _gait_solve(args: argparse.Namespace) -> int:
     import casadi
     import numpy as np
@@ -128,7 +141,8 @@ def _gait_solve(args: argparse.Namespace) -> int:
         lift_acceleration=args.lift_acceleration, max_torque=args.max_torque,
         min_impact_speed=(GaitConstraints.min_impact_speed if args.impact_speed is None
                           else args.impact_speed),
-        impulse_friction=args.impulse_friction)
+        impulse_friction=args.impulse_friction,
+        mode_min_durations=_mode_min_durations(system, args.min_duration))
     initial = None
     if args.warm_start:
         warm = load_gait(args.warm_start)
@@ -175,6 +189,7 @@ def _gait_solve(args: argparse.Namespace) -> int:
                                       "lift_acceleration": constraints.lift_acceleration,
                                       "impact_speed": constraints.min_impact_speed,
                                       "impulse_friction": constraints.impulse_friction,
+                                      "min_durations": dict(constraints.mode_min_durations),
                                       "max_torque": constraints.max_torque},
                       "robust": None if not args.robust else {
                           "perturb": args.robust, "rounds": args.robust_rounds,
@@ -444,6 +459,9 @@ def build_parser() -> argparse.ArgumentParser:
                    "the map's touchdown time, and so the map, very sensitive")
     p.add_argument("--impulse-friction", type=float, metavar="MU", help="bound on |T|/N of "
                    "the touchdown impulse (small: the foot lands at the ground's speed)")
+    p.add_argument("--min-duration", type=mode_seconds, action="append", metavar="MODE=S",
+                   help="the gait's MODE phase lasts at least S seconds (repeatable; e.g. "
+                   "stance=0.056, the paper's stance time)")
     p.add_argument("--max-torque", type=float, metavar="NM",
                    help="tighter bound on every motor torque (N m; default: URDF efforts)")
     p.add_argument("--starts", type=int, default=8, help="random starts (default 8)")

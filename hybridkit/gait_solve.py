@@ -367,11 +367,13 @@ def _robustify(pmap, constraints, fp, robust_gain, rounds, max_iter, accept, pro
 def _solve_from(pmap, shooting, problem, z0, constraints, max_iter) -> FixedPoint:
     """Two stages from z0: a feasible gait (no objective), then minimum COT from there.
 
-    A start that is already a confirmed gait skips the first stage. (IPOPT's own
+    A start that is already a confirmed gait within this solve's bounds skips the first
+    stage (one outside them, e.g. a warm start with torques above ``--max-torque``, does not:
+    it would otherwise be returned unchanged whenever the bounded COT stage costs more). (IPOPT's own
     warm-start options, tried for the second stage, ended in Error_In_Step_Computation far
     more often along slope continuations, so they are not used.)"""
     feasible = None
-    if _violation(shooting, z0) <= WARM_VIOLATION:
+    if _within_bounds(shooting, z0) and _violation(shooting, z0) <= WARM_VIOLATION:
         z_feasible, iterations = z0, 0
         feasible = _confirm(pmap, shooting, z0, constraints, "Solve_Succeeded", 0)
     if feasible is None or not feasible.success:   # e.g. a constraint broken between samples
@@ -407,6 +409,14 @@ def _refined_ipopt(pmap, shooting, problem, z0, constraints, max_iter, iteration
         if fp.success or shooting.refine_samples(z) == 0:
             break
     return z, fp, iterations
+
+
+def _within_bounds(shooting, z) -> bool:
+    """Whether z is inside the NLP's bounds, up to IPOPT's own relaxation of them (a solved
+    gait sits on its torque bounds to ~1e-8 relative)."""
+    lbz, ubz = shooting.bounds()
+    slack = WARM_VIOLATION * np.maximum(1.0, np.abs(np.nan_to_num(z)))
+    return bool(np.all(z >= lbz - slack) and np.all(z <= ubz + slack))
 
 
 def _violation(shooting, z) -> float:

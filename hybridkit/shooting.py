@@ -69,7 +69,9 @@ class GaitConstraints:
     impulse; the gaits that pole placement brings back from 5 % land so, at ratios 0.02-0.04,
     while an impulse ratio of 0.1-3 turns negative under corrections of ~100 N m); the normal
     force falls through zero at take-off at least at
-    ``min_release_rate`` (N/s); every phase lasts at least ``min_duration`` (s). With
+    ``min_release_rate`` (N/s); every phase lasts at least ``min_duration`` (s), and the gait's
+    phase of mode m at least ``mode_min_durations[m]`` (s; e.g. the paper's 0.056 s stance:
+    a longer stance gives the stance torques more time to steer the take-off). With
     ``lift_acceleration`` (m/s^2) the foot that has just left the ground starts the next mode
     accelerating away from it at least that fast: the torques switch at take-off, and a gait
     whose lifted foot starts at zero acceleration scuffs it under the smallest correction.
@@ -92,6 +94,7 @@ class GaitConstraints:
     impulse_friction: float | None = None
     min_release_rate: float = 100.0
     min_duration: float = 0.01
+    mode_min_durations: tuple[tuple[str, float], ...] = ()
     lift_acceleration: float | None = None
     switch_margin: float | None = 0.001
 
@@ -226,6 +229,8 @@ class MultipleShooting:
         for it in [self.it] + [leg[0] for b in self.branches for leg in b[2]]:
             for j, mode in enumerate(self.cycle):
                 lb[it[j]], ub[it[j]] = self.spec.min_duration, self.system.modes[mode].max_duration
+        for j, mode in enumerate(self.cycle):          # the gait's own phases, not the branches'
+            lb[self.it[j]] = max(lb[self.it[j]], dict(self.spec.mode_min_durations).get(mode, 0.0))
         margin = self.spec.switch_margin
         for j, mode in enumerate(self.cycle if z0 is not None and margin is not None else ()):
             phase, _ = self.system.phase(mode)

@@ -118,3 +118,15 @@ def test_console_script(tmp_path, console_script):
     assert bad.stderr.count("\n") == 1
     assert bad.stderr.startswith(f"{graph}:{line_of(TEXT, '        target: flight')}: modes.stance.transitions[0].target: "
                                  f"unknown mode 'fligth'; known modes: stance, flight")
+
+
+@pytest.mark.parametrize("value, message", [
+    ("flying=0.05", "--min-duration: unknown mode 'flying'; expected one of stance, flight"),
+    ("stance=0.7", "--min-duration: stance=0.7 s is not below the mode's max_duration (0.6 s)"),
+])
+def test_gait_solve_min_duration_names_the_mode(capsys, value, message):
+    """--min-duration MODE=S: a mode the graph lacks, or S beyond its max_duration, is an
+    error naming the option before any solve starts."""
+    assert main(["gait", "solve", "gaits/running.yaml", "--min-duration", value]) == 2
+    _, err = capsys.readouterr()
+    assert err == f"gaits/running.yaml: {message}\n"

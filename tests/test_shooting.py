@@ -115,6 +115,16 @@ def test_phase_end_stays_inside_its_torque_interval(running):
     assert shooting.bounds(None)[0][shooting.it[0]] == GaitConstraints().min_duration
 
 
+def test_mode_min_duration_bounds_that_phase_only(running):
+    """--min-duration stance=S raises the gait's stance-duration bound to S; the flight
+    keeps the global min_duration."""
+    spec = GaitConstraints(speed=10.0, mode_min_durations=(("stance", 0.052),))
+    shooting = MultipleShooting(PoincareMap(running), spec)
+    lb, _ = shooting.bounds()
+    assert lb[shooting.it[0]] == 0.052
+    assert lb[shooting.it[1]] == GaitConstraints().min_duration
+
+
 def test_robust_selection_screens_starts_without_branches():
     """--robust-rounds 0: a confirmed gait is kept only if the robustness check accepts it,
     and no closed-loop branch is solved (the gait comes back unchanged from its warm start)."""
@@ -137,6 +147,24 @@ def test_robust_selection_screens_starts_without_branches():
                       robust_rounds=0, progress=lambda m: None)
     assert kept.success and len(seen) == 2
     assert np.linalg.norm(kept.x - gait.x) <= 1e-6 * np.linalg.norm(gait.x)
+
+
+def test_warm_start_outside_the_bounds_is_not_returned_as_feasible():
+    """A warm start above --max-torque is not a feasible start of the bounded solve: the
+    default gait (torques of 500 N m) under a 490 N m bound used to come back unchanged,
+    reported as a solved gait, because its bounded COT optimum costs more than it does."""
+    from pathlib import Path
+
+    from hybridkit.gait_file import load_gait
+    from hybridkit.gait_solve import solve_gait
+
+    gait = load_gait(Path(__file__).resolve().parent.parent / "gaits" / "running_level.json")
+    assert np.max(np.abs(gait.u)) == pytest.approx(500.0)
+    fp = solve_gait(gait.system, GaitConstraints(speed=10.0, max_torque=490.0),
+                    initial=(gait.x, gait.u), progress=lambda m: None)
+    assert fp.success and fp.residual < 1e-9
+    assert np.max(np.abs(fp.u)) <= 490.0 * (1 + 1e-6)
+    assert fp.cot > 2.624                            # the bound costs energy
 
 
 def test_friction_bound_holds_between_samples():
