@@ -10,7 +10,7 @@ import argparse
 import json
 import sys
 
-from .argtypes import mode_seconds, non_negative_int, positive_int
+from .argtypes import mode_seconds, non_negative_int, positive_float, positive_int
 from .errors import HybridkitError, SpecError
 from .spec import load_graph
 from .viz.cli import add_play_parser
@@ -142,6 +142,8 @@ def _gait_solve(args: argparse.Namespace) -> int:
         min_impact_speed=(GaitConstraints.min_impact_speed if args.impact_speed is None
                           else args.impact_speed),
         impulse_friction=args.impulse_friction,
+        min_impulse=(GaitConstraints.min_impulse if args.touchdown_impulse is None
+                     else args.touchdown_impulse),
         mode_min_durations=_mode_min_durations(system, args.min_duration))
     initial = None
     if args.warm_start:
@@ -188,6 +190,7 @@ def _gait_solve(args: argparse.Namespace) -> int:
                                       "robust_steps": constraints.robust_steps,
                                       "lift_acceleration": constraints.lift_acceleration,
                                       "impact_speed": constraints.min_impact_speed,
+                                      "touchdown_impulse": constraints.min_impulse,
                                       "impulse_friction": constraints.impulse_friction,
                                       "min_durations": dict(constraints.mode_min_durations),
                                       "max_torque": constraints.max_torque},
@@ -457,6 +460,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--impact-speed", type=float, metavar="V", help="the landing foot arrives "
                    "moving down at least at V m/s (default 0.05): a grazing touchdown makes "
                    "the map's touchdown time, and so the map, very sensitive")
+    p.add_argument("--touchdown-impulse", type=positive_float, metavar="J", help="the landing "
+                   "foot's normal impulse is at least J N s (default 1): the first touchdown "
+                   "under a large correction can otherwise ask the ground to pull")
     p.add_argument("--impulse-friction", type=float, metavar="MU", help="bound on |T|/N of "
                    "the touchdown impulse (small: the foot lands at the ground's speed)")
     p.add_argument("--min-duration", type=mode_seconds, action="append", metavar="MODE=S",

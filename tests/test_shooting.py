@@ -37,6 +37,18 @@ def test_nlp_jacobians_match_finite_differences(running):
     assert rows.max() <= 1e-6
 
 
+def test_touchdown_impulse_row_is_the_normal_impulse_above_its_bound(running):
+    """--touchdown-impulse J: exactly one inequality row, the landing foot's normal impulse
+    over the body mass, moves, by -(J - 1) / m (the default bound is 1 N s)."""
+    low = MultipleShooting(PoincareMap(running), GaitConstraints(speed=10.0))
+    high = MultipleShooting(PoincareMap(running), GaitConstraints(speed=10.0, min_impulse=50.0))
+    z = low.initial_guess(X_STEP, U_STEP)
+    diff = high.evaluate(z)["g_in"] - low.evaluate(z)["g_in"]
+    moved = np.flatnonzero(np.abs(diff) > 1e-12)
+    mass = running.robot.total_mass
+    assert len(moved) == 1 and diff[moved[0]] == pytest.approx(-49.0 / mass, rel=1e-12)
+
+
 def test_solver_keeps_its_best_feasible_iterate():
     """An IPOPT run that stops on its iteration limit still returns the best gait it passed:
     the CasADi adapter records the feasible evaluation with the least COT."""
