@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Regenerates the shipped gait files with the project's own command (run from the repo root):
-#   bash gaits/make_gaits.sh [robust|mincot|var|var-chain|friction|compass|metrics|all]
+#   bash gaits/make_gaits.sh [robust|mincot|pp|var|var-chain|friction|compass|metrics|all]
 # Each file's provenance repeats its command.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -28,6 +28,20 @@ case "${1:-all}" in
     done
     hybridkit gait solve gaits/running.yaml --slope 5 --warm-start $prev --max-iter 1000 \
       -o gaits/running_slope5_mincot.json
+    rm -r "$T" ;;&
+  pp|all)
+    # The constant-torque gait that pole placement brings back from the largest start found
+    # (+-2 %, 7-8 steps; COT 3.69): a stance of at least 0.052 s (the default gait lasts
+    # 0.040 s, and its pole-placement corrections from 5 % reach 1624 N m; here 118), then a
+    # 0.1 m clearance margin and a 150 m/s^2 lift-off, then robust rounds at +-2 %.
+    # About 12 minutes on one core.
+    T=$(mktemp -d)
+    B="--min-duration stance=0.052 --clearance 0.1 --lift-acceleration 150 --max-iter 1000"
+    hybridkit gait solve gaits/running.yaml --warm-start gaits/running_level.json \
+      --min-duration stance=0.052 --max-iter 1000 -o $T/stance.json
+    hybridkit gait solve gaits/running.yaml --warm-start $T/stance.json $B -o $T/clear.json
+    hybridkit gait solve gaits/running.yaml --warm-start $T/clear.json $B --robust 0.02 \
+      --robust-rounds 3 -o gaits/running_level_pp.json
     rm -r "$T" ;;&
   var|all)
     # Piecewise-constant torques (paper 3.3): 4 + 4 intervals of 0.02 / 0.04 s, 8 + 8 of
