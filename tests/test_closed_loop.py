@@ -82,3 +82,18 @@ def test_failed_step_ends_the_run(gait):
     if run.status == "fell":
         last = run.steps[-1]
         assert last["status"] != "ok" and "message" in last
+
+
+@pytest.mark.parametrize("name, perturb, within", [
+    ("running_level_pp.json", 0.02, 10), ("running_level_pp.json", -0.02, 10),
+    ("running_level_var8.json", 0.05, 6), ("running_level_var8.json", -0.05, 6)])
+def test_pole_placement_brings_the_robust_gaits_back(name, perturb, within):
+    """Pole placement with poles in [0, 0.2] (the paper's section 4.1 design) on the full
+    model: the best constant-torque gait found for it comes back from +-2 %, the 8 + 8
+    interval gait from the paper's +-5 % (README's robustness table)."""
+    gait = load_gait(ROOT / "gaits" / name)
+    controller, _ = load_controller(ROOT / "controllers" / "pole_placement.yaml")
+    design_controller(controller, gait)
+    run = run_closed_loop(gait, controller, perturb, 20)
+    assert run.status == "settled" and run.settled_at <= within, [s["error"] for s in run.steps]
+    assert run.steps[-1]["error"] < 1e-6
