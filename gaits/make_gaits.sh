@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Regenerates the shipped gait files with the project's own command (run from the repo root):
-#   bash gaits/make_gaits.sh [robust|mincot|pp|var|var-chain|friction|compass|metrics|all]
+#   bash gaits/make_gaits.sh [robust|mincot|pp|pp-slope5|var|var-chain|friction|compass|metrics|all]
 # Each file's provenance repeats its command.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -42,6 +42,20 @@ case "${1:-all}" in
     hybridkit gait solve gaits/running.yaml --warm-start $T/stance.json $B -o $T/clear.json
     hybridkit gait solve gaits/running.yaml --warm-start $T/clear.json $B --robust 0.02 \
       --robust-rounds 3 -o gaits/running_level_pp.json
+    rm -r "$T" ;;&
+  pp-slope5|all)
+    # Its 5 deg counterpart: the level gait continued uphill in 0.5 deg steps under the same
+    # constraints (pole placement brings it back from +-1 %; robust rounds at +-2 % on the
+    # slope ended rejected, +2 % diverging).
+    T=$(mktemp -d)
+    B="--min-duration stance=0.052 --clearance 0.1 --lift-acceleration 150 --max-iter 1000"
+    prev=gaits/running_level_pp.json
+    for s in 0.5 1 1.5 2 2.5 3 3.5 4 4.5; do
+      hybridkit gait solve gaits/running.yaml --slope $s --warm-start $prev $B -o $T/slope_$s.json
+      prev=$T/slope_$s.json
+    done
+    hybridkit gait solve gaits/running.yaml --slope 5 --warm-start $prev $B \
+      -o gaits/running_slope5_pp.json
     rm -r "$T" ;;&
   var|all)
     # Piecewise-constant torques (paper 3.3): 4 + 4 intervals of 0.02 / 0.04 s, 8 + 8 of
