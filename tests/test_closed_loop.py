@@ -86,11 +86,13 @@ def test_failed_step_ends_the_run(gait):
 
 @pytest.mark.parametrize("name, perturb, within", [
     ("running_level_pp.json", 0.02, 10), ("running_level_pp.json", -0.02, 10),
+    ("running_slope5_pp.json", 0.01, 8), ("running_slope5_pp.json", -0.01, 8),
     ("running_level_var8.json", 0.05, 6), ("running_level_var8.json", -0.05, 6)])
 def test_pole_placement_brings_the_robust_gaits_back(name, perturb, within):
     """Pole placement with poles in [0, 0.2] (the paper's section 4.1 design) on the full
-    model: the best constant-torque gait found for it comes back from +-2 %, the 8 + 8
-    interval gait from the paper's +-5 % (README's robustness table)."""
+    model: the best constant-torque gaits found for it come back from +-2 % (level) and
+    +-1 % (5 deg), the 8 + 8 interval gait from the paper's +-5 % (README's robustness
+    table)."""
     gait = load_gait(ROOT / "gaits" / name)
     controller, _ = load_controller(ROOT / "controllers" / "pole_placement.yaml")
     design_controller(controller, gait)
