@@ -70,7 +70,7 @@ class GaitConstraints:
     while an impulse ratio of 0.1-3 turns negative under corrections of ~100 N m); the normal
     force falls through zero at take-off at least at
     ``min_release_rate`` (N/s); every phase lasts at least ``min_duration`` (s), and the gait's
-    phase of mode m at least ``mode_min_durations[m]`` (s; e.g. the paper's 0.056 s stance:
+    phase of mode m at least s for each pair (m, s) of ``mode_min_durations`` (e.g. the paper's 0.056 s stance:
     a longer stance gives the stance torques more time to steer the take-off). With
     ``lift_acceleration`` (m/s^2) the foot that has just left the ground starts the next mode
     accelerating away from it at least that fast: the torques switch at take-off, and a gait
@@ -97,6 +97,18 @@ class GaitConstraints:
     mode_min_durations: tuple[tuple[str, float], ...] = ()
     lift_acceleration: float | None = None
     switch_margin: float | None = 0.001
+
+    @classmethod
+    def from_record(cls, record: dict) -> "GaitConstraints":
+        """The constraints a gait file's ``provenance.constraints`` records. Its keys are the
+        fields', except the command-line names ``impact_speed``, ``touchdown_impulse`` and
+        ``min_durations`` (a mapping); keys this version does not know are left out."""
+        aliases = {"impact_speed": "min_impact_speed", "touchdown_impulse": "min_impulse",
+                   "min_durations": "mode_min_durations"}
+        values = {aliases.get(k, k): v for k, v in record.items()}
+        if isinstance(values.get("mode_min_durations"), dict):
+            values["mode_min_durations"] = tuple(values["mode_min_durations"].items())
+        return cls(**{k: v for k, v in values.items() if k in cls.__dataclass_fields__})
 
 
 def _central_gradient(fn, point: np.ndarray):
@@ -229,8 +241,9 @@ class MultipleShooting:
         for it in [self.it] + [leg[0] for b in self.branches for leg in b[2]]:
             for j, mode in enumerate(self.cycle):
                 lb[it[j]], ub[it[j]] = self.spec.min_duration, self.system.modes[mode].max_duration
+        least = dict(self.spec.mode_min_durations)
         for j, mode in enumerate(self.cycle):          # the gait's own phases, not the branches'
-            lb[self.it[j]] = max(lb[self.it[j]], dict(self.spec.mode_min_durations).get(mode, 0.0))
+            lb[self.it[j]] = max(lb[self.it[j]], least.get(mode, 0.0))
         margin = self.spec.switch_margin
         for j, mode in enumerate(self.cycle if z0 is not None and margin is not None else ()):
             phase, _ = self.system.phase(mode)

@@ -137,6 +137,24 @@ def test_mode_min_duration_bounds_that_phase_only(running):
     assert lb[shooting.it[1]] == GaitConstraints().min_duration
 
 
+def test_constraints_from_a_gait_files_record():
+    """GaitConstraints.from_record reads provenance.constraints as gait solve writes it: the
+    command-line names map to their fields (re-solving running_level_pp keeps its 0.052 s
+    stance), unknown keys are left out."""
+    import json
+    from pathlib import Path
+
+    record = {"speed": 10.0, "clearance": 0.1, "impact_speed": 0.05, "touchdown_impulse": 1.0,
+              "min_durations": {"stance": 0.052}, "lift_acceleration": 150.0, "later": 1}
+    spec = GaitConstraints.from_record(record)
+    assert spec.mode_min_durations == (("stance", 0.052),) and spec.min_impulse == 1.0
+    assert spec.clearance == 0.1 and spec.lift_acceleration == 150.0
+    shipped = json.loads((Path(__file__).resolve().parent.parent / "gaits" /
+                          "running_level_pp.json").read_text())
+    spec = GaitConstraints.from_record(shipped["provenance"]["constraints"])
+    assert spec.mode_min_durations == (("stance", 0.052),) and spec.robust_perturb == 0.02
+
+
 def test_robust_selection_screens_starts_without_branches():
     """--robust-rounds 0: a confirmed gait is kept only if the robustness check accepts it,
     and no closed-loop branch is solved (the gait comes back unchanged from its warm start)."""

@@ -221,8 +221,7 @@ def _gait_solve(params, files, folder, executor=None) -> dict:
                          "supported here")
     prov = shipped.data.get("provenance", {})
     system = shipped.system
-    constraints = GaitConstraints(**{k: v for k, v in prov.get("constraints", {}).items()
-                                     if k in GaitConstraints.__dataclass_fields__})
+    constraints = GaitConstraints.from_record(prov.get("constraints", {}))
     start = time.perf_counter()
     fp = solve_gait(system, constraints, initial=(shipped.x, shipped.u), progress=lambda m: None)
     seconds = time.perf_counter() - start
