@@ -103,15 +103,23 @@ def _phases_from_args(system, args):
 
 
 def _mode_min_durations(system, pairs) -> tuple:
-    """--min-duration MODE=S pairs, each MODE one of the graph's modes with S below its
-    max_duration."""
+    """--min-duration MODE=S pairs: each MODE once, one of the modes a step passes through,
+    with S between the solver's least phase duration and the mode's max_duration."""
+    from .shooting import GaitConstraints
+    cycle = system.step_cycle()
+    seen = set()
     for mode, seconds in pairs or ():
-        if mode not in system.modes:
+        if mode not in cycle:
             raise SpecError(system.path, "--min-duration", f"unknown mode {mode!r}; expected "
-                            f"one of {', '.join(system.modes)}")
-        if seconds >= system.modes[mode].max_duration:
-            raise SpecError(system.path, "--min-duration", f"{mode}={seconds:g} s is not below "
-                            f"the mode's max_duration ({system.modes[mode].max_duration:g} s)")
+                            f"one of {', '.join(cycle)}")
+        if mode in seen:
+            raise SpecError(system.path, "--min-duration", f"{mode} given twice")
+        seen.add(mode)
+        if not GaitConstraints.min_duration < seconds < system.modes[mode].max_duration:
+            raise SpecError(system.path, "--min-duration", f"{mode}={seconds:g} s: expected "
+                            f"more than {GaitConstraints.min_duration:g} s (every phase's "
+                            f"least) and less than the mode's max_duration "
+                            f"({system.modes[mode].max_duration:g} s)")
     return tuple(pairs or ())
 
 

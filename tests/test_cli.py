@@ -120,13 +120,19 @@ def test_console_script(tmp_path, console_script):
                                  f"unknown mode 'fligth'; known modes: stance, flight")
 
 
-@pytest.mark.parametrize("value, message", [
-    ("flying=0.05", "--min-duration: unknown mode 'flying'; expected one of stance, flight"),
-    ("stance=0.7", "--min-duration: stance=0.7 s is not below the mode's max_duration (0.6 s)"),
+@pytest.mark.parametrize("values, message", [
+    (["flying=0.05"], "--min-duration: unknown mode 'flying'; expected one of stance, flight"),
+    (["stance=0.7"], "--min-duration: stance=0.7 s: expected more than 0.01 s (every phase's "
+                     "least) and less than the mode's max_duration (0.6 s)"),
+    (["stance=0.005"], "--min-duration: stance=0.005 s: expected more than 0.01 s (every "
+                       "phase's least) and less than the mode's max_duration (0.6 s)"),
+    (["stance=0.05", "stance=0.06"], "--min-duration: stance given twice"),
 ])
-def test_gait_solve_min_duration_names_the_mode(capsys, value, message):
-    """--min-duration MODE=S: a mode the graph lacks, or S beyond its max_duration, is an
-    error naming the option before any solve starts."""
-    assert main(["gait", "solve", "gaits/running.yaml", "--min-duration", value]) == 2
+def test_gait_solve_min_duration_names_the_mode(capsys, monkeypatch, values, message):
+    """--min-duration MODE=S: a mode the step does not pass through, a mode given twice, or
+    S outside (min_duration, max_duration) is an error naming the option before any solve."""
+    monkeypatch.chdir(ROOT)
+    args = [a for v in values for a in ("--min-duration", v)]
+    assert main(["gait", "solve", "gaits/running.yaml", *args]) == 2
     _, err = capsys.readouterr()
     assert err == f"gaits/running.yaml: {message}\n"
