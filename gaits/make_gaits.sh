@@ -5,6 +5,11 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 case "${1:-all}" in
+  robust|mincot|pp|pp-slope5|var|var-chain|friction|compass|metrics|all) ;;
+  *) echo "make_gaits.sh: unknown target '$1'; expected robust, mincot, pp, pp-slope5, var," \
+       "var-chain, friction, compass, metrics or all" >&2; exit 2 ;;
+esac
+case "${1:-all}" in
   robust|all)
     # The default gaits of `run` and `table3`: first found by `--starts 6 --seed 2` (level)
     # and continuation to 5 deg at commit ac25d53; kept because the shipped DLQR spec brings
@@ -34,7 +39,7 @@ case "${1:-all}" in
     # (+-2 %, 7-8 steps; COT 3.69): a stance of at least 0.052 s (the default gait lasts
     # 0.040 s, and its pole-placement corrections from 5 % reach 1624 N m; here 118), then a
     # 0.1 m clearance margin and a 150 m/s^2 lift-off, then robust rounds at +-2 %.
-    # About 12 minutes on one core.
+    # About 13 minutes on one core (the robust rounds 11-13).
     T=$(mktemp -d)
     B="--min-duration stance=0.052 --clearance 0.1 --lift-acceleration 150 --max-iter 1000"
     hybridkit gait solve gaits/running.yaml --warm-start gaits/running_level.json \

@@ -369,9 +369,10 @@ def _solve_from(pmap, shooting, problem, z0, constraints, max_iter) -> FixedPoin
 
     A start that is already a confirmed gait within this solve's bounds skips the first
     stage (one outside them, e.g. a warm start with torques above ``--max-torque``, does not:
-    it would otherwise be returned unchanged whenever the bounded COT stage costs more). (IPOPT's own
-    warm-start options, tried for the second stage, ended in Error_In_Step_Computation far
-    more often along slope continuations, so they are not used.)"""
+    it would otherwise be returned unchanged whenever the bounded COT stage costs more).
+    (IPOPT's own warm-start options, tried for the second stage, ended in
+    Error_In_Step_Computation far more often along slope continuations, so they are not
+    used.)"""
     feasible = None
     if _within_bounds(shooting, z0) and _violation(shooting, z0) <= WARM_VIOLATION:
         z_feasible, iterations = z0, 0

@@ -46,7 +46,7 @@ def solve_point(graph: Path, warm: Path, n: int, out: Path, max_iter: int) -> di
 
 
 def point_row(n: int, metrics: dict | None, gait_path: Path, out: Path) -> dict:
-    """The table row of the n-interval point (blank beyond the counts if not solved)."""
+    """The table row of the n-interval point; its gait columns are blank if not solved."""
     row = {"stance_intervals": n, "flight_intervals": n,
            "interval_s": metrics["stance_time"] if n == 1 and metrics else STANCE_SPAN_S / n,
            "flight_dt": "" if n == 1 else FLIGHT_SPAN_S / n}
@@ -91,7 +91,7 @@ def main():
     save_figure(cot_intervals_plot(out / "cot_vs_intervals.csv").figure, out / "cot_vs_intervals")
     solved = sum(1 for r in rows if r.get("cot") not in (None, ""))
     print(f"wrote {out / 'cot_vs_intervals.csv'} and cot_vs_intervals.png/svg "
-          f"({solved}/{len(rows)} solved)")
+          f"({solved}/{len(rows)} {'gait files found' if args.tabulate else 'solved'})")
 
 
 if __name__ == "__main__":
