@@ -70,8 +70,9 @@ class GaitConstraints:
     while an impulse ratio of 0.1-3 turns negative under corrections of ~100 N m); the normal
     force falls through zero at take-off at least at
     ``min_release_rate`` (N/s); every phase lasts at least ``min_duration`` (s), and the gait's
-    phase of mode m at least s for each pair (m, s) of ``mode_min_durations`` (e.g. the paper's 0.056 s stance:
-    a longer stance gives the stance torques more time to steer the take-off). With
+    phase of mode m at least s for each pair (m, s) of ``mode_min_durations`` (e.g. the
+    paper's 0.056 s stance: a longer stance gives the stance torques more time to steer the
+    take-off). With
     ``lift_acceleration`` (m/s^2) the foot that has just left the ground starts the next mode
     accelerating away from it at least that fast: the torques switch at take-off, and a gait
     whose lifted foot starts at zero acceleration scuffs it under the smallest correction.
@@ -98,17 +99,32 @@ class GaitConstraints:
     lift_acceleration: float | None = None
     switch_margin: float | None = 0.001
 
+    def to_record(self) -> dict:
+        """``provenance.constraints`` of a gait file: the settings ``gait solve`` exposes, under
+        their command-line names where these differ from the fields (RECORD_NAMES)."""
+        names = {field: RECORD_NAMES.get(field, field) for field in RECORDED_FIELDS}
+        record = {name: getattr(self, field) for field, name in names.items()}
+        record["min_durations"] = dict(self.mode_min_durations)
+        return record
+
     @classmethod
     def from_record(cls, record: dict) -> "GaitConstraints":
-        """The constraints a gait file's ``provenance.constraints`` records. Its keys are the
-        fields', except the command-line names ``impact_speed``, ``touchdown_impulse`` and
-        ``min_durations`` (a mapping); keys this version does not know are left out."""
-        aliases = {"impact_speed": "min_impact_speed", "touchdown_impulse": "min_impulse",
-                   "min_durations": "mode_min_durations"}
-        values = {aliases.get(k, k): v for k, v in record.items()}
+        """The constraints a gait file's ``provenance.constraints`` records (the inverse of
+        :meth:`to_record`); keys this version does not know are left out."""
+        fields = {name: field for field, name in RECORD_NAMES.items()}
+        values = {fields.get(k, k): v for k, v in record.items()}
         if isinstance(values.get("mode_min_durations"), dict):
             values["mode_min_durations"] = tuple(values["mode_min_durations"].items())
         return cls(**{k: v for k, v in values.items() if k in cls.__dataclass_fields__})
+
+
+RECORDED_FIELDS = ("speed", "clearance", "friction", "entry_force", "robust_perturb",
+                   "robust_contraction", "robust_steps", "lift_acceleration", "min_impact_speed",
+                   "min_impulse", "impulse_friction", "mode_min_durations", "max_torque")
+"""The GaitConstraints fields a gait file's provenance records, in its order."""
+RECORD_NAMES = {"min_impact_speed": "impact_speed", "min_impulse": "touchdown_impulse",
+                "mode_min_durations": "min_durations"}
+"""Recorded under their command-line names (``--impact-speed``, ...), not the field names."""
 
 
 def _central_gradient(fn, point: np.ndarray):

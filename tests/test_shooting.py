@@ -153,6 +153,7 @@ def test_constraints_from_a_gait_files_record():
                           "running_level_pp.json").read_text())
     spec = GaitConstraints.from_record(shipped["provenance"]["constraints"])
     assert spec.mode_min_durations == (("stance", 0.052),) and spec.robust_perturb == 0.02
+    assert spec.to_record() == shipped["provenance"]["constraints"]   # what gait solve wrote
 
 
 def test_robust_selection_screens_starts_without_branches():
