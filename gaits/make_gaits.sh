@@ -9,6 +9,8 @@ case "${1:-all}" in
   *) echo "make_gaits.sh: unknown target '$1'; expected robust, mincot, pp, pp-slope5, var," \
        "var-chain, friction, compass, metrics or all" >&2; exit 2 ;;
 esac
+# The constraints of the pole-placement gaits (pp, pp-slope5): one family, level and uphill.
+PP="--min-duration stance=0.052 --clearance 0.1 --lift-acceleration 150 --max-iter 1000"
 case "${1:-all}" in
   robust|all)
     # The default gaits of `run` and `table3`: first found by `--starts 6 --seed 2` (level)
@@ -41,11 +43,10 @@ case "${1:-all}" in
     # 0.1 m clearance margin and a 150 m/s^2 lift-off, then robust rounds at +-2 %.
     # About 13 minutes on one core (the robust rounds 11-13).
     T=$(mktemp -d)
-    B="--min-duration stance=0.052 --clearance 0.1 --lift-acceleration 150 --max-iter 1000"
     hybridkit gait solve gaits/running.yaml --warm-start gaits/running_level.json \
       --min-duration stance=0.052 --max-iter 1000 -o $T/stance.json
-    hybridkit gait solve gaits/running.yaml --warm-start $T/stance.json $B -o $T/clear.json
-    hybridkit gait solve gaits/running.yaml --warm-start $T/clear.json $B --robust 0.02 \
+    hybridkit gait solve gaits/running.yaml --warm-start $T/stance.json $PP -o $T/clear.json
+    hybridkit gait solve gaits/running.yaml --warm-start $T/clear.json $PP --robust 0.02 \
       --robust-rounds 3 -o gaits/running_level_pp.json
     rm -r "$T" ;;&
   pp-slope5|all)
@@ -53,13 +54,12 @@ case "${1:-all}" in
     # constraints (pole placement brings it back from +-1 %; robust rounds at +-2 % on the
     # slope ended rejected, +2 % diverging).
     T=$(mktemp -d)
-    B="--min-duration stance=0.052 --clearance 0.1 --lift-acceleration 150 --max-iter 1000"
     prev=gaits/running_level_pp.json
     for s in 0.5 1 1.5 2 2.5 3 3.5 4 4.5; do
-      hybridkit gait solve gaits/running.yaml --slope $s --warm-start $prev $B -o $T/slope_$s.json
+      hybridkit gait solve gaits/running.yaml --slope $s --warm-start $prev $PP -o $T/slope_$s.json
       prev=$T/slope_$s.json
     done
-    hybridkit gait solve gaits/running.yaml --slope 5 --warm-start $prev $B \
+    hybridkit gait solve gaits/running.yaml --slope 5 --warm-start $prev $PP \
       -o gaits/running_slope5_pp.json
     rm -r "$T" ;;&
   var|all)
