@@ -1,7 +1,28 @@
 """Pole placement on the linearised Poincare map (paper eq. 26, section 4.1).
 
-Poles spread evenly in [0, r] (``radius``) or given explicitly (``poles``). Distinct poles are
-placed with python-control's ``place`` (SciPy's ``place_poles``). ``radius: 0`` asks for
+Poles spread evenly in [0, r] (``radius``) or given explicitly (``poles``). With rank(B) = 6
+< 8 the poles leave the closed-loop eigenvectors free, and which ones are taken decides the
+basin on the full model. ``eigenvectors`` names the rule:
+
+- ``least_effort``: the least expected control effort over starts perturbed element by
+  element in proportion to x* (the paper's start), see
+  :mod:`hybridkit.controllers.least_effort`;
+- ``robust``: python-control's ``place`` (SciPy's ``place_poles``, Tits-Yang), eigenvectors
+  as orthogonal as possible;
+- ``auto`` (default): ``least_effort`` when rank(B) < n, ``robust`` when the controls reach
+  every direction (rank(B) = n: the piecewise-constant gaits), where orthogonal eigenvectors
+  cost no large gain. Measured on the shipped gaits (docs/results/robustness_vs_cot.csv):
+  least effort is the better rule on every constant-torque gait, robust on the 8 + 8 and
+  4 + 4 interval gaits (+-10 % against +-2-3 %).
+
+On gaits/running_level.json both put the poles in [0, 0.2]; ``robust`` needs |K| = 21 201
+and corrections up to 1624 N m from the 5 % start, and the robot falls; ``least_effort``
+needs |K| = 1 770 and 14 N m, and settles. The price is a nearly defective eigenstructure
+(cond(V) ~ 1e8, reported as ``eigenvector_condition``): the poles are sensitive to errors in
+A and B, and rounding in K alone moves them by up to ~1e-4, so this rule checks each closed-loop
+eigenvalue to within POLE_TOLERANCE of its pole.
+
+``radius: 0`` asks for
 deadbeat control, eight poles at zero, which ``place`` refuses when rank(B) < n; it is solved
 here exactly: with rank(B) = n, K = B^+ A gives A - B K = 0; otherwise, in the orthogonal
 coordinates where B = [B1; 0], the closed loop [[F11, F12], [A21, A22]] is made nilpotent of
@@ -15,8 +36,12 @@ import control
 import numpy as np
 
 from .base import DesignError, StateFeedback, check_radius, uncontrollable_modes
+from .least_effort import least_effort_gain
 
 __all__ = ["PolePlacement", "deadbeat_gain"]
+
+EIGENVECTOR_RULES = ("auto", "least_effort", "robust")
+POLE_TOLERANCE = 1e-3          # least effort: |eig(A - B K) - pole|, matched in order
 
 
 def deadbeat_gain(A: np.ndarray, B: np.ndarray) -> np.ndarray:
@@ -44,11 +69,16 @@ def deadbeat_gain(A: np.ndarray, B: np.ndarray) -> np.ndarray:
 class PolePlacement(StateFeedback):
     """u = u* - K dx with eig(A - B K) at the requested poles.
 
-    Parameters: ``radius`` r (poles evenly spread in [0, r]) or ``poles`` (a list).
+    Parameters: ``radius`` r (poles evenly spread in [0, r]) or ``poles`` (a list);
+    ``eigenvectors`` (``auto``, ``least_effort`` or ``robust``, module docstring; the rule
+    used is ``self.eigenvector_rule``); for least effort,
+    ``state_weight`` q (Q = q I on the section state, default 0: effort alone) and ``starts``
+    (multi-start size, default 6).
     """
 
     def design(self, A, B):
         n = A.shape[0]
+        self.eigenvector_condition = self.expected_cost = self.eigenvector_rule = None
         poles = self.params.get("poles")
         if poles is None:
             radius = float(self.params.get("radius", 0.2))
@@ -69,8 +99,49 @@ class PolePlacement(StateFeedback):
             if np.linalg.norm(np.linalg.matrix_power(closed, n)) > 1e-8 * max(1.0, np.linalg.norm(A)) ** n:
                 raise DesignError("deadbeat design failed: (A - B K)^n is not zero")
             return
+        rule = self.params.get("eigenvectors", "auto")
+        if rule not in EIGENVECTOR_RULES:
+            raise DesignError(f"eigenvectors: expected one of {', '.join(EIGENVECTOR_RULES)}, "
+                              f"got {rule!r}")
         try:
             self.K = np.asarray(control.place(A, B, poles))
         except ValueError as exc:
             raise DesignError(f"pole placement failed: {exc}") from None
-        check_radius(self, float(np.max(np.abs(poles))), tol=1e-6)
+        if rule == "auto":
+            rule = "robust" if np.linalg.matrix_rank(B) == n else "least_effort"
+        self.eigenvector_rule = rule
+        if rule == "robust":
+            check_radius(self, float(np.max(np.abs(poles))), tol=1e-6)
+            return
+        self._least_effort(A, B, poles)
+
+    def _least_effort(self, A, B, poles):
+        n = A.shape[0]
+        q = self.params.get("state_weight", 0.0)
+        starts = self.params.get("starts", 6)
+        if not isinstance(q, (int, float)) or q < 0:
+            raise DesignError(f"state_weight: expected a number >= 0, got {q!r}")
+        if not isinstance(starts, int) or starts < 1:
+            raise DesignError(f"starts: expected an integer >= 1, got {starts!r}")
+        if not np.any(self.x_star):
+            raise DesignError("eigenvectors: least_effort weighs the starts by x*, which is zero; "
+                              "use eigenvectors: robust")
+        placed = least_effort_gain(A, B, poles, np.diag(self.x_star ** 2), Q=q * np.eye(n),
+                                   starts=starts, initial=self.K)
+        eig = np.linalg.eigvals(A - B @ placed.K)
+        miss = float(np.max(np.abs(eig[np.argsort(eig.real)] - poles)))
+        if miss > POLE_TOLERANCE:
+            raise DesignError(f"least-effort placement failed: a closed-loop eigenvalue is "
+                              f"{miss:.3g} from its pole (tolerance {POLE_TOLERANCE:g})")
+        self.K = placed.K
+        self.expected_cost = placed.cost
+        self.eigenvector_condition = float(np.linalg.cond(placed.V))
+
+    def describe(self) -> dict:
+        out = super().describe()
+        if self.eigenvector_rule is not None:
+            out["eigenvectors"] = self.eigenvector_rule
+        if self.eigenvector_condition is not None:
+            out["eigenvector_condition"] = self.eigenvector_condition
+            out["expected_cost"] = self.expected_cost
+        return out

@@ -21,7 +21,7 @@ from hybridkit.files import atomic_open
 from hybridkit.gait_file import load_gait
 
 ROOT = Path(__file__).resolve().parent.parent
-CONTROLLERS = ["pole_placement.yaml", "dlqr.yaml"]
+CONTROLLERS = ["pole_placement.yaml", "pole_placement_robust.yaml", "dlqr.yaml"]
 
 
 def largest_survived(gait, controller, perturbations, steps):

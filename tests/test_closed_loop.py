@@ -75,7 +75,8 @@ def test_run_command_writes_a_run_file(tmp_path, capsys):
 
 
 def test_failed_step_ends_the_run(gait):
-    controller, _ = load_controller(ROOT / "controllers" / "pole_placement.yaml")
+    """Pole placement with python-control's eigenvectors asks up to 1624 N m from 5 %."""
+    controller, _ = load_controller(ROOT / "controllers" / "pole_placement_robust.yaml")
     design_controller(controller, gait)
     run = run_closed_loop(gait, controller, 0.05, 10)
     assert run.status in ("fell", "diverged")
@@ -85,17 +86,18 @@ def test_failed_step_ends_the_run(gait):
 
 
 @pytest.mark.parametrize("name, perturb, within", [
-    ("running_level_pp.json", 0.02, 10), ("running_level_pp.json", -0.02, 10),
-    ("running_slope5_pp.json", 0.01, 8), ("running_slope5_pp.json", -0.01, 8),
+    ("running_level.json", 0.05, 15), ("running_level.json", -0.05, 15),
+    ("running_level.json", 0.1, 20), ("running_slope5.json", 0.05, 15),
+    ("running_slope5.json", -0.05, 15), ("running_slope5.json", -0.1, 20),
     ("running_level_var8.json", 0.05, 6), ("running_level_var8.json", -0.05, 6)])
-def test_pole_placement_brings_the_robust_gaits_back(name, perturb, within):
-    """Pole placement with poles in [0, 0.2] (the paper's section 4.1 design) on the full
-    model: the best constant-torque gaits found for it come back from +-2 % (level) and
-    +-1 % (5 deg), the 8 + 8 interval gait from the paper's +-5 % (README's robustness
-    table)."""
+def test_pole_placement_brings_the_gaits_back_from_5_percent(name, perturb, within):
+    """The shipped pole placement spec (poles in [0, 0.2], the paper's section 4.1) on the
+    full model brings the default level and 5 deg gaits back from the paper's +-5 % start,
+    and from 10 % (least-effort eigenvectors), and the 8 + 8 interval gait from +-5 %
+    (python-control's eigenvectors); README's robustness table has the rest."""
     gait = load_gait(ROOT / "gaits" / name)
     controller, _ = load_controller(ROOT / "controllers" / "pole_placement.yaml")
     design_controller(controller, gait)
-    run = run_closed_loop(gait, controller, perturb, 20)
+    run = run_closed_loop(gait, controller, perturb, 25)
     assert run.status == "settled" and run.settled_at <= within, [s["error"] for s in run.steps]
-    assert run.steps[-1]["error"] < 1e-6
+    assert run.steps[-1]["error"] < 1e-4

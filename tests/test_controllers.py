@@ -6,7 +6,7 @@ from scipy.linalg import solve_discrete_are
 
 from hybridkit.controllers import (DLQR, DelayedFeedback, DesignError, LinearOGY, NonlinearOGY,
                                    PolePlacement, controller_from, load_controller)
-from hybridkit.controllers.pole_placement import deadbeat_gain
+from hybridkit.controllers.pole_placement import POLE_TOLERANCE, deadbeat_gain
 from hybridkit.errors import SpecError
 from hybridkit.metrics import real_eigenvalues_above_one, tdfc_verdict
 
@@ -22,16 +22,20 @@ def pair():
     return a, b
 
 
-def attach(ctrl, a, b):
-    return ctrl.attach(np.zeros(8), np.zeros(b.shape[1]), a, b)
+def attach(ctrl, a, b, x_star=None):
+    x_star = np.zeros(8) if x_star is None else x_star
+    return ctrl.attach(x_star, np.zeros(b.shape[1]), a, b)
 
 
+@pytest.mark.parametrize("rule", ["least_effort", "robust"])
 @pytest.mark.parametrize("radius", [0.1, 0.2, 0.5, 0.9])
-def test_pole_placement_places_poles(pair, radius):
+def test_pole_placement_places_poles(pair, radius, rule):
     a, b = pair
-    c = attach(PolePlacement(radius=radius), a, b)
-    np.testing.assert_allclose(np.sort(np.linalg.eigvals(a - b @ c.K).real),
-                               np.linspace(0, radius, 8), atol=1e-6)
+    c = attach(PolePlacement(radius=radius, eigenvectors=rule), a, b, x_star=np.ones(8))
+    closed = a - b @ c.K
+    tol = 1e-6 if rule == "robust" else POLE_TOLERANCE   # nearly defective: see the module
+    np.testing.assert_allclose(np.sort(np.linalg.eigvals(closed).real),
+                               np.linspace(0, radius, 8), atol=tol)
 
 
 def test_deadbeat_is_nilpotent(pair):
