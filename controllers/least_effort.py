@@ -27,9 +27,9 @@ from scipy.optimize import minimize
 
 __all__ = ["LeastEffortPlacement", "least_effort_gain", "expected_cost"]
 
-SCREEN_ITERATIONS = 200      # BFGS iterations per start before the best few are refined
+SCREEN_ITERATIONS = 100      # BFGS iterations per start before the best few are refined
 REFINE_ITERATIONS = 5000
-REFINED_STARTS = 3
+REFINED_STARTS = 2
 
 
 @dataclass(frozen=True)

@@ -1,26 +1,26 @@
 #!/usr/bin/env bash
 # Regenerates the shipped gait files with the project's own command (run from the repo root):
-#   bash gaits/make_gaits.sh [robust|mincot|pp|pp-slope5|var|var-chain|friction|compass|metrics|all]
+#   bash gaits/make_gaits.sh [default|basin10|mincot|pp|pp-slope5|var|var-chain|friction|compass|metrics|all]
 # Each file's provenance repeats its command.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 case "${1:-all}" in
-  robust|mincot|pp|pp-slope5|var|var-chain|friction|compass|metrics|all) ;;
-  *) echo "make_gaits.sh: unknown target '$1'; expected robust, mincot, pp, pp-slope5, var," \
-       "var-chain, friction, compass, metrics or all" >&2; exit 2 ;;
+  default|basin10|mincot|pp|pp-slope5|var|var-chain|friction|compass|metrics|all) ;;
+  *) echo "make_gaits.sh: unknown target '$1'; expected default, basin10, mincot, pp, pp-slope5," \
+       "var, var-chain, friction, compass, metrics or all" >&2; exit 2 ;;
 esac
 # The constraints of the pole-placement gaits (pp, pp-slope5): one family, level and uphill.
 PP="--min-duration stance=0.052 --clearance 0.1 --lift-acceleration 150 --max-iter 1000"
 case "${1:-all}" in
-  robust|all)
-    # The default gaits of `run` and `table3`: first found by `--starts 6 --seed 2` (level)
-    # and continuation to 5 deg at commit ac25d53; kept because the shipped DLQR spec brings
-    # them back from x* (1 +- 5 %) (and +- 10 %) on the full model, which `--robust` checks.
-    # They are re-solved from themselves, so the check and this command stay on record.
-    hybridkit gait solve gaits/running.yaml --warm-start gaits/running_level.json \
-      --robust 0.05 --robust-controller controllers/dlqr.yaml -o gaits/running_level.json
-    hybridkit gait solve gaits/running.yaml --slope 5 --warm-start gaits/running_slope5.json \
-      --robust 0.05 --robust-controller controllers/dlqr.yaml -o gaits/running_slope5.json ;;&
+  basin10|all)
+    # The widest-basin gaits (COT 2.62 level, 3.01 at 5 deg; the defaults until the
+    # least-effort pole placement): first found by `--starts 6 --seed 2` (level) and
+    # continuation to 5 deg at commit ac25d53. Pole placement and DLQR bring them back from
+    # x* (1 +- 10 %). Re-solved from themselves under the DLQR check, which stays on record.
+    hybridkit gait solve gaits/running.yaml --warm-start gaits/running_level_basin10.json \
+      --robust 0.05 --robust-controller controllers/dlqr.yaml -o gaits/running_level_basin10.json
+    hybridkit gait solve gaits/running.yaml --slope 5 --warm-start gaits/running_slope5_basin10.json \
+      --robust 0.05 --robust-controller controllers/dlqr.yaml -o gaits/running_slope5_basin10.json ;;&
   mincot|all)
     # Lowest COT found: seed 2's cold start (COT 0.465; the other cold starts tried, seeds
     # 0-6 and the 12 of seed 20, gave 1.70-5.31 or the default gait's 2.62). The 5 deg gait continues it uphill in 0.5 deg steps (larger
@@ -36,18 +36,35 @@ case "${1:-all}" in
     hybridkit gait solve gaits/running.yaml --slope 5 --warm-start $prev --max-iter 1000 \
       -o gaits/running_slope5_mincot.json
     rm -r "$T" ;;&
+  default|all)
+    # The default gaits of `run` and `table3` (issue 4): the lowest-COT gaits found that pole
+    # placement (controllers/pole_placement.yaml, poles in [0, 0.2]) brings back from
+    # x* (1 +- 5 %) on the full model. From the minimum-COT gaits (which fall from +5 % at
+    # the first touchdown, level, and -5 % in step 4, 5 deg), a lift-off of at least 20 m/s^2
+    # and robust rounds at +-5 %, accepted by the full-model check in the first round.
+    # (--lift-acceleration 15 jumped to a COT-1.43 gait and was rejected; 30, 40 and 50
+    # give COT 0.477, 0.485 and 0.492 on level ground.)
+    hybridkit gait solve gaits/running.yaml --warm-start gaits/running_level_mincot.json \
+      --lift-acceleration 20 --robust 0.05 --robust-rounds 3 --max-iter 1000 \
+      -o gaits/running_level.json
+    hybridkit gait solve gaits/running.yaml --slope 5 --warm-start gaits/running_slope5_mincot.json \
+      --lift-acceleration 20 --robust 0.05 --robust-rounds 3 --max-iter 1000 \
+      -o gaits/running_slope5.json ;;&
   pp|all)
-    # The constant-torque gait that pole placement brings back from the largest start found
-    # (+-2 %, 7-8 steps; COT 3.69): a stance of at least 0.052 s (the default gait lasts
-    # 0.040 s, and its pole-placement corrections from 5 % reach 1624 N m; here 118), then a
-    # 0.1 m clearance margin and a 150 m/s^2 lift-off, then robust rounds at +-2 %.
+    # The constant-torque gait that pole placement with python-control's eigenvectors
+    # (controllers/pole_placement_robust.yaml) brings back from the largest start found
+    # (+-2 %, 7-8 steps; COT 3.69; made with that rule, before the least-effort one): a
+    # stance of at least 0.052 s (the basin10 gait lasts 0.040 s, and those corrections from
+    # 5 % reach 1624 N m; here 118), then a 0.1 m clearance margin and a 150 m/s^2 lift-off,
+    # then robust rounds at +-2 %.
     # About 13 minutes on one core (the robust rounds 11-13).
     T=$(mktemp -d)
-    hybridkit gait solve gaits/running.yaml --warm-start gaits/running_level.json \
+    hybridkit gait solve gaits/running.yaml --warm-start gaits/running_level_basin10.json \
       --min-duration stance=0.052 --max-iter 1000 -o $T/stance.json
     hybridkit gait solve gaits/running.yaml --warm-start $T/stance.json $PP -o $T/clear.json
     hybridkit gait solve gaits/running.yaml --warm-start $T/clear.json $PP --robust 0.02 \
-      --robust-rounds 3 -o gaits/running_level_pp.json
+      --robust-rounds 3 --robust-controller controllers/pole_placement_robust.yaml \
+      -o gaits/running_level_pp.json
     rm -r "$T" ;;&
   pp-slope5|all)
     # Its 5 deg counterpart: the level gait continued uphill in 0.5 deg steps under the same
@@ -64,10 +81,10 @@ case "${1:-all}" in
     rm -r "$T" ;;&
   var|all)
     # Piecewise-constant torques (paper 3.3): 4 + 4 intervals of 0.02 / 0.04 s, 8 + 8 of
-    # 0.01 / 0.02 s. Minimum COT by continuation from the constant-torque default gait ...
+    # 0.01 / 0.02 s. Minimum COT by continuation from the constant-torque basin10 gait ...
     V4="--stance-intervals 4 --stance-dt 0.02 --flight-intervals 4 --flight-dt 0.04"
     V8="--stance-intervals 8 --stance-dt 0.01 --flight-intervals 8 --flight-dt 0.02"
-    hybridkit gait solve gaits/running.yaml --warm-start gaits/running_level.json $V4 \
+    hybridkit gait solve gaits/running.yaml --warm-start gaits/running_level_basin10.json $V4 \
       --max-iter 2000 -o gaits/running_level_var4_mincot.json
     hybridkit gait solve gaits/running.yaml --warm-start gaits/running_level_var4_mincot.json $V8 \
       --max-iter 2000 -o gaits/running_level_var8_mincot.json
@@ -77,8 +94,8 @@ case "${1:-all}" in
     # minimum-COT gaits start flight at -11 m/s^2 and scuff it under any correction).
     # The shipped var4 / var8 defaults are this chain's results at commit d8a5805. The chain
     # runs 700-2000 IPOPT iterations per stage and is sensitive to the last digits of its
-    # start: re-run after a 1e-9 change of running_level.json it ended at a var4 gait of COT
-    # 0.194 with max |eig| 445, and a re-solve of the shipped gait from itself moves it off
+    # start: re-run after a 1e-9 change of running_level_basin10.json it ended at a var4 gait
+    # of COT 0.194 with max |eig| 445, and a re-solve of the shipped gait from itself moves it off
     # its torque-switch margin to COT 0.294, which pole placement no longer brings back from
     # +5 %. So `var` does not overwrite them unless asked: `bash gaits/make_gaits.sh var-chain`.
     ;;&
@@ -98,9 +115,9 @@ case "${1:-all}" in
     # provenance.metrics_updated): run after a metric's definition changes.
     for g in gaits/*.json; do hybridkit gait check "$g" --update > /dev/null; done ;;&
   friction|all)
-    # The default gait with the stance foot's friction ratio (DESIGN.md 2) bounded by 1.0,
+    # The basin10 gait with the stance foot's friction ratio (DESIGN.md 2) bounded by 1.0,
     # by continuation in the bound from its own 1.20.
-    prev=gaits/running_level.json
+    prev=gaits/running_level_basin10.json
     for mu in 1.15 1.1 1.05; do
       hybridkit gait solve gaits/running.yaml --friction $mu --warm-start $prev --max-iter 1000 \
         -o gaits/running_level_friction1.json

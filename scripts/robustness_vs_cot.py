@@ -17,6 +17,7 @@ from pathlib import Path
 
 from hybridkit.closed_loop import design_controller, run_closed_loop
 from hybridkit.controllers import load_controller
+from hybridkit.errors import SpecError
 from hybridkit.files import atomic_open
 from hybridkit.gait_file import load_gait
 
@@ -41,7 +42,8 @@ def main():
     parser.add_argument("gaits", nargs="*",
                         default=[str(p) for p in sorted((ROOT / "gaits").glob("running_*.json"))])
     parser.add_argument("--controller", action="append",
-                        help="controller spec (repeatable; default pole placement and DLQR)")
+                        help="controller spec (repeatable; default pole placement with "
+                             "both eigenvector rules, and DLQR)")
     parser.add_argument("--perturbations", default="0.0025,0.005,0.01,0.02,0.03,0.05,0.075,0.1")
     parser.add_argument("--steps", type=int, default=40)
     parser.add_argument("-o", "--output", default=str(ROOT / "docs" / "results" /
@@ -71,4 +73,7 @@ def main():
 
 
 if __name__ == "__main__":
-    main()
+    try:
+        main()
+    except SpecError as exc:                 # a missing or malformed gait or spec file
+        sys.exit(f"robustness_vs_cot: {exc}")

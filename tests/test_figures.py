@@ -298,7 +298,7 @@ def test_cli_writes_png_and_svg_atomically_and_reproducibly(tmp_path, capsys):
 def test_cli_stick_of_a_gait(tmp_path, capsys):
     out = tmp_path / "stick"
     assert main(["plot", "stick", str(GAIT), "-o", str(out)]) == 0
-    assert "14 snapshots 10 ms apart" in capsys.readouterr().out
+    assert "23 snapshots 10 ms apart" in capsys.readouterr().out      # a 0.223 s step
     assert out.with_suffix(".png").stat().st_size > 0 and out.with_suffix(".svg").is_file()
 
 

@@ -110,12 +110,13 @@ def test_gait_check_update_rewrites_only_the_metrics(tmp_path, capsys):
 def test_event_margins_are_the_events_own_kinematics():
     """The lift-off acceleration of event_margins is what the released foot does: it leaves
     at rest, so its height after a short flight is a t^2 / 2 (to the jerk's O(t^3)); the
-    touchdown speed is the foot's descent rate just before it lands."""
+    touchdown speed is the foot's descent rate just before it lands. (On a gait whose foot
+    leaves at 198 m/s^2; at the default gait's 20 m/s^2 the jerk term is 3 % at 4e-5 s.)"""
     from scipy.integrate import solve_ivp
 
     from hybridkit.metrics import event_margins
 
-    gait = load_gait(ROOT / "gaits" / "running_level.json")
+    gait = load_gait(ROOT / "gaits" / "running_level_basin10.json")
     pmap = PoincareMap(gait.system)
     sim = pmap.simulator
     margins = event_margins(pmap, gait.x, gait.u)

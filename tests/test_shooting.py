@@ -164,7 +164,7 @@ def test_robust_selection_screens_starts_without_branches():
     from hybridkit.gait_file import load_gait
     from hybridkit.gait_solve import solve_gait
 
-    gait = load_gait(Path(__file__).resolve().parent.parent / "gaits" / "running_level.json")
+    gait = load_gait(Path(__file__).resolve().parent.parent / "gaits" / "running_level_basin10.json")
     constraints = GaitConstraints(speed=10.0, robust_perturb=0.05)
     seen = []
 
@@ -182,14 +182,14 @@ def test_robust_selection_screens_starts_without_branches():
 
 def test_warm_start_outside_the_bounds_is_not_returned_as_feasible():
     """A warm start above --max-torque is not a feasible start of the bounded solve: the
-    default gait (torques of 500 N m) under a 490 N m bound used to come back unchanged,
+    widest-basin gait (torques of 500 N m) under a 490 N m bound used to come back unchanged,
     reported as a solved gait, because its bounded COT optimum costs more than it does."""
     from pathlib import Path
 
     from hybridkit.gait_file import load_gait
     from hybridkit.gait_solve import solve_gait
 
-    gait = load_gait(Path(__file__).resolve().parent.parent / "gaits" / "running_level.json")
+    gait = load_gait(Path(__file__).resolve().parent.parent / "gaits" / "running_level_basin10.json")
     assert np.max(np.abs(gait.u)) == pytest.approx(500.0)
     fp = solve_gait(gait.system, GaitConstraints(speed=10.0, max_torque=490.0),
                     initial=(gait.x, gait.u), progress=lambda m: None)
@@ -199,7 +199,7 @@ def test_warm_start_outside_the_bounds_is_not_returned_as_feasible():
 
 
 def test_friction_bound_holds_between_samples():
-    """--friction MU on the default gait (ratio 1.20): the solve samples the cone where N
+    """--friction MU on the widest-basin gait (ratio 1.20): the solve samples the cone where N
     falls through the 5 % floor too, so the confirmed gait's ratio (measured by
     hybridkit.metrics on the re-simulated stance, not at the NLP's samples) is within the
     bound; the same gait under the old, sampled-only cone read 1.20 against a bound of 1.15."""
@@ -209,7 +209,7 @@ def test_friction_bound_holds_between_samples():
     from hybridkit.gait_solve import FRICTION_TOLERANCE, solve_gait
     from hybridkit.metrics import friction_ratios
 
-    gait = load_gait(Path(__file__).resolve().parent.parent / "gaits" / "running_level.json")
+    gait = load_gait(Path(__file__).resolve().parent.parent / "gaits" / "running_level_basin10.json")
     pmap = PoincareMap(gait.system)
     assert friction_ratios(pmap, gait.x, gait.u)[0] > 1.2
     fp = solve_gait(gait.system, GaitConstraints(speed=10.0, friction=1.15),
