@@ -49,7 +49,7 @@ def test_report_cache_and_fresh(tmp_path, capsys, reduced):
                if r["group"] == "Table 2 level" and r["quantity"].startswith("COT"))
     assert row["paper"] == 1.98 and row["source"].startswith("Table 2")
     assert row["ours"] == pytest.approx(shipped.data["metrics"]["cot"], rel=1e-6)
-    assert row["verdict"] != "agrees" and "DLQR basin" in row["verdict"]
+    assert row["verdict"] != "agrees" and "pole placement brings back from +-5 %" in row["verdict"]
     line = next(li for li in text.splitlines() if li.startswith("| Table 2 level | COT"))
     assert "| 1.98 |" in line and f"| {row['ours']:.4g} |" in line
     assert "2.92" in text and "13.2" in text and "| 1.98 |" not in html   # eig, Froude; HTML

@@ -173,8 +173,9 @@ def _gait_reason(q, m, g, gaits) -> str:
     st = m["stance_time"]
     if q == "cot":
         if g.label == "level":
-            return ("different fixed point: the default gait is kept for its DLQR basin, not "
-                    "its COT" + (f"; the lowest level COT found is {mincot:.3f}" if mincot else ""))
+            return ("another local minimum: the default gait is the lowest-COT one found that "
+                    "pole placement brings back from +-5 % (a 20 m/s^2 lift-off bound)"
+                    + (f"; the lowest level COT found is {mincot:.3f}" if mincot else ""))
         if g.label == "level_mincot":
             return (f"another local minimum of the same NLP (IPOPT, multiple shooting); it "
                     f"needs a friction ratio |T|/N of {m['max_friction_ratio']:.2f}")
@@ -396,8 +397,9 @@ def _table3(b: _Builder, gaits: dict):
     eig = (gaits.get("level") or {}).get("metrics", {}).get("max_abs_eigenvalue")
     reason = (f"{agree}/{total} cells agree: on our level gait (max |eig| "
               f"{_fmt(eig)} vs the paper's 2.92) {ours_settled} of {total} runs settle, the "
-              f"paper's {paper_settled}; pole placement and OGY gains are large and 5 % starts "
-              "leave their basins")
+              f"paper's {paper_settled}; OGY's gain is pinned on six directions "
+              "(K A^-1 B = I) and asks hundreds of N m from 5 %, and pole placement's "
+              "least-effort eigenvectors trade settling steps for small corrections")
     d.table(["quantity", "paper", "source", "ours", "verdict"],
             [b.compare("Table 3", "cells that settle (of 60)", None, ours_settled,
                        "agrees" if agree == total else reason, paper=paper_settled,
