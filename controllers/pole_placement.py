@@ -1,7 +1,7 @@
 """Pole placement on the linearised Poincare map (paper eq. 26, section 4.1).
 
-Poles spread evenly in [0, r] (``radius``) or given explicitly (``poles``). With rank(B) = 6
-< 8 the poles leave the closed-loop eigenvectors free, and which ones are taken decides the
+Poles spread evenly in [0, r] (``radius``) or given explicitly (``poles``). With rank(B) < n
+(6 < 8 on the constant-torque gaits) the poles leave the closed-loop eigenvectors free, and which ones are taken decides the
 basin on the full model. ``eigenvectors`` names the rule:
 
 - ``least_effort``: the least expected control effort over starts perturbed element by
@@ -15,12 +15,15 @@ basin on the full model. ``eigenvectors`` names the rule:
   least effort is the better rule on every constant-torque gait, robust on the 8 + 8 and
   4 + 4 interval gaits (+-10 % against +-2-3 %).
 
-On gaits/running_level.json both put the poles in [0, 0.2]; ``robust`` needs |K| = 21 201
-and corrections up to 1624 N m from the 5 % start, and the robot falls; ``least_effort``
-needs |K| = 1 770 and 14 N m, and settles. The price is a nearly defective eigenstructure
-(cond(V) ~ 1e8, reported as ``eigenvector_condition``): the poles are sensitive to errors in
-A and B, and rounding in K alone moves them by up to ~1e-4, so this rule checks each closed-loop
-eigenvalue to within POLE_TOLERANCE of its pole.
+On gaits/running_level_basin10.json both put the poles in [0, 0.2]; ``robust`` needs
+|K| = 21 201 and a first correction of up to 1624 N m from the 5 % start (K x* 0.05), and the
+run diverges from 0.5 %; ``least_effort`` needs |K| = 1 788 and 20 N m, and settles from
+10 %. The price is a nearly defective eigenstructure (cond(V) ~ 1e8, reported as
+``eigenvector_condition``): the poles are very sensitive to errors in A, B and K (a relative
+change of 1e-6 in K moves them by up to ~1e-2; rounding, ~1e-8, by ~1e-4), so this rule checks
+each closed-loop eigenvalue to within POLE_TOLERANCE of its pole and keeps V
+(``closed_loop_eigenvectors``), whose residual |(A - B K) V - V diag(poles)| is the exact
+check.
 
 ``radius: 0`` asks for
 deadbeat control, eight poles at zero, which ``place`` refuses when rank(B) < n; it is solved
@@ -66,28 +69,40 @@ def deadbeat_gain(A: np.ndarray, B: np.ndarray) -> np.ndarray:
     return k_t @ t.T
 
 
+def _number(params, key, default, *, integer=False, low=0.0):
+    value = params.get(key, default)
+    kind = int if integer else (int, float)
+    if isinstance(value, bool) or not isinstance(value, kind) or not np.isfinite(value) \
+            or value < low:
+        raise DesignError(f"{key}: expected {'an integer' if integer else 'a number'} >= "
+                          f"{low:g}, got {value!r}")
+    return value
+
+
 class PolePlacement(StateFeedback):
     """u = u* - K dx with eig(A - B K) at the requested poles.
 
-    Parameters: ``radius`` r (poles evenly spread in [0, r]) or ``poles`` (a list);
-    ``eigenvectors`` (``auto``, ``least_effort`` or ``robust``, module docstring; the rule
-    used is ``self.eigenvector_rule``); for least effort,
-    ``state_weight`` q (Q = q I on the section state, default 0: effort alone) and ``starts``
-    (multi-start size, default 6).
+    Parameters: ``radius`` r (poles evenly spread in [0, r]) or ``poles`` (a list of n real
+    numbers); ``eigenvectors`` (``auto``, ``least_effort`` or ``robust``, module docstring;
+    the rule used is ``self.eigenvector_rule``); for least effort, ``state_weight`` q
+    (Q = q I on the section state, default 0: effort alone) and ``starts`` (multi-start size,
+    default 6).
     """
+
+    eigenvector_rule = eigenvector_condition = expected_cost = None
+    closed_loop_eigenvectors = None
 
     def design(self, A, B):
         n = A.shape[0]
-        self.eigenvector_condition = self.expected_cost = self.eigenvector_rule = None
-        poles = self.params.get("poles")
-        if poles is None:
-            radius = float(self.params.get("radius", 0.2))
-            if radius < 0 or radius >= 1:
-                raise DesignError(f"radius: expected 0 <= r < 1, got {radius:g}")
-            poles = np.linspace(0.0, radius, n)
-        poles = np.sort(np.asarray(poles, dtype=float))
-        if len(poles) != n:
-            raise DesignError(f"poles: expected {n}, got {len(poles)}")
+        self.eigenvector_rule = self.eigenvector_condition = self.expected_cost = None
+        self.closed_loop_eigenvectors = None
+        poles = self._poles(n)
+        rule = self.params.get("eigenvectors", "auto")
+        if rule not in EIGENVECTOR_RULES:
+            raise DesignError(f"eigenvectors: expected one of {', '.join(EIGENVECTOR_RULES)}, "
+                              f"got {rule!r}")
+        q = _number(self.params, "state_weight", 0.0)
+        starts = _number(self.params, "starts", 6, integer=True, low=1)
         bad = uncontrollable_modes(A, B)
         if bad:
             raise DesignError("the linearised map is not controllable: PBH rank of "
@@ -99,35 +114,43 @@ class PolePlacement(StateFeedback):
             if np.linalg.norm(np.linalg.matrix_power(closed, n)) > 1e-8 * max(1.0, np.linalg.norm(A)) ** n:
                 raise DesignError("deadbeat design failed: (A - B K)^n is not zero")
             return
-        rule = self.params.get("eigenvectors", "auto")
-        if rule not in EIGENVECTOR_RULES:
-            raise DesignError(f"eigenvectors: expected one of {', '.join(EIGENVECTOR_RULES)}, "
-                              f"got {rule!r}")
         try:
-            self.K = np.asarray(control.place(A, B, poles))
+            placed = np.asarray(control.place(A, B, poles))
         except ValueError as exc:
             raise DesignError(f"pole placement failed: {exc}") from None
         if rule == "auto":
             rule = "robust" if np.linalg.matrix_rank(B) == n else "least_effort"
-        self.eigenvector_rule = rule
         if rule == "robust":
+            self.K = placed
             check_radius(self, float(np.max(np.abs(poles))), tol=1e-6)
-            return
-        self._least_effort(A, B, poles)
+        else:
+            self._least_effort(A, B, poles, placed, q, starts)
+        self.eigenvector_rule = rule
 
-    def _least_effort(self, A, B, poles):
-        n = A.shape[0]
-        q = self.params.get("state_weight", 0.0)
-        starts = self.params.get("starts", 6)
-        if not isinstance(q, (int, float)) or q < 0:
-            raise DesignError(f"state_weight: expected a number >= 0, got {q!r}")
-        if not isinstance(starts, int) or starts < 1:
-            raise DesignError(f"starts: expected an integer >= 1, got {starts!r}")
+    def _poles(self, n):
+        """The requested poles, sorted: n finite real numbers inside the unit circle."""
+        given = self.params.get("poles")
+        if given is None:
+            radius = _number(self.params, "radius", 0.2)
+            if radius >= 1:
+                raise DesignError(f"radius: expected 0 <= r < 1, got {radius:g}")
+            return np.linspace(0.0, radius, n)
+        try:
+            poles = np.sort(np.asarray(given, dtype=float))
+        except (TypeError, ValueError):
+            raise DesignError(f"poles: expected a list of {n} real numbers, got {given!r}") from None
+        if poles.shape != (n,) or not np.all(np.abs(poles) < 1.0):
+            raise DesignError(f"poles: expected {n} real numbers inside the unit circle, got "
+                              f"{given!r}")
+        return poles
+
+    def _least_effort(self, A, B, poles, initial, q, starts):
         if not np.any(self.x_star):
             raise DesignError("eigenvectors: least_effort weighs the starts by x*, which is zero; "
                               "use eigenvectors: robust")
+        n = A.shape[0]
         placed = least_effort_gain(A, B, poles, np.diag(self.x_star ** 2), Q=q * np.eye(n),
-                                   starts=starts, initial=self.K)
+                                   starts=starts, initial=initial)
         eig = np.linalg.eigvals(A - B @ placed.K)
         miss = float(np.max(np.abs(eig[np.argsort(eig.real)] - poles)))
         if miss > POLE_TOLERANCE:
@@ -135,6 +158,7 @@ class PolePlacement(StateFeedback):
                               f"{miss:.3g} from its pole (tolerance {POLE_TOLERANCE:g})")
         self.K = placed.K
         self.expected_cost = placed.cost
+        self.closed_loop_eigenvectors = placed.V
         self.eigenvector_condition = float(np.linalg.cond(placed.V))
 
     def describe(self) -> dict:

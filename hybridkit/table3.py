@@ -58,17 +58,34 @@ def _run_one(task):
 
     ``task`` = (gait path, class, params, perturbation, steps[, module search folders])."""
     from .closed_loop import run_closed_loop
-    from .controllers import DesignError, controller_from
 
     gait_path, cls, params, perturb, steps = task[:5]
     gait, pmap, lin = gait_and_map(gait_path)
-    controller = controller_from(cls, params, search=tuple(task[5]) if len(task) > 5 else ())
-    try:
-        controller.attach(gait.x, gait.u, lin.A, lin.B)
-    except DesignError as exc:
-        return {"task": task, "settled_at": None, "status": f"design failed: {exc}"}
+    controller = _designed(gait_path, cls, params, tuple(task[5]) if len(task) > 5 else ())
+    if isinstance(controller, str):
+        return {"task": task, "settled_at": None, "status": f"design failed: {controller}"}
     result = run_closed_loop(gait, controller, perturb, steps, pmap=pmap)
     return {"task": task, "settled_at": result.settled_at, "status": result.status}
+
+
+def _designed(gait_path, cls, params, search):
+    """The controller designed on the gait, or the DesignError's message. The table's own
+    designs (built-in classes, no module search folders) are kept per worker: the 5 % and
+    10 % runs share one (a least-effort pole placement takes 1-2 s) and ``reset`` clears a
+    built-in's run state. Extension specs are designed per run."""
+    from .controllers import DesignError, controller_from
+    from .executor import worker_cache
+
+    def build():
+        gait, _, lin = gait_and_map(gait_path)
+        controller = controller_from(cls, params, search=search)
+        try:
+            return controller.attach(gait.x, gait.u, lin.A, lin.B)
+        except DesignError as exc:
+            return str(exc)
+    if search:
+        return build()
+    return worker_cache(("design", gait_path, cls, json.dumps(params, sort_keys=True)), build)
 
 
 def extension_name(spec_path) -> str:

@@ -89,7 +89,8 @@ def test_failed_step_ends_the_run(gait):
 @pytest.mark.parametrize("name, perturb, within", [
     ("running_level.json", 0.05, 15), ("running_level.json", -0.05, 15),
     ("running_slope5.json", 0.05, 16), ("running_slope5.json", -0.05, 16),
-    ("running_level_basin10.json", 0.1, 20), ("running_slope5_basin10.json", -0.1, 20),
+    ("running_level_basin10.json", 0.1, 20), ("running_level_basin10.json", -0.1, 20),
+    ("running_slope5_basin10.json", 0.1, 20), ("running_slope5_basin10.json", -0.1, 20),
     ("running_level_var8.json", 0.05, 6), ("running_level_var8.json", -0.05, 6)])
 def test_pole_placement_brings_the_gaits_back_from_5_percent(name, perturb, within):
     """The shipped pole placement spec (poles in [0, 0.2], the paper's section 4.1) on the
@@ -101,4 +102,4 @@ def test_pole_placement_brings_the_gaits_back_from_5_percent(name, perturb, with
     design_controller(controller, gait)
     run = run_closed_loop(gait, controller, perturb, 25)
     assert run.status == "settled" and run.settled_at <= within, [s["error"] for s in run.steps]
-    assert run.steps[-1]["error"] < 1e-4
+    assert run.steps[-1]["error"] < 1e-6

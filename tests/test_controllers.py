@@ -32,10 +32,14 @@ def attach(ctrl, a, b, x_star=None):
 def test_pole_placement_places_poles(pair, radius, rule):
     a, b = pair
     c = attach(PolePlacement(radius=radius, eigenvectors=rule), a, b, x_star=np.ones(8))
-    closed = a - b @ c.K
-    tol = 1e-6 if rule == "robust" else POLE_TOLERANCE   # nearly defective: see the module
-    np.testing.assert_allclose(np.sort(np.linalg.eigvals(closed).real),
-                               np.linspace(0, radius, 8), atol=tol)
+    closed, poles = a - b @ c.K, np.linspace(0, radius, 8)
+    if rule == "robust":
+        np.testing.assert_allclose(np.sort(np.linalg.eigvals(closed).real), poles, atol=1e-6)
+    else:       # nearly defective: the eigenvector residual is the exact check (module doc)
+        v = c.closed_loop_eigenvectors
+        assert np.linalg.norm(closed @ v - v * poles) <= 1e-10 * np.linalg.norm(closed) \
+            * np.linalg.norm(v)
+        assert np.max(np.abs(np.sort(np.linalg.eigvals(closed).real) - poles)) <= POLE_TOLERANCE
 
 
 def test_deadbeat_is_nilpotent(pair):

@@ -5,10 +5,15 @@ import numpy as np
 import pytest
 from scipy.linalg import solve_discrete_lyapunov
 
+from hybridkit.closed_loop import design_controller
+from hybridkit.gait_file import load_gait
+
 from hybridkit.controllers import DesignError, PolePlacement
 from hybridkit.controllers.least_effort import (_eigenvector_bases, _gain,
                                                 _log_cost_and_gradient, expected_cost,
-                                                least_effort_gain)
+                                                least_effort_gain, lyapunov_sum)
+
+ROOT = __import__("pathlib").Path(__file__).resolve().parent.parent
 
 POLES = np.linspace(0.0, 0.2, 8)
 
@@ -35,21 +40,40 @@ def test_expected_cost_is_the_sum_over_steps(pair):
     assert expected_cost(a, b, k, sigma, q, r)[0] == pytest.approx(total, rel=1e-9)
 
 
-def test_closed_form_cost_and_gradient(pair):
-    """The optimiser's closed-form Lyapunov sums give log J, and its gradient matches central
-    differences in the null-space coordinates."""
+def test_log_cost_gradient_in_null_space_coordinates(pair):
+    """The optimiser's log J is the expected cost, and its gradient (pulled back through
+    K = W V^-1) matches central differences in the null-space coordinates."""
     a, b, sigma = pair
     q, r = 0.5 * np.eye(8), np.eye(6)
     bases = _eigenvector_bases(a, b, POLES)
     z = np.random.default_rng(1).standard_normal(sum(x.shape[1] for x in bases))
-    value, grad = _log_cost_and_gradient(z, a, b, POLES, bases, sigma, q, r)
-    k, _ = _gain(z, bases)
-    assert value == pytest.approx(np.log(expected_cost(a, b, k, sigma, q, r)[0]), rel=1e-9)
+    value, grad = _log_cost_and_gradient(z, a, b, bases, sigma, q, r)
+    k, _, _ = _gain(z, bases)
+    assert value == pytest.approx(np.log(expected_cost(a, b, k, sigma, q, r)[0]), rel=1e-12)
     direction = np.random.default_rng(2).standard_normal(z.size)
     h = 1e-6
-    central = (_log_cost_and_gradient(z + h * direction, a, b, POLES, bases, sigma, q, r)[0]
-               - _log_cost_and_gradient(z - h * direction, a, b, POLES, bases, sigma, q, r)[0]) / (2 * h)
+    central = (_log_cost_and_gradient(z + h * direction, a, b, bases, sigma, q, r)[0]
+               - _log_cost_and_gradient(z - h * direction, a, b, bases, sigma, q, r)[0]) / (2 * h)
     assert grad @ direction == pytest.approx(central, rel=1e-6)
+
+
+def test_doubling_sum_is_exact_at_a_nearly_defective_optimum():
+    """At the basin10 gait's least-effort gain (cond(V) ~ 1e8) the doubling sum equals the
+    step-by-step sum and SciPy's Lyapunov solver; a closed form through V^-1 was 39 % off."""
+    gait = load_gait(ROOT / "gaits" / "running_level_basin10.json")
+    controller = design_controller(PolePlacement(radius=0.2), gait)
+    assert controller.eigenvector_condition > 1e6
+    closed = controller.A - controller.B @ controller.K
+    sigma = np.diag(gait.x ** 2)
+    total, term = np.zeros((8, 8)), sigma.copy()
+    for _ in range(600):                           # poles <= 0.2 and a transient: 600 is all
+        total += term
+        term = closed @ term @ closed.T
+    doubled = lyapunov_sum(closed, sigma)
+    assert np.linalg.norm(doubled - total) <= 1e-10 * np.linalg.norm(total)
+    assert np.linalg.norm(solve_discrete_lyapunov(closed, sigma) - total) \
+        <= 1e-8 * np.linalg.norm(total)
+    assert lyapunov_sum(1.01 * np.eye(2), np.eye(2))[0, 0] == np.inf     # not Schur
 
 
 def test_expected_cost_gradient_in_K(pair):
@@ -95,3 +119,20 @@ def test_pole_placement_rules_and_errors(pair):
         PolePlacement(radius=0.2, state_weight=-1).attach(x_star, np.zeros(6), a, b)
     with pytest.raises(DesignError, match="x\\*, which is zero"):
         PolePlacement(radius=0.2).attach(np.zeros(8), np.zeros(6), a, b)
+    bad = [({"poles": [0.1j] * 8}, "poles: expected a list of 8 real numbers"),
+           ({"poles": 0.3}, "poles: expected a list of 8"),
+           ({"poles": [1.5] * 8}, "inside the unit circle"),
+           ({"radius": 0, "eigenvectors": "x"}, "eigenvectors: expected one of"),
+           ({"state_weight": True}, "state_weight: expected a number"),
+           ({"state_weight": float("nan")}, "state_weight: expected a number"),
+           ({"starts": 0}, "starts: expected an integer >= 1"),
+           ({"radius": "a"}, "radius: expected a number")]
+    for params, message in bad:
+        with pytest.raises(DesignError, match=message):
+            PolePlacement(**params).attach(x_star, np.zeros(6), a, b)
+    with pytest.raises(ValueError, match="starts: expected at least 1"):
+        least_effort_gain(a, b, POLES, np.eye(8), starts=0)
+    assert PolePlacement(radius=0.2).describe()["class"] == "PolePlacement"   # before design
+    least.params["eigenvectors"] = "robust"                                   # redesign
+    least.design(a, b)
+    assert least.eigenvector_condition is None and least.eigenvector_rule == "robust"
