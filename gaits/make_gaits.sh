@@ -40,9 +40,9 @@ case "${1:-all}" in
     # The default gaits of `run` and `table3` (issue 4): the lowest-COT gaits found that pole
     # placement (controllers/pole_placement.yaml, poles in [0, 0.2]) brings back from
     # x* (1 +- 5 %) on the full model. From the minimum-COT gaits (which fall from +5 % at
-    # the first touchdown, level, and -5 % in step 4, 5 deg), a lift-off of at least 15 m/s^2
-    # and robust rounds at +-5 %, accepted by the full-model check. (Level: 18 and 20 m/s^2
-    # give COT 0.4747 and above; at 5 deg the bound is not active.)
+    # the first touchdown, level, and from -5 %, 5 deg), a lift-off of at least 15 m/s^2
+    # and robust rounds at +-5 %, accepted by the full-model check. (Level: 20 m/s^2 gives
+    # COT 0.4747; at 5 deg the bound is not active.)
     hybridkit gait solve gaits/running.yaml --warm-start gaits/running_level_mincot.json \
       --lift-acceleration 15 --robust 0.05 --robust-rounds 3 --max-iter 1000 \
       -o gaits/running_level.json
