@@ -103,23 +103,12 @@ def _phases_from_args(system, args):
 
 
 def _mode_min_durations(system, pairs) -> tuple:
-    """--min-duration MODE=S pairs: each MODE once, one of the modes a step passes through,
-    with S between the solver's least phase duration and the mode's max_duration."""
-    from .shooting import GaitConstraints
-    cycle = system.step_cycle()
-    seen = set()
-    for mode, seconds in pairs or ():
-        if mode not in cycle:
-            raise SpecError(system.path, "--min-duration", f"unknown mode {mode!r}; expected "
-                            f"one of {', '.join(cycle)}")
-        if mode in seen:
-            raise SpecError(system.path, "--min-duration", f"{mode} given twice")
-        seen.add(mode)
-        if not GaitConstraints.min_duration < seconds < system.modes[mode].max_duration:
-            raise SpecError(system.path, "--min-duration", f"{mode}={seconds:g} s: expected "
-                            f"more than {GaitConstraints.min_duration:g} s (every phase's "
-                            f"least) and less than the mode's max_duration "
-                            f"({system.modes[mode].max_duration:g} s)")
+    """--min-duration MODE=S pairs, checked (hybridkit.shooting.check_mode_min_durations)."""
+    from .shooting import check_mode_min_durations
+    try:
+        check_mode_min_durations(system, pairs or ())
+    except ValueError as exc:
+        raise SpecError(system.path, "--min-duration", str(exc)) from None
     return tuple(pairs or ())
 
 

@@ -140,6 +140,24 @@ def _central_gradient(fn, point: np.ndarray):
     return fn(point), grad
 
 
+def check_mode_min_durations(system, pairs) -> None:
+    """Each (mode, seconds) pair names a mode of the step's cycle once, with seconds above
+    every phase's least duration and below the mode's max_duration; ValueError otherwise."""
+    cycle = system.step_cycle()
+    seen = set()
+    for mode, seconds in pairs:
+        if mode not in cycle:
+            raise ValueError(f"unknown mode {mode!r}; expected one of {', '.join(cycle)}")
+        if mode in seen:
+            raise ValueError(f"{mode} given twice")
+        seen.add(mode)
+        if not GaitConstraints.min_duration < seconds < system.modes[mode].max_duration:
+            raise ValueError(f"{mode}={seconds:g} s: expected more than "
+                             f"{GaitConstraints.min_duration:g} s (every phase's least) and "
+                             f"less than the mode's max_duration "
+                             f"({system.modes[mode].max_duration:g} s)")
+
+
 class MultipleShooting:
     """The NLP of a gait: objective COT, constraints as above, with exact Jacobians."""
 
@@ -150,6 +168,10 @@ class MultipleShooting:
         self.system = pmap.system
         self.spec = constraints
         self.cycle = self.system.step_cycle()
+        try:
+            check_mode_min_durations(self.system, constraints.mode_min_durations)
+        except ValueError as exc:
+            raise ValueError(f"GaitConstraints.mode_min_durations: {exc}") from None
         for k, mode in enumerate(self.cycle):
             if k > 0 and self.system.modes[mode].contact is not None:
                 raise SimulationError(f"mode '{mode}': multiple shooting supports contact modes "

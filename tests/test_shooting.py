@@ -129,12 +129,20 @@ def test_phase_end_stays_inside_its_torque_interval(running):
 
 def test_mode_min_duration_bounds_that_phase_only(running):
     """--min-duration stance=S raises the gait's stance-duration bound to S; the flight
-    keeps the global min_duration."""
+    keeps the global min_duration. A library caller's unknown mode, repeated mode or S
+    out of range is a ValueError naming the field, as the CLI's is an error naming the
+    option."""
     spec = GaitConstraints(speed=10.0, mode_min_durations=(("stance", 0.052),))
     shooting = MultipleShooting(PoincareMap(running), spec)
     lb, _ = shooting.bounds()
     assert lb[shooting.it[0]] == 0.052
     assert lb[shooting.it[1]] == GaitConstraints().min_duration
+    for pairs, message in [((("flying", 0.05),), "unknown mode 'flying'"),
+                           ((("stance", 0.05), ("stance", 0.06)), "stance given twice"),
+                           ((("stance", 0.7),), "stance=0.7 s: expected more than")]:
+        with pytest.raises(ValueError, match=f"GaitConstraints.mode_min_durations: {message}"):
+            MultipleShooting(PoincareMap(running), GaitConstraints(speed=10.0,
+                                                                   mode_min_durations=pairs))
 
 
 def test_constraints_from_a_gait_files_record():
