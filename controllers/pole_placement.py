@@ -89,13 +89,17 @@ class PolePlacement(StateFeedback):
     default 6).
     """
 
-    eigenvector_rule = eigenvector_condition = expected_cost = None
-    closed_loop_eigenvectors = None
+    eigenvector_rule = expected_cost = closed_loop_eigenvectors = None
+
+    @property
+    def eigenvector_condition(self) -> float | None:
+        """cond(V) of the least-effort design's closed-loop eigenvectors (None otherwise)."""
+        v = self.closed_loop_eigenvectors
+        return None if v is None else float(np.linalg.cond(v))
 
     def design(self, A, B):
         n = A.shape[0]
-        self.eigenvector_rule = self.eigenvector_condition = self.expected_cost = None
-        self.closed_loop_eigenvectors = None
+        self.eigenvector_rule = self.expected_cost = self.closed_loop_eigenvectors = None
         poles = self._poles(n)
         rule = self.params.get("eigenvectors", "auto")
         if rule not in EIGENVECTOR_RULES:
@@ -159,13 +163,12 @@ class PolePlacement(StateFeedback):
         self.K = placed.K
         self.expected_cost = placed.cost
         self.closed_loop_eigenvectors = placed.V
-        self.eigenvector_condition = float(np.linalg.cond(placed.V))
 
     def describe(self) -> dict:
         out = super().describe()
         if self.eigenvector_rule is not None:
             out["eigenvectors"] = self.eigenvector_rule
-        if self.eigenvector_condition is not None:
+        if self.closed_loop_eigenvectors is not None:
             out["eigenvector_condition"] = self.eigenvector_condition
             out["expected_cost"] = self.expected_cost
         return out

@@ -14,12 +14,8 @@ ROOT = __import__("pathlib").Path(__file__).resolve().parent.parent
 
 
 @pytest.fixture
-def pair():
-    rng = np.random.default_rng(4)
-    a = rng.normal(size=(8, 8)) * 0.8
-    a[0, 0] = 3.0                                  # one real unstable mode
-    b = rng.normal(size=(8, 6))
-    return a, b
+def pair(unstable_pair):
+    return unstable_pair
 
 
 def attach(ctrl, a, b, x_star=None):

@@ -19,13 +19,10 @@ POLES = np.linspace(0.0, 0.2, 8)
 
 
 @pytest.fixture
-def pair():
-    rng = np.random.default_rng(4)
-    a = rng.normal(size=(8, 8)) * 0.8
-    a[0, 0] = 3.0                                  # one real unstable mode
-    b = rng.normal(size=(8, 6))
-    sigma = np.diag(rng.uniform(0.5, 2.0, size=8) ** 2)
-    return a, b, sigma
+def pair(unstable_pair):
+    """The shared random pair and a start covariance Sigma = diag(s^2), s in [0.5, 2]."""
+    sigma = np.diag(np.random.default_rng(5).uniform(0.5, 2.0, size=8) ** 2)
+    return (*unstable_pair, sigma)
 
 
 def test_expected_cost_is_the_sum_over_steps(pair):

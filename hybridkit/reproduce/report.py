@@ -174,7 +174,8 @@ def _gait_reason(q, m, g, gaits) -> str:
     if q == "cot":
         if g.label == "level":
             return ("another local minimum: the default gait is the lowest-COT one found that "
-                    "pole placement brings back from +-5 % (a 20 m/s^2 lift-off bound)"
+                    "pole placement brings back from +-5 % (a lift-off bound and robust rounds: "
+                    "gaits/make_gaits.sh default)"
                     + (f"; the lowest level COT found is {mincot:.3f}" if mincot else ""))
         if g.label == "level_mincot":
             return (f"another local minimum of the same NLP (IPOPT, multiple shooting); it "
