@@ -89,6 +89,8 @@ class Robot:
         if root.tag != "robot":
             raise UrdfError(path, f"<{root.tag}>", "expected a <robot> root element")
         model = _build_model(path)
+        for link in root.findall("link"):
+            _check_inertial(path, link)
         if model.nq != model.nv:
             raise UrdfError(path, "<joint>", f"expected joints with nq == nv (prismatic or "
                             f"revolute), got nq = {model.nq}, nv = {model.nv}")
@@ -172,6 +174,43 @@ def _build_model(path: Path) -> pin.Model:
                         f"{errors[0] if errors else failure}")
     sys.stderr.write(text)  # warnings, if any, pass through
     return model
+
+
+INERTIA_TOLERANCE = 1e-9
+"""Relative tolerance of the inertia checks (eigenvalues >= 0, triangle inequality)."""
+
+
+def _check_inertial(path: Path, link: ET.Element) -> None:
+    """A link's <inertial>: mass > 0; inertia symmetric positive semi-definite with principal
+    moments obeying the triangle inequality (a point mass, or a thin rod about its axis,
+    has zero moments). A link without <inertial> is a massless frame."""
+    inertial = link.find("inertial")
+    if inertial is None:
+        return
+    where = f"<link name='{link.get('name')}'>"
+    mass = inertial.find("mass")
+    if mass is None:
+        raise UrdfError(path, f"{where} <inertial>", "missing <mass value=...>")
+    m = _number(path, f"{where} <mass>", mass, "value")
+    if not m > 0:
+        raise UrdfError(path, f"{where} <mass>", f"attribute 'value': expected a mass > 0 kg, "
+                        f"got {m:g}")
+    el = inertial.find("inertia")
+    if el is None:
+        return
+    i = {k: _number(path, f"{where} <inertia>", el, k, required=False) or 0.0
+         for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")}
+    tensor = np.array([[i["ixx"], i["ixy"], i["ixz"]], [i["ixy"], i["iyy"], i["iyz"]],
+                       [i["ixz"], i["iyz"], i["izz"]]])
+    moments = np.linalg.eigvalsh(tensor)
+    tol = INERTIA_TOLERANCE * max(np.abs(moments).max(), 1e-300)
+    if moments[0] < -tol:
+        raise UrdfError(path, f"{where} <inertia>", f"expected a positive semi-definite inertia, "
+                        f"got principal moments {', '.join(f'{v:.4g}' for v in moments)} kg m^2")
+    if moments[2] > moments[0] + moments[1] + tol:
+        raise UrdfError(path, f"{where} <inertia>", "expected principal moments that satisfy the "
+                        f"triangle inequality (each <= the sum of the other two), got "
+                        f"{', '.join(f'{v:.4g}' for v in moments)} kg m^2")
 
 
 def _annotations(path: Path, root: ET.Element, kind: str) -> list[ET.Element]:
