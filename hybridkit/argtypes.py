@@ -1,51 +1,80 @@
-"""Argument types of the command-line verbs: numbers checked with a one-line message."""
+"""Argument types of the command-line verbs: every number checked, with a one-line message.
+
+Each verb's numeric options use one of these as their argparse ``type``, so a bad value is
+refused (exit 2, naming the option) while the arguments are parsed, before any work starts:
+counts have a least value (and some a largest), real numbers are finite and, where the
+option has a range, inside it.
+"""
 
 from __future__ import annotations
 
 import argparse
 import math
 
-__all__ = ["int_at_least", "mode_seconds", "non_negative_int", "positive_float", "positive_int"]
+from .errors import quoted
+
+__all__ = ["finite_float", "float_in", "int_at_least", "int_in", "mode_seconds",
+           "non_negative_float", "non_negative_int", "positive_float", "positive_int"]
 
 
-def int_at_least(low: int):
-    """An argparse type: an integer >= ``low``."""
-    expected = {0: "a non-negative integer", 1: "a positive integer"}.get(low,
-                                                                       f"an integer >= {low}")
+def int_in(low: int, high: int | None = None):
+    """An argparse type: an integer in [``low``, ``high``] (no upper bound when None)."""
+    expected = ({0: "a non-negative integer", 1: "a positive integer"}.get(low, f"an integer >= {low}")
+                if high is None else f"an integer in {low}..{high}")
 
     def parse(text: str) -> int:
         try:
             value = int(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"expected {expected}, got {text!r}") from None
-        if value < low:
-            raise argparse.ArgumentTypeError(f"expected {expected}, got {text!r}")
+            raise argparse.ArgumentTypeError(f"expected {expected}, got {quoted(text)}") from None
+        if value < low or (high is not None and value > high):
+            raise argparse.ArgumentTypeError(f"expected {expected}, got {quoted(text)}")
         return value
     return parse
+
+
+def int_at_least(low: int):
+    """An argparse type: an integer >= ``low``."""
+    return int_in(low)
 
 
 positive_int = int_at_least(1)
 non_negative_int = int_at_least(0)
 
 
-def positive_float(text: str) -> float:
-    """An argparse type: a finite number > 0."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}") from None
-    if not value > 0 or not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
-    return value
+def float_in(low: float = -math.inf, high: float = math.inf, *, low_open: bool = False,
+             high_open: bool = False, expected: str | None = None):
+    """An argparse type: a finite number in the interval from ``low`` to ``high`` (each end
+    open or closed); ``expected`` words the message ("a positive number", ...)."""
+    if expected is None:
+        expected = "a finite number" if (low, high) == (-math.inf, math.inf) else \
+            f"a number in {'(' if low_open else '['}{low:g}, {high:g}{')' if high_open else ']'}"
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected {expected}, got {quoted(text)}") from None
+        inside = (math.isfinite(value) and (value > low if low_open else value >= low)
+                  and (value < high if high_open else value <= high))
+        if not inside:
+            raise argparse.ArgumentTypeError(f"expected {expected}, got {quoted(text)}")
+        return value
+    return parse
+
+
+finite_float = float_in()
+positive_float = float_in(0.0, low_open=True, expected="a positive number")
+non_negative_float = float_in(0.0, expected="a non-negative number")
 
 
 def mode_seconds(text: str) -> tuple[str, float]:
     """An argparse type: MODE=S, a mode name and a positive duration in seconds."""
     mode, sep, value = text.partition("=")
     if not sep or not mode:
-        raise argparse.ArgumentTypeError(f"expected MODE=SECONDS, got {text!r}")
+        raise argparse.ArgumentTypeError(f"expected MODE=SECONDS, got {quoted(text)}")
     try:
         return mode, positive_float(value)
     except argparse.ArgumentTypeError:
         raise argparse.ArgumentTypeError(f"expected MODE=SECONDS with a positive number of "
-                                         f"seconds, got {text!r}") from None
+                                         f"seconds, got {quoted(text)}") from None

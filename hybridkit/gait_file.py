@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import SpecError
+from .errors import SpecError, quoted
 from .files import read_json_object, write_json_atomic
 from .graph import ControlPhase, HybridSystem
 from .spec import load_graph
@@ -54,21 +54,22 @@ def load_gait(path: str | Path) -> Gait:
         if key not in data:
             raise SpecError(path, key, "missing key")
     if data["format"] != GAIT_FORMAT:
-        raise SpecError(path, "format", f"expected '{GAIT_FORMAT}', got {data['format']!r}")
+        raise SpecError(path, "format", f"expected '{GAIT_FORMAT}', got {quoted(data['format'])}")
     if not isinstance(data["graph"], str):
         raise SpecError(path, "graph", "expected the mode graph's path (a string)")
     graph = path.parent / data["graph"]
-    if not graph.is_file():
+    if "\0" in data["graph"] or not graph.is_file():
         raise SpecError(path, "graph", f"mode graph '{graph}' not found")
     system = load_graph(graph)
     slope = data["slope_deg"]
     if isinstance(slope, bool) or not isinstance(slope, (int, float)) or not math.isfinite(slope):
-        raise SpecError(path, "slope_deg", f"expected a finite number (degrees), got {slope!r}")
+        raise SpecError(path, "slope_deg", f"expected a finite number (degrees), got "
+                        f"{quoted(slope)}")
     system = system.with_slope(float(slope))
     system = system.with_phases(_read_control(path, data["control"], system))
     period = data.get("period", 1)
     if isinstance(period, bool) or not isinstance(period, int) or period < 1:
-        raise SpecError(path, "period", f"expected a positive integer, got {period!r}")
+        raise SpecError(path, "period", f"expected a positive integer, got {quoted(period)}")
     x = _vector(path, "x", data["x"], system.n_state * 1)
     u = _vector(path, "u", data["u"], system.n_controls * period)
     return Gait(path, system, x, u, period, data)
@@ -88,11 +89,11 @@ def _read_control(path: Path, block, system: HybridSystem) -> tuple[ControlPhase
         dt = block.get(f"{phase.mode}_dt", phase.dt)
         if isinstance(n, bool) or not isinstance(n, int) or n < 1:
             raise SpecError(path, f"control.{phase.mode}_intervals",
-                            f"expected a positive integer, got {n!r}")
+                            f"expected a positive integer, got {quoted(n)}")
         if dt is not None and (isinstance(dt, bool) or not isinstance(dt, (int, float))
                                or not dt > 0 or not math.isfinite(dt)):
             raise SpecError(path, f"control.{phase.mode}_dt", f"expected a positive number of "
-                            f"seconds or null, got {dt!r}")
+                            f"seconds or null, got {quoted(dt)}")
         if n > 1 and dt is None:
             raise SpecError(path, f"control.{phase.mode}_dt", "expected the interval duration "
                             "in s when there are several intervals")
@@ -107,7 +108,7 @@ def _vector(path: Path, key: str, value, length: int) -> np.ndarray:
         raise SpecError(path, key, f"expected {length} numbers, got {len(value)}")
     for i, item in enumerate(value):
         if isinstance(item, bool) or not isinstance(item, (int, float)) or not math.isfinite(item):
-            raise SpecError(path, f"{key}[{i}]", f"expected a finite number, got {item!r}")
+            raise SpecError(path, f"{key}[{i}]", f"expected a finite number, got {quoted(item)}")
     return np.array(value, dtype=float)
 
 

@@ -7,7 +7,7 @@ from typing import Any
 
 import yaml
 
-from .errors import SpecError
+from .errors import SpecError, quoted
 
 __all__ = ["YamlSource", "key_path"]
 
@@ -44,6 +44,8 @@ class YamlSource:
                             raw.count(b"\n", 0, exc.start) + 1) from None
         try:
             node = yaml.compose(text, Loader=yaml.SafeLoader)
+        except RecursionError:
+            raise SpecError(file, "", "not valid YAML for hybridkit: nested too deeply") from None
         except yaml.YAMLError as exc:
             mark = getattr(exc, "problem_mark", None)
             position = getattr(exc, "position", None)  # a ReaderError (bad character) has no mark
@@ -54,7 +56,10 @@ class YamlSource:
                 or str(exc).splitlines()[0]
             raise SpecError(file, "", f"not valid YAML: {problem}", line) from None
         lines: dict[tuple, int] = {}
-        data = cls._convert(file, node, (), lines) if node is not None else None
+        try:
+            data = cls._convert(file, node, (), lines) if node is not None else None
+        except RecursionError:
+            raise SpecError(file, "", "not valid YAML for hybridkit: nested too deeply") from None
         return cls(file, data, lines)
 
     @classmethod
@@ -98,7 +103,8 @@ class YamlSource:
             # KeyError, AttributeError, ConstructorError on a value that does not fit its tag
             problem = getattr(exc, "problem", None) or f"{type(exc).__name__}: {exc}"
             raise SpecError(file, key_path(path), f"invalid value for the tag {node.tag} "
-                            f"({problem}), got {node.value!r}", node.start_mark.line + 1) from None
+                            f"({problem}), got {quoted(node.value)}", node.start_mark.line + 1) \
+                from None
 
     def error(self, path: tuple, message: str) -> SpecError:
         """A :class:`SpecError` at ``path`` (the nearest known line is used)."""
