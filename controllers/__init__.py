@@ -21,43 +21,61 @@ import os
 import sys
 from pathlib import Path
 
-from hybridkit.errors import SpecError
+from hybridkit.errors import SpecError, capped, quoted
 from hybridkit.yaml_source import YamlSource
 
-from .base import Controller, DesignError, StateFeedback
+from .base import Controller, DesignError, ParameterError, StateFeedback
 from .delayed import DelayedFeedback
 from .dlqr import DLQR
 from .ogy import LinearOGY, NonlinearOGY
 from .pole_placement import PolePlacement
 
-__all__ = ["Controller", "StateFeedback", "DesignError", "PolePlacement", "DLQR", "LinearOGY",
-           "NonlinearOGY", "DelayedFeedback", "BUILT_IN", "load_controller", "controller_from",
-           "controller_search"]
+__all__ = ["Controller", "StateFeedback", "DesignError", "ParameterError", "PolePlacement", "DLQR",
+           "LinearOGY", "NonlinearOGY", "DelayedFeedback", "BUILT_IN", "load_controller",
+           "controller_class", "controller_from", "controller_inputs", "controller_search"]
 
 BUILT_IN = {cls.__name__: cls for cls in (PolePlacement, DLQR, LinearOGY, NonlinearOGY,
                                            DelayedFeedback)}
 SPEC_FORMAT = "hybridkit.controller/1"
 
 
+def controller_class(name: str, *, file: str = "<spec>", search: tuple[str, ...] = ()) -> type:
+    """A built-in class or ``module:Class`` (a Controller subclass); ``module`` is looked up on
+    sys.path, then in the folders ``search`` (see the module docstring). Any exception while
+    importing the module is a SpecError naming ``file``, the module and the exception (its
+    traceback kept as the cause, which ``hybridkit --debug`` prints)."""
+    if name in BUILT_IN:
+        return BUILT_IN[name]
+    module, sep, attr = name.partition(":")
+    if not (sep and module and attr):
+        raise SpecError(file, "class", f"unknown controller {quoted(name)}; expected one of "
+                        f"{', '.join(BUILT_IN)} or module:Class")
+    try:
+        _make_importable(module, search)
+        imported = importlib.import_module(module)
+    except (Exception, SystemExit) as exc:  # noqa: BLE001 - the user's module may raise anything
+        raise SpecError(file, "class", f"cannot import module '{module}' "
+                        f"({type(exc).__name__}: {capped(exc, 200)})") from exc
+    cls = getattr(imported, attr, None)
+    if not (isinstance(cls, type) and issubclass(cls, Controller)):
+        found = "not found" if cls is None else "not a hybridkit Controller subclass"
+        raise SpecError(file, "class", f"'{attr}' in module '{module}': {found}")
+    return cls
+
+
 def controller_from(name: str, params: dict, *, file: str = "<spec>",
                     search: tuple[str, ...] = ()) -> Controller:
-    """Instantiate a built-in class or ``module:Class`` (a Controller subclass); ``module`` is
-    looked up on sys.path, then in the folders ``search`` (see the module docstring)."""
-    if name in BUILT_IN:
-        cls = BUILT_IN[name]
-    elif ":" in name:
-        module, _, attr = name.partition(":")
-        try:
-            _make_importable(module, search)
-            cls = getattr(importlib.import_module(module), attr)
-        except (ImportError, AttributeError, ValueError) as exc:
-            raise SpecError(file, "class", f"cannot import '{name}' ({exc})") from None
-        if not (isinstance(cls, type) and issubclass(cls, Controller)):
-            raise SpecError(file, "class", f"'{name}' is not a hybridkit Controller subclass")
-    else:
-        raise SpecError(file, "class", f"unknown controller '{name}'; expected one of "
-                        f"{', '.join(BUILT_IN)} or module:Class")
-    return cls(**params)
+    """Instantiate :func:`controller_class` with ``params``."""
+    return controller_class(name, file=file, search=search)(**params)
+
+
+def controller_inputs(spec_path: str | Path, controller: Controller) -> dict:
+    """{path: what} of a loaded spec and, for a user's class, its module's file."""
+    inputs = {Path(spec_path): "the controller spec"}
+    module = sys.modules.get(type(controller).__module__)
+    if type(controller).__name__ not in BUILT_IN and getattr(module, "__file__", None):
+        inputs[Path(module.__file__)] = "the controller's module"
+    return inputs
 
 
 def _make_importable(module: str, search) -> None:
@@ -79,8 +97,13 @@ def controller_search(spec_path: str | Path) -> tuple[str, ...]:
     return (str(Path(spec_path).resolve().parent), os.getcwd())
 
 
-def load_controller(path: str | Path) -> tuple[Controller, dict]:
-    """Read a controller spec; returns (controller, spec dict)."""
+def load_controller(path: str | Path, *, n_state: int | None = None,
+                    n_controls: int | None = None) -> tuple[Controller, dict]:
+    """Read a controller spec; returns (controller, spec dict).
+
+    Unknown parameters (with the closest known name) and values outside their domain (also
+    their sizes, when ``n_state`` and ``n_controls`` are given) are SpecErrors at their line.
+    """
     src = YamlSource.load(path)
     doc = src.data
     if not isinstance(doc, dict):
@@ -89,11 +112,19 @@ def load_controller(path: str | Path) -> tuple[Controller, dict]:
         if key not in ("format", "class", "params", "doc"):
             raise src.error((key,), "unknown key; expected format, class, params, doc")
     if doc.get("format", SPEC_FORMAT) != SPEC_FORMAT:
-        raise src.error(("format",), f"expected '{SPEC_FORMAT}', got {doc['format']!r}")
+        raise src.error(("format",), f"expected '{SPEC_FORMAT}', got {quoted(doc['format'])}")
     if not isinstance(doc.get("class"), str):
         raise src.error(("class",), "expected a controller class name (string)")
     params = doc.get("params", {}) or {}
     if not isinstance(params, dict):
         raise src.error(("params",), "expected a mapping of parameters")
-    return controller_from(doc["class"], params, file=src.file,
-                           search=controller_search(path)), doc
+    cls = controller_class(doc["class"], file=src.file, search=controller_search(path))
+    try:
+        cls.validate(params, n_state, n_controls)
+    except ParameterError as exc:
+        raise src.error(("params", exc.key), exc.message) from None
+    try:
+        return cls(**params), doc
+    except Exception as exc:  # noqa: BLE001 - a user's class may refuse its params any way
+        raise src.error(("params",), f"{doc['class']} refused its parameters "
+                        f"({type(exc).__name__}: {capped(exc, 200)})") from exc

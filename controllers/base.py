@@ -8,13 +8,49 @@ controls u(k) of the whole next step. Subclass :class:`Controller` and implement
 
 from __future__ import annotations
 
+import difflib
+
 import numpy as np
 
-__all__ = ["Controller", "DesignError"]
+from hybridkit.errors import quoted
+
+__all__ = ["Controller", "DesignError", "ParameterError", "number"]
 
 
 class DesignError(ValueError):
     """A controller design that cannot be done (uncontrollable pair, singular CB, ...)."""
+
+
+class ParameterError(DesignError):
+    """A spec parameter outside its domain: bad input (the command line exits 2), not a
+    design that failed. ``key`` names the parameter, ``message`` what was expected."""
+
+    def __init__(self, key: str, message: str):
+        self.key, self.message = key, message
+        super().__init__(f"{key}: {message}")
+
+
+def _finite(value) -> bool:
+    try:
+        return bool(np.isfinite(float(value)))
+    except OverflowError:                          # an integer beyond a float's range
+        return False
+
+
+def number(params: dict, key: str, default, *, low: float | None = None,
+           high: float | None = None, integer: bool = False):
+    """``params[key]`` (else ``default``): a finite number (an integer if ``integer``) in
+    [low, high) (each bound optional); ParameterError otherwise."""
+    value = params.get(key, default)
+    kind = int if integer else (int, float)
+    ok = (not isinstance(value, bool) and isinstance(value, kind) and _finite(value)
+          and (low is None or value >= low) and (high is None or value < high))
+    if not ok:
+        what = "an integer" if integer else "a number"
+        where = (f" in [{low:g}, {high:g})" if low is not None and high is not None else
+                 f" >= {low:g}" if low is not None else f" < {high:g}" if high is not None else "")
+        raise ParameterError(key, f"expected {what}{where}, got {quoted(value)}")
+    return value
 
 
 class Controller:
@@ -24,10 +60,31 @@ class Controller:
     (x, u) pairs of the steps so far; :meth:`reset` clears it before a run.
     """
 
+    PARAMETERS: tuple[str, ...] | None = None
+    """Names of the spec parameters; None accepts any name (a user class checks its own)."""
+
     def __init__(self, **params):
         self.params = params
         self.history: list[tuple[np.ndarray, np.ndarray]] = []
         self.x_star = self.u_star = self.A = self.B = None
+
+    @classmethod
+    def validate(cls, params: dict, n: int | None = None, m: int | None = None) -> None:
+        """Raise ParameterError for an unknown parameter (with the closest known name) or one
+        outside its domain (:meth:`check_params`); ``n``, ``m`` the numbers of states and
+        controls when known."""
+        for key in params:
+            if cls.PARAMETERS is not None and key not in cls.PARAMETERS:
+                close = difflib.get_close_matches(str(key), cls.PARAMETERS, n=1)
+                hint = f"did you mean '{close[0]}'? " if close else ""
+                raise ParameterError(str(key), f"unknown parameter of {cls.__name__}; {hint}"
+                                     f"expected one of: {', '.join(cls.PARAMETERS)}")
+        cls.check_params(params, n, m)
+
+    @classmethod
+    def check_params(cls, params: dict, n: int | None = None, m: int | None = None) -> None:
+        """Raise ParameterError for a parameter outside its domain (shapes too when ``n`` and
+        ``m`` are given). The base class accepts everything."""
 
     # -- to implement -----------------------------------------------------------------
     def design(self, A: np.ndarray, B: np.ndarray) -> None:
@@ -44,6 +101,7 @@ class Controller:
         self.x_star = np.asarray(x_star, dtype=float)
         self.u_star = np.asarray(u_star, dtype=float)
         self.A, self.B = np.asarray(A, dtype=float), np.asarray(B, dtype=float)
+        self.validate(self.params, *self.B.shape)
         self.design(self.A, self.B)
         return self
 

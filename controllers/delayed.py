@@ -12,7 +12,9 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import minimize
 
-from .base import Controller
+from hybridkit.errors import quoted
+
+from .base import Controller, ParameterError, number
 
 __all__ = ["DelayedFeedback"]
 
@@ -22,17 +24,38 @@ def delayed_closed_loop(A, B, K):
     return np.block([[A + B @ K, -B @ K], [np.eye(n), np.zeros((n, n))]])
 
 
+def _check_gain(value, size: int | None) -> None:
+    """K: finite numbers, m n of them (as a matrix or a flat list) when ``size`` is given."""
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError, OverflowError):
+        arr = None
+    if arr is None or isinstance(value, bool) or arr.size == 0 or not np.all(np.isfinite(arr)):
+        raise ParameterError("K", f"expected a matrix of finite numbers, got {quoted(value)}")
+    if size is not None and arr.size != size:
+        raise ParameterError("K", f"expected {size} numbers (m x n), got {arr.size}")
+
+
 class DelayedFeedback(Controller):
     """Parameters: ``K`` (m x n, optional), else ``starts`` and ``seed`` of the search."""
+
+    PARAMETERS = ("K", "starts", "seed")
+
+    @classmethod
+    def check_params(cls, params, n=None, m=None):
+        if "K" in params:
+            _check_gain(params["K"], None if n is None or m is None else m * n)
+        number(params, "starts", 4, integer=True, low=1)
+        number(params, "seed", 0, integer=True, low=0)
 
     def design(self, A, B):
         n, m = A.shape[0], B.shape[1]
         if "K" in self.params:
             self.K = np.asarray(self.params["K"], dtype=float).reshape(m, n)
         else:
-            rng = np.random.default_rng(int(self.params.get("seed", 0)))
+            rng = np.random.default_rng(self.params.get("seed", 0))
             best = None
-            for _ in range(int(self.params.get("starts", 4))):
+            for _ in range(self.params.get("starts", 4)):
                 k0 = rng.normal(scale=0.1 / max(1.0, np.linalg.norm(B)), size=m * n)
                 res = minimize(lambda k: np.max(np.abs(np.linalg.eigvals(
                     delayed_closed_loop(A, B, k.reshape(m, n))))), k0, method="Nelder-Mead",

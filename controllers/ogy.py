@@ -19,7 +19,9 @@ from __future__ import annotations
 import numpy as np
 from scipy.linalg import null_space
 
-from .base import DesignError, StateFeedback
+from hybridkit.errors import quoted
+
+from .base import DesignError, ParameterError, StateFeedback, number
 
 __all__ = ["LinearOGY", "NonlinearOGY", "ogy_candidates"]
 
@@ -64,32 +66,53 @@ def _gain(A, B, C):
     return np.linalg.solve(cb, C @ A)
 
 
+def _check_matrix(value, name: str, shape: tuple | None) -> None:
+    """A matrix of finite numbers (of ``shape`` when given); ParameterError otherwise."""
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError, OverflowError):
+        arr = None
+    if arr is None or isinstance(value, bool) or arr.ndim != 2 or not np.all(np.isfinite(arr)):
+        raise ParameterError(name, f"expected a matrix of finite numbers, got {quoted(value)}")
+    if shape is not None and arr.shape != shape:
+        raise ParameterError(name, f"expected shape {shape}, got {arr.shape}")
+
+
 class LinearOGY(StateFeedback):
     """du = -(CB)^-1 CA dx (eq. 30). Parameters: ``radius`` r, ``candidates`` (default 9),
     ``select`` (``index`` | ``min_gain`` | ``max_gain`` | ``median_gain``), ``index``,
     ``seed``; or an explicit ``C`` (m x n)."""
 
+    PARAMETERS = ("radius", "candidates", "select", "index", "seed", "C")
+    SELECT = ("index", "min_gain", "max_gain", "median_gain")
+
+    @classmethod
+    def check_params(cls, params, n=None, m=None):
+        if "C" in params:
+            _check_matrix(params["C"], "C", None if n is None or m is None else (m, n))
+        number(params, "radius", 0.2, low=0.0, high=1.0)
+        count = number(params, "candidates", 9, integer=True, low=1)
+        if params.get("select", "index") not in cls.SELECT:
+            raise ParameterError("select", f"expected one of {', '.join(cls.SELECT)}, got "
+                                 f"{quoted(params['select'])}")
+        number(params, "index", 0, integer=True, low=0, high=count)
+        number(params, "seed", 0, integer=True, low=0)
+
     def design(self, A, B):
         if "C" in self.params:
             self.C = np.asarray(self.params["C"], dtype=float)
-            if self.C.shape != (B.shape[1], A.shape[0]):
-                raise DesignError(f"C: expected shape {(B.shape[1], A.shape[0])}, got {self.C.shape}")
             self.K = _gain(A, B, self.C)
             self.radius = float(np.max(np.abs(np.linalg.eigvals(A - B @ self.K))))
             return
         radius = float(self.params.get("radius", 0.2))
-        if not 0 <= radius < 1:
-            raise DesignError(f"radius: expected 0 <= r < 1, got {radius:g}")
-        count = int(self.params.get("candidates", 9))
-        cs = ogy_candidates(A, B, radius, count, int(self.params.get("seed", 0)))
+        count = self.params.get("candidates", 9)
+        cs = ogy_candidates(A, B, radius, count, self.params.get("seed", 0))
         gains = [_gain(A, B, c) for c in cs]
         norms = np.array([np.linalg.norm(k) for k in gains])
         rule = self.params.get("select", "index")
         order = np.argsort(norms)
-        pick = {"index": int(self.params.get("index", 0)) % count, "min_gain": order[0],
+        pick = {"index": self.params.get("index", 0), "min_gain": order[0],
                 "max_gain": order[-1], "median_gain": order[len(order) // 2]}
-        if rule not in pick:
-            raise DesignError(f"select: expected one of {', '.join(pick)}, got {rule!r}")
         self.candidates = list(zip(cs, gains))
         self.C, self.K = cs[pick[rule]], gains[pick[rule]]
         rho = float(np.max(np.abs(np.linalg.eigvals(A - B @ self.K))))

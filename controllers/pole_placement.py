@@ -38,7 +38,10 @@ from __future__ import annotations
 import control
 import numpy as np
 
-from .base import DesignError, StateFeedback, check_radius, uncontrollable_modes
+from hybridkit.errors import quoted
+
+from .base import DesignError, ParameterError, StateFeedback, check_radius, number, \
+    uncontrollable_modes
 from .least_effort import least_effort_gain
 
 __all__ = ["PolePlacement", "deadbeat_gain"]
@@ -69,14 +72,17 @@ def deadbeat_gain(A: np.ndarray, B: np.ndarray) -> np.ndarray:
     return k_t @ t.T
 
 
-def _number(params, key, default, *, integer=False, low=0.0):
-    value = params.get(key, default)
-    kind = int if integer else (int, float)
-    if isinstance(value, bool) or not isinstance(value, kind) or not np.isfinite(value) \
-            or value < low:
-        raise DesignError(f"{key}: expected {'an integer' if integer else 'a number'} >= "
-                          f"{low:g}, got {value!r}")
-    return value
+def _check_poles(given, n: int | None) -> None:
+    """n finite real numbers inside the unit circle (any count when n is None)."""
+    count = "" if n is None else f"{n} "
+    expected = f"expected a list of {count}real numbers inside the unit circle"
+    if not isinstance(given, list) or any(isinstance(p, bool) or not isinstance(p, (int, float))
+                                          for p in given):
+        raise ParameterError("poles", f"{expected}, got {quoted(given)}")
+    if (n is not None and len(given) != n) or not given:
+        raise ParameterError("poles", f"{expected}, got {len(given)} numbers")
+    if not all(-1.0 < p < 1.0 for p in given):
+        raise ParameterError("poles", f"{expected}, got {quoted(given)}")
 
 
 class PolePlacement(StateFeedback):
@@ -89,6 +95,7 @@ class PolePlacement(StateFeedback):
     default 6).
     """
 
+    PARAMETERS = ("radius", "poles", "eigenvectors", "state_weight", "starts")
     eigenvector_rule = expected_cost = closed_loop_eigenvectors = None
 
     @property
@@ -97,16 +104,27 @@ class PolePlacement(StateFeedback):
         v = self.closed_loop_eigenvectors
         return None if v is None else float(np.linalg.cond(v))
 
+    @classmethod
+    def check_params(cls, params, n=None, m=None):
+        if "poles" in params and "radius" in params:
+            raise ParameterError("poles", "expected either radius or poles, got both")
+        if "poles" in params:
+            _check_poles(params["poles"], n)
+        else:
+            number(params, "radius", 0.2, low=0.0, high=1.0)
+        if params.get("eigenvectors", "auto") not in EIGENVECTOR_RULES:
+            raise ParameterError("eigenvectors", f"expected one of {', '.join(EIGENVECTOR_RULES)}"
+                                 f", got {quoted(params['eigenvectors'])}")
+        number(params, "state_weight", 0.0, low=0.0)
+        number(params, "starts", 6, integer=True, low=1)
+
     def design(self, A, B):
         n = A.shape[0]
         self.eigenvector_rule = self.expected_cost = self.closed_loop_eigenvectors = None
         poles = self._poles(n)
         rule = self.params.get("eigenvectors", "auto")
-        if rule not in EIGENVECTOR_RULES:
-            raise DesignError(f"eigenvectors: expected one of {', '.join(EIGENVECTOR_RULES)}, "
-                              f"got {rule!r}")
-        q = _number(self.params, "state_weight", 0.0)
-        starts = _number(self.params, "starts", 6, integer=True, low=1)
+        q = self.params.get("state_weight", 0.0)
+        starts = self.params.get("starts", 6)
         bad = uncontrollable_modes(A, B)
         if bad:
             raise DesignError("the linearised map is not controllable: PBH rank of "
@@ -132,21 +150,11 @@ class PolePlacement(StateFeedback):
         self.eigenvector_rule = rule
 
     def _poles(self, n):
-        """The requested poles, sorted: n finite real numbers inside the unit circle."""
+        """The requested poles (checked by :meth:`check_params`), sorted."""
         given = self.params.get("poles")
         if given is None:
-            radius = _number(self.params, "radius", 0.2)
-            if radius >= 1:
-                raise DesignError(f"radius: expected 0 <= r < 1, got {radius:g}")
-            return np.linspace(0.0, radius, n)
-        try:
-            poles = np.sort(np.asarray(given, dtype=float))
-        except (TypeError, ValueError):
-            raise DesignError(f"poles: expected a list of {n} real numbers, got {given!r}") from None
-        if poles.shape != (n,) or not np.all(np.abs(poles) < 1.0):
-            raise DesignError(f"poles: expected {n} real numbers inside the unit circle, got "
-                              f"{given!r}")
-        return poles
+            return np.linspace(0.0, self.params.get("radius", 0.2), n)
+        return np.sort(np.asarray(given, dtype=float))
 
     def _least_effort(self, A, B, poles, initial, q, starts):
         if not np.any(self.x_star):
