@@ -7,11 +7,14 @@ URDF parser ignores::
       <hybridkit:term joint="hip_2" coefficient="1"/>
       <hybridkit:term joint="hip_1" coefficient="-1"/>
     </hybridkit:spring>
-    <hybridkit:motor name="hip_motor" effort="500"> ...terms... </hybridkit:motor>
+    <hybridkit:motor name="hip_motor" effort="500" label="u1 hip (q3 - q1)">
+      ...terms...
+    </hybridkit:motor>
 
 A spring or motor acts on the linear combination ``s = c . q`` of joint coordinates (paper
 eq. 2, the columns of B_s). A spring adds the generalised force ``-K (s - rest) c``; a motor
-with torque ``u`` adds ``u c``.
+with torque ``u`` adds ``u c``. A motor's optional ``label`` is its legend text in figures
+(default: its name).
 """
 
 from __future__ import annotations
@@ -51,11 +54,13 @@ class Spring:
 
 @dataclass(frozen=True)
 class Motor:
-    """Motor whose torque ``u`` (N m) adds the generalised force ``u * coefficients``."""
+    """Motor whose torque ``u`` (N m) adds the generalised force ``u * coefficients``;
+    ``label`` is its legend text in figures (the name unless the URDF gives one)."""
 
     name: str
     coefficients: np.ndarray
     effort: float | None
+    label: str
 
 
 @dataclass(frozen=True)
@@ -297,6 +302,9 @@ def _parse_motor(path: Path, el: ET.Element, model: pin.Model) -> Motor:
     if not name:
         raise UrdfError(path, "<hybridkit:motor>", "missing attribute 'name'")
     where = f"<hybridkit:motor name='{name}'>"
-    _attributes(path, where, el, ("name", "effort"))
+    _attributes(path, where, el, ("name", "effort", "label"))
     effort = _number(path, where, el, "effort", required=False, minimum=0.0)
-    return Motor(name, _parse_terms(path, where, el, model), effort)
+    label = el.get("label", name)
+    if not label.strip():
+        raise UrdfError(path, where, "attribute 'label': expected legend text, got an empty string")
+    return Motor(name, _parse_terms(path, where, el, model), effort, label)

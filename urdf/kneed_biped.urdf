@@ -126,15 +126,16 @@
     <hybridkit:term joint="knee_2" coefficient="1"/>
   </hybridkit:spring>
 
-  <!-- Motors: generalised force u * c_i on each joint coordinate q_i (N m). -->
-  <hybridkit:motor name="hip_motor" effort="500">
+  <!-- Motors: generalised force u * c_i on each joint coordinate q_i (N m); the label is
+       the motor's legend text in figures (the paper's names). -->
+  <hybridkit:motor name="hip_motor" effort="500" label="u1 hip (q3 - q1)">
     <hybridkit:term joint="hip_2" coefficient="1"/>
     <hybridkit:term joint="hip_1" coefficient="-1"/>
   </hybridkit:motor>
-  <hybridkit:motor name="knee_1_motor" effort="500">
+  <hybridkit:motor name="knee_1_motor" effort="500" label="u2 knee B (q2)">
     <hybridkit:term joint="knee_1" coefficient="1"/>
   </hybridkit:motor>
-  <hybridkit:motor name="knee_2_motor" effort="500">
+  <hybridkit:motor name="knee_2_motor" effort="500" label="u3 knee C (q4)">
     <hybridkit:term joint="knee_2" coefficient="1"/>
   </hybridkit:motor>
 </robot>

@@ -11,23 +11,21 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import SimulationError
-from ..trajectory import trajectory_of
+from ..errors import SimulationError, SpecError
+from ..trajectory import Trajectory, as_source, trajectory_of
 from .output import new_axes
 
-__all__ = ["MOTOR_LABELS", "EffortData", "effort_data", "effort_plot"]
-
-MOTOR_LABELS = {"hip_motor": "u1 hip (q3 - q1)", "knee_1_motor": "u2 knee B (q2)",
-                "knee_2_motor": "u3 knee C (q4)"}
-"""Legend text of the running biped's motors, as labelled in the paper's Table 1."""
+__all__ = ["EffortData", "effort_data", "effort_plot"]
 
 
 @dataclass(frozen=True)
 class EffortData:
     """``torque[j]`` (N m) holds from ``t[j]`` to ``t[j + 1]`` (the last row repeats the one
-    before it, at the end time); ``contact`` lists the (start, end) times of contact phases."""
+    before it, at the end time); ``contact`` lists the (start, end) times of contact phases;
+    ``labels`` are the motors' legend texts (URDF ``label``, default the name)."""
 
     motors: tuple[str, ...]
+    labels: tuple[str, ...]
     t: np.ndarray
     torque: np.ndarray
     contact: tuple[tuple[float, float], ...]
@@ -36,9 +34,19 @@ class EffortData:
 
 def effort_data(source, *, steps: int | None = None) -> EffortData:
     """Torques over a gait's step (``steps`` steps from x*, default 1) or over a run (its
-    first ``steps`` steps, default all); SimulationError when nothing was simulated."""
-    traj = trajectory_of(source, steps=steps)
-    system = traj.system
+    first ``steps`` steps, default all).
+
+    Raises :class:`~hybridkit.errors.SpecError` (naming the gait or run file, else the mode
+    graph) when the graph drives no motors, SimulationError when nothing was simulated.
+    """
+    src = source if isinstance(source, Trajectory) else as_source(source)
+    system = src.system if isinstance(src, Trajectory) else src.gait.system
+    if not system.motors:
+        file, key = (system.path, "controls.motors") if isinstance(src, Trajectory) else \
+            (src.path, "gait" if src.is_run else "graph")
+        raise SpecError(file, key, f"the mode graph {system.path.name} drives no motors "
+                        "(controls.motors is empty): there is no control effort to plot")
+    traj = trajectory_of(src, steps=steps)
     t, torque, contact = [], [], []
     for st in traj.steps:
         for seg in st.segments:
@@ -54,8 +62,9 @@ def effort_data(source, *, steps: int | None = None) -> EffortData:
     end = traj.steps[-1].t_end if traj.steps[-1].segments else t[-1]
     t.append(end)
     torque.append(torque[-1])
-    return EffortData(tuple(system.motors), np.array(t), np.array(torque), tuple(contact),
-                      len(traj.steps))
+    labels = tuple(system.robot.motor(m).label for m in system.motors)
+    return EffortData(tuple(system.motors), labels, np.array(t), np.array(torque),
+                      tuple(contact), len(traj.steps))
 
 
 def effort_plot(source, ax=None, *, steps: int | None = None):
@@ -67,9 +76,9 @@ def effort_plot(source, ax=None, *, steps: int | None = None):
     ax = new_axes(ax, figsize=(7.0, 3.8) if d.steps > 1 else (6.0, 3.8))
     for i, (start, end) in enumerate(d.contact):
         ax.axvspan(start, end, color="0.9", gid="contact", label="stance" if i == 0 else None)
-    for j, motor in enumerate(d.motors):
+    for j, (motor, label) in enumerate(zip(d.motors, d.labels)):
         ax.plot(d.t, d.torque[:, j], drawstyle="steps-post", lw=1.2, gid=f"torque-{motor}",
-                label=MOTOR_LABELS.get(motor, motor))
+                label=label)
     ax.set_xlabel("t (s)")
     ax.set_ylabel("motor torque (N m)")
     ax.set_title(f"Control effort over {d.steps} step{'s' if d.steps != 1 else ''}")
