@@ -31,7 +31,7 @@ import pinocchio as pin
 
 from .errors import UrdfError
 
-__all__ = ["URDF_NAMESPACE", "Spring", "Motor", "Robot"]
+__all__ = ["URDF_NAMESPACE", "Spring", "Motor", "Robot", "link_segments", "segments_on_chain"]
 
 URDF_NAMESPACE = "https://github.com/hybridkit/hybridkit/urdf"
 _SUPPORTED_JOINTS = ("JointModelPX", "JointModelPY", "JointModelPZ", "JointModelRX",
@@ -308,3 +308,53 @@ def _parse_motor(path: Path, el: ET.Element, model: pin.Model) -> Motor:
     if not label.strip():
         raise UrdfError(path, where, "attribute 'label': expected legend text, got an empty string")
     return Motor(name, _parse_terms(path, where, el, model), effort, label)
+
+
+# -- drawing ---------------------------------------------------------------------------------
+_PRISMATIC = ("JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned")
+
+
+def link_segments(model: pin.Model) -> tuple[tuple[str, str], ...]:
+    """The links that figures and the meshcat scene draw: (from, to) frame names, depth first.
+
+    Drawing starts at the root body, the first body below the world that has mass or more
+    than one child joint (a planar base's massless sliders are not drawn; its BODY frame names
+    the root point). Every joint below it is a point (its JOINT frame) joined to its parent's
+    point, except a revolute joint at its parent's origin, which shares that point. Every leaf
+    link (a BODY frame no other frame hangs from, e.g. a foot) is joined to its joint's point.
+    Positions come from ``data.oMf``: a link ending at a prismatic joint has its current length.
+    """
+    if model.njoints < 2:
+        return ()
+    children = {j: [c for c in range(1, model.njoints) if model.parents[c] == j]
+                for j in range(model.njoints)}
+    root = children[0][0]
+    while model.inertias[root].mass == 0.0 and len(children[root]) == 1:
+        root = children[root][0]
+    hung = {f.parentFrame for i, f in enumerate(model.frames) if i > 0}
+    leaves = [f for i, f in enumerate(model.frames) if f.type == pin.FrameType.BODY
+              and i not in hung and np.linalg.norm(f.placement.translation) > 1e-12]
+    point = {root: next(f.name for f in model.frames
+                        if f.parentJoint == root and f.type == pin.FrameType.BODY)}
+    segments = []
+    for j in range(root, model.njoints):
+        parent = model.parents[j]
+        if j != root and parent in point:
+            if (model.joints[j].shortname() in _PRISMATIC
+                    or np.linalg.norm(model.jointPlacements[j].translation) > 1e-12):
+                point[j] = model.names[j]
+                segments.append((point[parent], point[j]))
+            else:
+                point[j] = point[parent]
+        segments += [(point[j], f.name) for f in leaves if j in point and f.parentJoint == j]
+    return tuple(segments)
+
+
+def segments_on_chain(model: pin.Model, segments, frame: str) -> tuple[bool, ...]:
+    """For each (from, to) segment, whether it lies on the chain from ``frame`` up to the root
+    (a contact frame's support chain): its end moves with a joint of that chain."""
+    chain, j = set(), model.frames[model.getFrameId(frame)].parentJoint
+    while j > 0:
+        chain.add(j)
+        j = model.parents[j]
+    return tuple(model.frames[model.getFrameId(end)].parentJoint in chain for _, end in segments)

@@ -1,17 +1,21 @@
 """Figures (hybridkit.figures, ``hybridkit plot``): the plotted data against the simulation.
 
 Checks that the figures show the right numbers: snapshots 10 ms apart with the stance foot
-pinned, a ballistic centre of mass in flight, P-Q-R-S events equal to the transition records
-and to a run's section states, torques equal to the controls applied, eigenvalues equal to
-those of A and A - B K; and that bad input exits 2 naming the file.
+pinned, links drawn from the robot's kinematic tree (a hopper's prismatic leg at its current
+length), a ballistic centre of mass in flight, P-Q-R-S events equal to the transition records
+and to a run's section states, torques equal to the controls applied and labelled from the
+URDF, eigenvalues equal to those of A and A - B K; that stick and effort figures of every
+shipped gait are drawn; and that bad input exits 2 naming the file.
 """
 
 import json
 import xml.etree.ElementTree as ET
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
+from hybridkit import Robot, load_graph
 from hybridkit.cli import main
 from hybridkit.closed_loop import design_controller, run_closed_loop
 from hybridkit.controllers import load_controller
@@ -30,15 +34,20 @@ from hybridkit.figures import (
 )
 from hybridkit.gait_file import Gait, load_gait, write_json_atomic
 from hybridkit.graph import ControlPhase
+from hybridkit.errors import UrdfError
 from hybridkit.linearize import linearize
 from hybridkit.poincare import PoincareMap
-from hybridkit.trajectory import ReplayWarning
+from hybridkit.robot import link_segments
+from hybridkit.trajectory import ReplayWarning, states_at
 
-from .conftest import ROOT
+from .conftest import DATA, ROOT
 
 GAIT = ROOT / "gaits" / "running_level.json"
 SLOPE_GAIT = ROOT / "gaits" / "running_slope5.json"
+SHIPPED_GAITS = sorted((ROOT / "gaits").glob("*.json"))
 RUN_STEPS = 3
+HOPPER_X = [0.05, -0.08, 0.0, 0.0]
+"""Section state of the hopper (tests/data/hopper.yaml): hip 0.05 rad, leg 8 cm compressed."""
 
 
 @pytest.fixture(scope="module")
@@ -56,6 +65,13 @@ def run_file(tmp_path_factory, gait):
     write_json_atomic(path, result.to_json(str(GAIT), {"class": spec["class"],
                                                        "params": spec["params"]}, 0.05))
     return path
+
+
+@pytest.fixture(scope="module")
+def hopper():
+    """One step of the hopper from a compressed leg, open loop with zero torques."""
+    system = load_graph(DATA / "hopper.yaml")
+    return Gait(DATA / "hopper.json", system, np.array(HOPPER_X), np.zeros(4), 1, {})
 
 
 def lines(ax, gid):
@@ -76,19 +92,24 @@ def test_stick_snapshots_are_10_ms_apart_with_the_stance_foot_pinned(gait):
     np.testing.assert_allclose(np.diff(d.times), 0.01, atol=1e-12)
     assert 0.0 <= touchdown - d.times[-1] < 0.01
     assert d.modes == tuple("stance" if t <= take_off else "flight" for t in d.times)
+    h, b, a, c, e = (d.frames.index(f) for f in ("hip", "knee_1", "foot_1", "knee_2", "foot_2"))
+    assert d.frames == ("hip", "knee_1", "foot_1", "knee_2", "foot_2")   # H, B, A, C, D
+    assert d.segments == ((h, b), (b, a), (h, c), (c, e))
+    assert d.stance == (True, True, False, False)          # leg 1 stands (the section's anchor)
     stance = np.array(d.modes) == "stance"
-    np.testing.assert_allclose(d.points[stance, 0], 0.0, atol=1e-9)   # A at the origin
-    assert np.all(np.linalg.norm(d.points[~stance, 0], axis=1) > 1e-3)  # lifted in flight
-    for j in (1, 3):                         # thigh 0.45 m and shank 0.5 m in every snapshot
-        np.testing.assert_allclose(np.linalg.norm(d.points[:, j] - d.points[:, 2], axis=1), 0.45)
-    np.testing.assert_allclose(np.linalg.norm(d.points[:, 0] - d.points[:, 1], axis=1), 0.5)
-    np.testing.assert_allclose(np.linalg.norm(d.points[:, 4] - d.points[:, 3], axis=1), 0.5)
+    np.testing.assert_allclose(d.points[stance, a], 0.0, atol=1e-9)   # A at the origin
+    assert np.all(np.linalg.norm(d.points[~stance, a], axis=1) > 1e-3)  # lifted in flight
+    for (i, j), length in zip(d.segments, (0.45, 0.5, 0.45, 0.5)):      # thighs and shanks
+        np.testing.assert_allclose(np.linalg.norm(d.points[:, j] - d.points[:, i], axis=1), length)
 
     ax = stick_diagram(d)
     stance_lines = lines(ax, "stance-leg")
     assert len(stance_lines) == len(d.times) == len(lines(ax, "swing-leg"))
     for ln, pts in zip(stance_lines, d.points):
-        np.testing.assert_array_equal(np.column_stack(ln.get_data()), pts[:3])
+        np.testing.assert_array_equal(np.column_stack(ln.get_data()), pts[[h, b, a]])
+    for ln, pts in zip(lines(ax, "swing-leg"), d.points):
+        np.testing.assert_array_equal(np.column_stack(ln.get_data()), pts[[h, c, e]])
+    assert [t.get_text() for t in ax.get_legend().get_texts()][:2] == ["stance leg", "swing leg"]
     (terrain,) = lines(ax, "terrain")
     np.testing.assert_allclose(terrain.get_ydata(), 0.0)
 
@@ -110,7 +131,7 @@ def test_stick_centre_of_mass_is_ballistic_in_flight_and_red(gait):
 def test_stick_of_a_run_step_on_its_own_terrain(run_file):
     d = stick_data(run_file, step=2)
     stance = np.array(d.modes) == "stance"
-    foot = d.points[stance, 0]
+    foot = d.points[stance, d.frames.index("foot_1")]
     np.testing.assert_allclose(foot - foot[0], 0.0, atol=1e-9)      # pinned where it landed
     assert foot[0, 0] > 2.0                                         # two steps down the track
     assert abs(foot[0, 1]) < 1e-9
@@ -119,6 +140,48 @@ def test_stick_of_a_run_step_on_its_own_terrain(run_file):
     (terrain,) = lines(ax, "terrain")
     x, y = terrain.get_data()
     np.testing.assert_allclose(y, np.asarray(x) * np.tan(np.deg2rad(5.0)))
+
+
+def test_links_come_from_the_kinematic_tree():
+    """The biped draws thighs and shanks from the hip and the compass gait its legs (never the
+    massless base sliders); the hopper its sleeve from the body to the prismatic joint, at the
+    joint's current length, and the rod to the foot: hip to foot 0.7 m + q_leg along the leg."""
+    assert link_segments(Robot.from_urdf(ROOT / "urdf" / "kneed_biped.urdf").model) == (
+        ("hip", "knee_1"), ("knee_1", "foot_1"), ("hip", "knee_2"), ("knee_2", "foot_2"))
+    assert link_segments(Robot.from_urdf(ROOT / "urdf" / "compass_gait.urdf").model) == (
+        ("hip", "foot_1"), ("hip", "foot_2"))
+    robot = Robot.from_urdf(DATA / "hopper.urdf")
+    model, data = robot.model, robot.model.createData()
+    assert link_segments(model) == (("body", "leg"), ("leg", "foot"))
+    for hip, leg in ((0.3, -0.15), (0.0, 0.0), (-0.2, 0.12)):
+        q = pin.neutral(model)
+        q[robot.coordinate("hip")], q[robot.coordinate("leg")] = hip, leg
+        pin.framesForwardKinematics(model, data, q)
+        body, joint, foot = (data.oMf[robot.frame_id(f)].translation
+                             for f in ("body", "leg", "foot"))
+        assert np.linalg.norm(joint - body) == pytest.approx(0.3 + leg, abs=1e-12)
+        assert np.linalg.norm(foot - joint) == pytest.approx(0.4, abs=1e-12)
+        along_leg = np.array([np.sin(hip), 0.0, -np.cos(hip)])          # foot forward: hip > 0
+        np.testing.assert_allclose(foot - body, (0.7 + leg) * along_leg, atol=1e-12)
+
+
+def test_stick_of_a_hopper_draws_its_prismatic_leg_at_its_current_length(hopper):
+    d = stick_data(hopper)
+    body, joint, foot = (d.frames.index(f) for f in ("body", "leg", "foot"))
+    assert d.segments == ((body, joint), (joint, foot)) and d.stance == (True, True)
+    sleeve = np.linalg.norm(d.points[:, joint] - d.points[:, body], axis=1)
+    np.testing.assert_allclose(np.linalg.norm(d.points[:, foot] - d.points[:, joint], axis=1), 0.4)
+    traj = trajectory_of(hopper)
+    in_stance = np.array(d.modes) == "stance"
+    q = states_at(hopper.system, traj.steps[0].segments[0], d.times[in_stance])[0]
+    np.testing.assert_allclose(sleeve[in_stance], 0.3 + q[:, hopper.system.robot.coordinate("leg")],
+                               atol=1e-12)
+    assert sleeve[0] == pytest.approx(0.3 + HOPPER_X[1], abs=1e-12)     # compressed at the start
+    assert np.ptp(sleeve) > 0.05                                        # and it extends
+    ax = stick_diagram(d)
+    assert len(lines(ax, "stance-leg")) == len(d.times) and not lines(ax, "swing-leg")
+    for ln, pts in zip(lines(ax, "stance-leg"), d.points):
+        np.testing.assert_array_equal(np.column_stack(ln.get_data()), pts[[body, joint, foot]])
 
 
 # -- phase portrait --------------------------------------------------------------------------
@@ -219,6 +282,19 @@ def test_effort_switches_at_the_interval_boundaries(gait):
     np.testing.assert_array_equal(d.torque[:3], [u_s, u_s + [0.0, 5.0, 0.0], u_f])
 
 
+def test_effort_legend_is_the_urdf_motor_labels(gait, hopper, tmp_path):
+    ax = effort_plot(gait)
+    assert [t.get_text() for t in ax.get_legend().get_texts()][1:] == [
+        "u1 hip (q3 - q1)", "u2 knee B (q2)", "u3 knee C (q4)"]      # after "stance"
+    assert effort_data(hopper).labels == ("hip torque (N m)", "leg_motor")   # default: the name
+    urdf = tmp_path / "hopper.urdf"
+    text = (DATA / "hopper.urdf").read_text()
+    urdf.write_text(text.replace('label="hip torque (N m)"', 'label=" "'))
+    with pytest.raises(UrdfError, match=r"<hybridkit:motor name='hip_motor'>: attribute 'label': "
+                       "expected legend text"):
+        Robot.from_urdf(urdf)
+
+
 # -- eigenvalues -----------------------------------------------------------------------------
 def test_eigenvalues_of_A_and_of_the_closed_loop(gait):
     lin = linearize(PoincareMap(gait.system), gait.x, gait.u)
@@ -300,6 +376,24 @@ def test_cli_stick_of_a_gait(tmp_path, capsys):
     assert main(["plot", "stick", str(GAIT), "-o", str(out)]) == 0
     assert "23 snapshots 10 ms apart" in capsys.readouterr().out      # a 0.223 s step
     assert out.with_suffix(".png").stat().st_size > 0 and out.with_suffix(".svg").is_file()
+
+
+@pytest.mark.parametrize("gait_file", SHIPPED_GAITS, ids=lambda p: p.stem)
+def test_cli_stick_and_effort_of_every_shipped_gait(gait_file, tmp_path, capsys):
+    """Every shipped gait draws its stick figure; its effort figure too, or, for a graph
+    without motors (the passive compass gait), exits 2 saying so."""
+    out = tmp_path / "fig"
+    assert main(["plot", "stick", str(gait_file), "-o", str(out), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["snapshots"] > 1
+    assert out.with_suffix(".png").stat().st_size > 0
+    if load_gait(gait_file).system.motors:
+        assert main(["plot", "effort", str(gait_file), "-o", str(tmp_path / "effort")]) == 0
+        assert "3 motors" in capsys.readouterr().out
+    else:
+        _exit_2(capsys, ["plot", "effort", str(gait_file), "-o", str(tmp_path / "effort")],
+                gait_file, "graph: the mode graph compass_gait.yaml drives no motors",
+                "no control effort to plot")
+        assert not list(tmp_path.glob("effort.*"))
 
 
 def _exit_2(capsys, argv, path, *words):

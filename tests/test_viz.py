@@ -16,11 +16,12 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from hybridkit import load_graph
 from hybridkit.cli import main
-from hybridkit.gait_file import load_gait
+from hybridkit.gait_file import Gait, load_gait
 from hybridkit.poincare import PoincareMap
 from hybridkit.terrain import to_plane
-from hybridkit.trajectory import ReplayWarning
+from hybridkit.trajectory import ReplayWarning, trajectory_of
 from hybridkit.viz import (
     LoopbackServer,
     MeshcatPlayer,
@@ -28,10 +29,12 @@ from hybridkit.viz import (
     load_playback,
     write_html,
 )
-from hybridkit.viz.meshcat_player import html_document, viewer_js
+from hybridkit.viz.meshcat_player import animation_command, html_document, viewer_js
+from hybridkit.viz.playback import from_trajectory
 from hybridkit.viz.scene import COLORS, ROOT
 
 REPO = Path(__file__).resolve().parent.parent
+DATA = REPO / "tests" / "data"
 GAIT = REPO / "gaits" / "running_level.json"
 SLOPE_GAIT = REPO / "gaits" / "running_slope5.json"
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
@@ -132,10 +135,10 @@ def test_play_warns_when_a_run_does_not_resimulate(tmp_path, gait, capsys):
 # -- the scene ------------------------------------------------------------------------------
 def test_scene_colours_the_stance_leg_and_follows_the_robot(playback, frames, scene):
     stance = np.array(frames.mode) == "stance"
-    for link in ("thigh_1", "shank_1"):                    # leg 1 is the stance leg (relabelled)
+    for link in ("hip-knee_1", "knee_1-foot_1"):            # leg 1 is the stance leg (relabelled)
         np.testing.assert_array_equal(scene.visible[f"{ROOT}/robot/{link}/stance"], stance)
         np.testing.assert_array_equal(scene.visible[f"{ROOT}/robot/{link}/swing"], ~stance)
-    assert not any("thigh_2" in p or "shank_2" in p for p in scene.visible)
+    assert not any("knee_2" in p for p in scene.visible)
     paths = [c.path.lower() for c in scene.commands if type(c).__name__ == "SetObject"]
     robot = playback.system.robot
     for item in (*robot.springs, *robot.motors):
@@ -148,13 +151,49 @@ def test_scene_colours_the_stance_leg_and_follows_the_robot(playback, frames, sc
     root = scene.transforms[ROOT]
     com = np.einsum("nij,nj->ni", root, np.column_stack((frames.p_WC, np.ones(len(frames.t)))))
     np.testing.assert_allclose(com[:, 0], 0.0, atol=1e-12)
-    # a link node carries the joint placement: the shank's end is the foot
+    # a link node sits at the knee, its axis y 0.5 m along the shank to the foot
     model, data = robot.model, robot.model.createData()
-    shank = scene.transforms[f"{ROOT}/robot/shank_1"]
+    shank = scene.transforms[f"{ROOT}/robot/knee_1-foot_1"]
+    assert f"{ROOT}/robot/knee_1-foot_1/stance/body" not in scene.transforms   # rigid: static
     for n in (0, len(frames.t) // 2, len(frames.t) - 1):
         pin.framesForwardKinematics(model, data, frames.q[n])
-        foot = data.oMf[robot.frame_id("foot_1")].translation
-        np.testing.assert_allclose((shank[n] @ [0, 0, -0.5, 1])[:3], foot, atol=1e-12)
+        knee, foot = (data.oMf[robot.frame_id(f)].translation for f in ("knee_1", "foot_1"))
+        np.testing.assert_allclose((shank[n] @ [0, 0, 0, 1])[:3], knee, atol=1e-12)
+        np.testing.assert_allclose((shank[n] @ [0, 0.5, 0, 1])[:3], foot, atol=1e-12)
+
+
+def test_scene_stretches_a_prismatic_leg_to_its_current_length():
+    """The hopper's sleeve runs from the body to the prismatic joint: in every frame its
+    cylinder is scaled to the current length 0.3 m + q_leg and its end cap is at the joint;
+    the exported animation carries the scale (the rigid rod to the foot has none)."""
+    system = load_graph(DATA / "hopper.yaml")
+    gait = Gait(DATA / "hopper.json", system, np.array([0.05, -0.08, 0.0, 0.0]), np.zeros(4), 1, {})
+    frames = (pb := from_trajectory(gait.path, trajectory_of(gait))).frames(200)
+    scene = build_scene(pb, frames)
+    robot = system.robot
+    model, data = robot.model, robot.model.createData()
+    node = f"{ROOT}/robot/body-leg"
+    lengths = 0.3 + frames.q[:, robot.coordinate("leg")]
+    assert np.ptp(lengths) > 0.05
+    for colour in ("stance", "swing"):
+        body = scene.transforms[f"{node}/{colour}/body"]
+        cap = scene.transforms[f"{node}/{colour}/end_cap"]
+        ones = np.ones_like(lengths)
+        np.testing.assert_allclose(np.linalg.norm(body[:, :3, :3], axis=1),
+                                   np.column_stack((ones, lengths, ones)), atol=1e-12)
+        np.testing.assert_allclose(body[:, 1, 3], lengths / 2, atol=1e-12)   # from the body on
+        for n in (0, len(frames.t) // 3, len(frames.t) - 1):
+            pin.framesForwardKinematics(model, data, frames.q[n])
+            joint = data.oMf[robot.frame_id("leg")].translation
+            np.testing.assert_allclose((scene.transforms[node][n] @ cap[n])[:3, 3], joint,
+                                       atol=1e-12)
+    assert f"{ROOT}/robot/leg-foot/stance/body" not in scene.transforms
+    tracks = {a["path"]: {t["name"]: t for t in a["clip"]["tracks"]}
+              for a in animation_command(scene).lower()["animations"]}
+    assert set(tracks[f"{node}/stance/body"]) == {".position", ".quaternion", ".scale"}
+    scale = [k["value"] for k in tracks[f"{node}/stance/body"][".scale"]["keys"]]
+    np.testing.assert_allclose(np.array(scale)[:, 1], lengths, atol=1e-12)
+    assert ".scale" not in tracks[node]
 
 
 def test_terrain_tiles_lie_on_the_slope():
@@ -189,11 +228,11 @@ def test_html_is_self_contained(tmp_path, scene):
     assert animation["type"] == "set_animation" and animation["options"]["play"] is True
     clips = {a["path"]: a["clip"] for a in animation["animations"]}
     assert set(clips) == set(scene.transforms) | set(scene.visible)
-    clip = clips[f"{ROOT}/robot/shank_1"]
+    clip = clips[f"{ROOT}/robot/knee_1-foot_1"]
     assert clip["fps"] == pytest.approx(scene.fps * 0.5)
     assert {t["name"]: len(t["keys"]) for t in clip["tracks"]} == {
         ".position": scene.n_frames, ".quaternion": scene.n_frames}
-    flips = clips[f"{ROOT}/robot/shank_1/stance"]["tracks"][0]
+    flips = clips[f"{ROOT}/robot/knee_1-foot_1/stance"]["tracks"][0]
     assert flips["name"] == ".visible"
     assert [k["value"] for k in flips["keys"]] == [True, False, True, False, False]
     assert flips["keys"][-1]["time"] == scene.n_frames - 1              # as long as the rest

@@ -1,7 +1,9 @@
 """Stick diagram of one running step (paper Figures 2 and 9a).
 
-Snapshots of the legs every 10 ms from the section (just after touchdown) to the next
-touchdown, the centre-of-mass path (red in flight) and the terrain line at the gait's slope.
+Snapshots of the robot's links (:func:`~hybridkit.robot.link_segments`) every 10 ms from the
+section (just after touchdown) to the next touchdown, the stance leg (the chain from the
+section's anchor to the root) in black, the centre-of-mass path (red in flight) and the
+terrain line at the gait's slope.
 """
 
 from __future__ import annotations
@@ -12,14 +14,12 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import SimulationError
+from ..robot import link_segments, segments_on_chain
 from ..terrain import to_plane
 from ..trajectory import Trajectory, dense_samples, states_at, trajectory_of
 from .output import new_axes
 
-__all__ = ["STICK_FRAMES", "StickData", "stick_data", "stick_diagram"]
-
-STICK_FRAMES = ("foot_1", "knee_1", "hip", "knee_2", "foot_2")
-"""Frames of the paper's points A (stance foot), B, H (hip), C, D (swing foot) in a step."""
+__all__ = ["StickData", "stick_data", "stick_diagram"]
 
 COM_SAMPLE = 0.001
 """Spacing (s) of the centre-of-mass path samples."""
@@ -29,14 +29,21 @@ COM_SAMPLE = 0.001
 class StickData:
     """What a stick diagram shows (paper X, Y in m; times in s).
 
-    ``points[i]`` (5, 2) are A, B, H, C, D at ``times[i]``; ``modes[i]`` the mode then.
-    ``com`` (m, 2) is the centre-of-mass path at ``com_times``; ``com_airborne`` is True where
-    no foot is in contact (an event instant appears once in each of the two modes).
+    ``points[i]`` (len(frames), 2) are the positions of the frames ``frames`` at ``times[i]``;
+    ``modes[i]`` the mode then. ``segments`` are the links drawn, index pairs into ``frames``;
+    ``stance[s]`` is True for those on the chain from the section's anchor (the stance foot)
+    to the root. For the kneed biped the frames are the paper's H (hip), B, A (stance foot),
+    C, D (swing foot). ``com`` (m, 2) is the centre-of-mass path at ``com_times``;
+    ``com_airborne`` is True where no foot is in contact (an event instant appears once in
+    each of the two modes).
     """
 
     k: int
     times: np.ndarray
     modes: tuple[str, ...]
+    frames: tuple[str, ...]
+    segments: tuple[tuple[int, int], ...]
+    stance: tuple[bool, ...]
     points: np.ndarray
     com_times: np.ndarray
     com: np.ndarray
@@ -63,7 +70,9 @@ def stick_data(source, *, step: int = 0, interval: float = 0.01) -> StickData:
     system = traj.system
     robot = system.robot
     data = robot.model.createData()
-    ids = [robot.frame_id(f) for f in STICK_FRAMES]
+    named = link_segments(robot.model)
+    frames = tuple(dict.fromkeys(name for pair in named for name in pair))
+    ids = [robot.frame_id(f) for f in frames]
 
     def geometry(q):
         pin.framesForwardKinematics(robot.model, data, q)
@@ -83,24 +92,32 @@ def stick_data(source, *, step: int = 0, interval: float = 0.01) -> StickData:
         com_times.append(t)
         com += [geometry(q)[1] for q in qs]
         com_airborne += [system.modes[seg.mode].contact is None] * len(t)
-    return StickData(st.k, times, tuple(modes), np.array(points), np.concatenate(com_times),
-                     np.array(com), np.array(com_airborne), system.terrain.slope_deg)
+    return StickData(st.k, times, tuple(modes), frames,
+                     tuple((frames.index(a), frames.index(b)) for a, b in named),
+                     segments_on_chain(robot.model, named, system.section.anchor),
+                     np.array(points).reshape(len(times), len(frames), 2),
+                     np.concatenate(com_times), np.array(com), np.array(com_airborne),
+                     system.terrain.slope_deg)
 
 
 def stick_diagram(source, ax=None, *, step: int = 0, interval: float = 0.01):
     """Draw :func:`stick_data` on ``ax`` (new figure if None); returns the axes.
 
-    Lines carry gids: ``stance-leg`` (A-B-H), ``swing-leg`` (H-C-D), ``com-stance``,
-    ``com-flight`` and ``terrain``.
+    Each chain of consecutive links is one line per snapshot, with gid ``stance-leg`` (on
+    the stance foot's chain, e.g. the biped's H-B-A) or ``swing-leg`` (the others, H-C-D);
+    the other lines have gids ``com-stance``, ``com-flight`` and ``terrain``.
     """
     d = source if isinstance(source, StickData) else stick_data(source, step=step,
                                                                    interval=interval)
     ax = new_axes(ax, figsize=(8.0, 3.6))
-    for i, pts in enumerate(d.points):
-        ax.plot(pts[:3, 0], pts[:3, 1], "-", color="black", lw=1.0, gid="stance-leg",
-                marker="o", ms=2.0, label="stance leg A-B-H" if i == 0 else None)
-        ax.plot(pts[2:, 0], pts[2:, 1], "-", color="tab:blue", lw=1.0, gid="swing-leg",
-                label="swing leg H-C-D" if i == 0 else None)
+    chains = _chains(d.segments, d.stance)
+    for pts in d.points:
+        for chain, stance in chains:
+            gid = "stance-leg" if stance else "swing-leg"
+            first = gid not in {ln.get_gid() for ln in ax.lines}
+            ax.plot(pts[chain, 0], pts[chain, 1], "-", color="black" if stance else "tab:blue",
+                    lw=1.0, marker="o" if stance else None, ms=2.0, gid=gid,
+                    label=gid.replace("-", " ") if first else None)
     edges = np.flatnonzero(np.diff(d.com_airborne.astype(int))) + 1
     for run in np.split(np.arange(len(d.com)), edges):
         airborne = bool(d.com_airborne[run[0]])
@@ -119,3 +136,15 @@ def stick_diagram(source, ax=None, *, step: int = 0, interval: float = 0.01):
     ax.set_title(f"Step {d.k}: {len(d.times)} snapshots {spacing:.0f} ms apart")
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.2), fontsize="x-small", ncols=5)
     return ax
+
+
+def _chains(segments, stance) -> list[tuple[list[int], bool]]:
+    """Runs of consecutive segments, each starting where the one before ended and all on the
+    stance chain or all off it: (point indices, stance)."""
+    chains = []
+    for (a, b), on in zip(segments, stance):
+        if chains and chains[-1][0][-1] == a and chains[-1][1] == on:
+            chains[-1][0].append(b)
+        else:
+            chains.append(([a, b], on))
+    return chains

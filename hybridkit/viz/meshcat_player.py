@@ -42,6 +42,9 @@ def animation_command(scene: Scene, rate: float = 1.0, *, play: bool = True,
         clip.tracks["position"] = _track("position", "vector3", [list(m[:3, 3]) for m in matrices])
         clip.tracks["quaternion"] = _track("quaternion", "quaternion",
                                            [js_quaternion(m) for m in matrices])
+        scale = np.linalg.norm(matrices[:, :3, :3], axis=1)    # a stretched link (no rotation)
+        if not np.allclose(scale, 1.0):
+            clip.tracks["scale"] = _track("scale", "vector3", scale.tolist())
     for p, flags in scene.visible.items():
         # keys where the value changes, and at the last frame: every clip must last as long
         # as the others, or the looping mixer would restart the short ones early

@@ -1,9 +1,11 @@
 """The meshcat scene of a played trajectory: geometry as data, independent of any viewer.
 
-Links are capsules (a cylinder and two spheres) from each joint to its farthest child point
-(child joint or frame), point masses are spheres, motors are dark discs and springs violet
-rings at the joint they act on first. Links on the path from a mode's contact frame to the base are drawn in the stance
-colour during that mode. The terrain is a strip of alternating tiles at the terrain slope;
+Links are capsules (a cylinder and two spheres) between the frames of
+:func:`~hybridkit.robot.link_segments`, at their current length in every frame (a prismatic
+link stretches); point masses (bodies without rotational inertia) are spheres at their centre
+of mass, motors are dark discs and springs violet rings at the joint they act on first. Links
+on the chain from a mode's contact frame to the root are drawn in the stance colour during
+that mode. The terrain is a strip of alternating tiles at the terrain slope;
 the centre-of-mass path is red in flight and green in contact (paper Fig. 2); take-offs and
 touchdowns are yellow balls and cyan rings at the foot. Frames are expressed in the URDF world
 frame (z up), shifted so that the camera follows the centre of mass.
@@ -16,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from ..robot import link_segments, segments_on_chain
 from .playback import Frames, Playback
 
 __all__ = ["COLORS", "ROOT", "Scene", "build_scene"]
@@ -82,15 +85,21 @@ def build_scene(playback: Playback, frames: Frames) -> Scene:
     def mesh(p, vertices, faces, color):
         solid(p, g.TriangularMeshGeometry(vertices, faces), color)
 
-    def capsule(p, end, color):
-        """A cylinder (meshcat's axis y) from the joint to ``end`` and two spherical caps."""
-        length = float(np.linalg.norm(end))
-        body = np.eye(4)
-        body[:3, :3] = _rotation_between(np.array([0.0, 1.0, 0.0]), end / length)
-        body[:3, 3] = end / 2
-        solid(f"{p}/body", g.Cylinder(length, LINK_RADIUS), color, body)
+    def place(p, matrices):
+        """A static transform if it is the same in every frame, else an animated one."""
+        if np.ptp(matrices, axis=0).max() < 1e-12:
+            cmds.append(SetTransform(matrices[0], path(p)))
+        else:
+            transforms[p] = matrices
+
+    def capsule(p, lengths, color):
+        """A unit cylinder along meshcat's axis y, stretched to the link's length in each
+        frame, and two spherical caps."""
         solid(f"{p}/joint_cap", g.Sphere(LINK_RADIUS), color)
-        solid(f"{p}/end_cap", g.Sphere(LINK_RADIUS), color, _translation(end))
+        solid(f"{p}/body", g.Cylinder(1.0, LINK_RADIUS), color)
+        solid(f"{p}/end_cap", g.Sphere(LINK_RADIUS), color)
+        place(f"{p}/body", np.array([_stretch(length) for length in lengths]))
+        place(f"{p}/end_cap", np.array([_translation([0.0, length, 0.0]) for length in lengths]))
 
     system = playback.system
     robot = system.robot
@@ -102,26 +111,27 @@ def build_scene(playback: Playback, frames: Frames) -> Scene:
             SetProperty("bottom_color", [0.8, 0.8, 0.8], path("/Background")),
             SetProperty("position", CAMERA, path("/Cameras/default/rotated/<object>"))]
 
-    stance_links = {mode.name: _support_chain(model, robot.frame_id(mode.contact))
-                    for mode in system.modes.values() if mode.contact is not None}
-    coloured = set().union(*stance_links.values()) if stance_links else set()
-    nodes, visible = {}, {}
+    segments = link_segments(model)
+    ends, joint_poses = _poses(model, data, frames.q,
+                               [(robot.frame_id(a), robot.frame_id(b)) for a, b in segments])
+    on_chain = {name: segments_on_chain(model, segments, mode.contact)
+                for name, mode in system.modes.items() if mode.contact is not None}
+    transforms, visible, nodes = {}, {}, {}
+    for i, (a, b) in enumerate(segments):
+        node = f"{ROOT}/robot/{a}-{b}"
+        transforms[node], lengths = _link_poses(ends[:, i])
+        in_stance = np.array([m in on_chain and on_chain[m][i] for m in frames.mode])
+        capsule(f"{node}/swing", lengths, COLORS["swing_leg"])
+        if in_stance.any():
+            capsule(f"{node}/stance", lengths, COLORS["stance_leg"])
+            visible[f"{node}/stance"] = in_stance
+            visible[f"{node}/swing"] = ~in_stance
     for j in range(1, model.njoints):
-        node = f"{ROOT}/robot/{_body_name(model, j)}"
-        end = _link_end(model, j)
-        if np.linalg.norm(end) > 1e-9:
-            nodes[j] = node
-            if j in coloured:
-                capsule(f"{node}/stance", end, COLORS["stance_leg"])
-                capsule(f"{node}/swing", end, COLORS["swing_leg"])
-                in_stance = np.array([j in stance_links.get(m, ()) for m in frames.mode])
-                visible[f"{node}/stance"] = in_stance
-                visible[f"{node}/swing"] = ~in_stance
-            else:
-                capsule(f"{node}/swing", end, COLORS["swing_leg"])
-        elif model.inertias[j].mass > 0:
-            nodes[j] = node
-            solid(f"{node}/mass", g.Sphere(POINT_MASS_RADIUS), COLORS["point_mass"])
+        inertia = model.inertias[j]
+        if inertia.mass > 0 and not inertia.inertia.any():
+            nodes[j] = f"{ROOT}/robot/{_body_name(model, j)}"
+            solid(f"{nodes[j]}/mass", g.Sphere(POINT_MASS_RADIUS), COLORS["point_mass"],
+                  _translation(inertia.lever))
     for kind, items in (("motor", robot.motors), ("spring", robot.springs)):
         for item in items:
             j = _joint_of(model, item.coefficients)
@@ -149,11 +159,7 @@ def build_scene(playback: Playback, frames: Frames) -> Scene:
         solid(f"{ROOT}/events/{i:03d}_{event.kind}", shape, COLORS[event.kind],
               _translation(event.p_WF))
 
-    transforms = {node: np.empty((len(frames.t), 4, 4)) for node in nodes.values()}
-    for n, q in enumerate(frames.q):
-        pin.forwardKinematics(model, data, q)
-        for j, node in nodes.items():
-            transforms[node][n] = data.oMi[j].homogeneous
+    transforms.update({node: joint_poses[:, j] for j, node in nodes.items()})
     x_c = frames.p_WC[:, 0]
     focus = np.column_stack((x_c, np.zeros_like(x_c), x_c * np.tan(terrain.slope_rad) + FOCUS_HEIGHT))
     transforms[ROOT] = np.array([_translation(-f) for f in focus])
@@ -164,26 +170,43 @@ def build_scene(playback: Playback, frames: Frames) -> Scene:
     return Scene(tuple(cmds), transforms, visible, frames.fps)
 
 
-def _support_chain(model: pin.Model, frame_id: int) -> frozenset[int]:
-    """Joints from a frame's parent joint up to the root."""
-    chain, j = set(), model.frames[frame_id].parentJoint
-    while j > 0:
-        chain.add(j)
-        j = model.parents[j]
-    return frozenset(chain)
+def _poses(model: pin.Model, data: pin.Data, q: np.ndarray,
+           links) -> tuple[np.ndarray, np.ndarray]:
+    """World positions of the links' end frames (n, links, 2, 3) and joint placements oMi
+    (n, njoints, 4, 4) at configurations ``q`` (n, nq); ``links`` are frame-id pairs."""
+    ends = np.empty((len(q), len(links), 2, 3))
+    joints = np.empty((len(q), model.njoints, 4, 4))
+    for n, qn in enumerate(q):
+        pin.framesForwardKinematics(model, data, qn)
+        for i, (a, b) in enumerate(links):
+            ends[n, i] = data.oMf[a].translation, data.oMf[b].translation
+        joints[n] = [m.homogeneous for m in data.oMi]
+    return ends, joints
+
+
+def _link_poses(ends: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Poses (n, 4, 4) of a link from its ends (n, 2, 3): at the first end, meshcat's axis y
+    towards the second (unchanged at zero length); and its lengths (n,)."""
+    axis = ends[:, 1] - ends[:, 0]
+    lengths = np.linalg.norm(axis, axis=1)
+    poses = np.tile(np.eye(4), (len(ends), 1, 1))
+    poses[:, :3, 3] = ends[:, 0]
+    for pose, a, length in zip(poses, axis, lengths):
+        if length > 1e-12:
+            pose[:3, :3] = _rotation_between(np.array([0.0, 1.0, 0.0]), a / length)
+    return poses, lengths
+
+
+def _stretch(length: float) -> np.ndarray:
+    """The unit cylinder (centred, along y) scaled to ``length`` from the origin along y."""
+    out = np.diag([1.0, max(length, 1e-6), 1.0, 1.0])
+    out[1, 3] = length / 2
+    return out
 
 
 def _body_name(model: pin.Model, joint: int) -> str:
     return next((f.name for f in model.frames if f.parentJoint == joint and f.type == pin.FrameType.BODY),
                 model.names[joint])
-
-
-def _link_end(model: pin.Model, joint: int) -> np.ndarray:
-    """The farthest child joint or frame origin in the joint's frame (zeros for none)."""
-    points = [model.jointPlacements[c].translation for c in range(1, model.njoints)
-              if model.parents[c] == joint]
-    points += [f.placement.translation for f in model.frames if f.parentJoint == joint]
-    return max(points, key=np.linalg.norm, default=np.zeros(3)).copy()
 
 
 def _joint_of(model: pin.Model, coefficients: np.ndarray) -> int:
