@@ -424,15 +424,14 @@ URDF_CASES = {
         [(HIP_TERM, HIP_TERM.replace('joint="hip_1" ', ''))],
         "<hybridkit:spring name='hip_spring'> <hybridkit:term>", ("missing attribute 'joint'",)),
     "unknown-motor-joint": (
-        [('<hybridkit:motor name="knee_2_motor" effort="500">\n    <hybridkit:term joint="knee_2"',
-          '<hybridkit:motor name="knee_2_motor" effort="500">\n    <hybridkit:term joint="ankle_2"')],
+        [('(q4)">\n    <hybridkit:term joint="knee_2"', '(q4)">\n    <hybridkit:term joint="ankle_2"')],
         "<hybridkit:motor name='knee_2_motor'> <hybridkit:term joint='ankle_2'>",
         ("unknown joint 'ankle_2'",)),
     "negative-stiffness": (
         [(HIP_SPRING, HIP_SPRING.replace('"200"', '"-200"'))],
         "<hybridkit:spring name='hip_spring'>", ("attribute 'stiffness': expected >= 0", "got -200")),
     "negative-effort": (
-        [('<hybridkit:motor name="hip_motor" effort="500">', '<hybridkit:motor name="hip_motor" effort="-5">')],
+        [('<hybridkit:motor name="hip_motor" effort="500"', '<hybridkit:motor name="hip_motor" effort="-5"')],
         "<hybridkit:motor name='hip_motor'>", ("attribute 'effort': expected >= 0", "got -5")),
     "missing-rest": (
         [(HIP_SPRING, HIP_SPRING.replace(' rest="0"', ''))],
