@@ -13,14 +13,18 @@ M (v+ - v-) = J^T Lambda, J v+ = 0, solved by ``pinocchio.impulseDynamics``.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 import pinocchio as pin
 
-from .graph import HybridSystem
 from .terrain import PLANE_AXES, to_plane
 
+if TYPE_CHECKING:
+    from .graph import HybridSystem
+
 __all__ = ["ModeDynamics", "impact", "frame_acceleration", "frame_position", "frame_velocity",
-           "frame_heights"]
+           "frame_heights", "frame_heights_and_rates"]
 
 BAUMGARTE_RATE = 40.0
 """Natural frequency (rad/s) of the critically damped contact-drift correction."""
@@ -293,6 +297,18 @@ def frame_heights(model: pin.Model, data: pin.Data, q: np.ndarray, frame_ids,
     dh_dq = np.array([direction @ pin.getFrameJacobian(model, data, f, pin.LOCAL_WORLD_ALIGNED)[:3]
                       for f in frame_ids])
     return h, dh_dq
+
+
+def frame_heights_and_rates(model: pin.Model, data: pin.Data, q: np.ndarray, v: np.ndarray,
+                            frame_ids, direction: np.ndarray) -> tuple[np.ndarray, list]:
+    """:func:`frame_heights` (the same floats) and their time derivatives n . J v (m/s).
+
+    One kinematics pass at (q, v) serves all frames; the rates are a list of floats.
+    """
+    pin.forwardKinematics(model, data, q, v)
+    update, velocity, world = pin.updateFramePlacement, pin.getFrameVelocity, pin.LOCAL_WORLD_ALIGNED
+    heights = np.array([update(model, data, f).translation for f in frame_ids]) @ direction
+    return heights, [velocity(model, data, f, world).linear.dot(direction) for f in frame_ids]
 
 
 def frame_velocity(model: pin.Model, data: pin.Data, frame_id: int, q: np.ndarray,

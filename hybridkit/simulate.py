@@ -4,7 +4,11 @@ A *step* starts at the Poincare section (entry of the section mode) and runs the
 until it re-enters the section mode. In each mode the flow is integrated by an explicit
 Runge-Kutta method of order 8 (DOP853) with dense output; guards and failure limits are
 evaluated at every accepted step and their zero crossings located by Brent's method on the
-dense output (to ~1e-14 s in time, limited by the integration tolerance in state).
+dense output (to ~1e-14 s in time, limited by the integration tolerance in state). A frame
+height (a touchdown guard, a height limit) can also dip below zero and come back between two
+accepted steps: where its rate n . J v goes from negative to positive over a step, the
+minimum of the interpolant is bracketed, and if it is not above zero the first crossing
+before it is the event (no missed touchdowns, however short the excursion).
 
 Failures (DESIGN.md section 1) are returned as a :class:`Status`, never raised.
 """
@@ -16,7 +20,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import brentq
 
-from .dynamics import ModeDynamics, frame_heights, frame_position, impact
+from .dynamics import (ModeDynamics, frame_heights, frame_heights_and_rates, frame_position,
+                       impact)
 from .graph import HybridSystem, Transition
 from .integrator import LeanDOP853
 from .results import HybridTrajectory, Segment, Status, TransitionRecord
@@ -231,7 +236,7 @@ class Simulator:
         motor_cols = self.motor_cols
         solver = LeanDOP853(dyn.flow(tau, in_place=True), t, y, t_end, rtol=self.tolerances.rtol,
                             atol=self.tolerances.atol, in_place=True)
-        g_old = events.values(y[:nq], y[nq:], tau)
+        g_old, r_old = events.values_and_rates(y[:nq], y[nq:], tau)
         events.record_margins(record, g_old)
         if samples is not None:
             samples[0].append(t)
@@ -249,15 +254,26 @@ class Simulator:
             if solver.status == "failed" or not isfinite(solver.y).all():
                 return Status.INTEGRATION, message or "non-finite state", solver.t, solver.y, None
             t_new, y_new = solver.t, solver.y
-            g_new = events.values_after_step(y_new[:nq], y_new[nq:])
+            g_new, r_new = events.values_after_step(y_new[:nq], y_new[nq:])
             dense, best = None, None
             for j, min_time in checks:
-                if g_old[j] > 0.0 >= g_new[j] and t_new - t0 >= min_time:
+                if g_old[j] <= 0.0 or t_new - t0 < min_time:
+                    continue
+                t_cross = t_new
+                if g_new[j] > 0.0:                   # no crossing at the step's ends: a dip?
+                    row = events.frame_of.get(j)
+                    if row is None or not r_old[row] < 0.0 < r_new[row]:
+                        continue
                     if dense is None:
                         dense = solver.dense_output()
-                    t_root = events.locate(j, dense, max(t_old, t0 + min_time), t_new, tau)
-                    if t_root is not None and (best is None or t_root < best[0]):
-                        best = (t_root, j)
+                    t_cross = events.interior_crossing(j, dense, t_old, t_new)
+                    if t_cross is None:
+                        continue
+                if dense is None:
+                    dense = solver.dense_output()
+                t_root = events.locate(j, dense, max(t_old, t0 + min_time), t_cross, tau)
+                if t_root is not None and (best is None or t_root < best[0]):
+                    best = (t_root, j)
             if best is not None:
                 t_ev, j = best
                 y_ev = dense(t_ev)
@@ -278,7 +294,7 @@ class Simulator:
                 samples[0].append(t_new)
                 samples[1].append(y_new.copy())
                 samples[2].append(interval)
-            g_old = g_new
+            g_old, r_old = g_new, r_new
         return Status.OK, "", solver.t, solver.y.copy(), None
 
     def _work(self, abs_u: np.ndarray, t_old: float, motors_old: list, t_new: float,
@@ -390,6 +406,16 @@ class _Events:
         return (frame_heights(sim.model, sim.data, q, self.frames, sim.normal_world)
                 - self.offsets).tolist()
 
+    def _heights_and_rates(self, q: np.ndarray, v: np.ndarray) -> tuple[list, list]:
+        """Frame event values (heights minus offsets, the floats of :meth:`_heights`) and
+        their rates (m/s), one row per frame."""
+        if not self.frames:
+            return [], []
+        sim = self.sim
+        heights, rates = frame_heights_and_rates(sim.model, sim.data, q, v, self.frames,
+                                                 sim.normal_world)
+        return (heights - self.offsets).tolist(), rates
+
     def values(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> list:
         """All event values at (q, v) under the motor torque ``tau`` (floats)."""
         out = self._heights(q) if self.frames else []
@@ -397,13 +423,36 @@ class _Events:
             out.insert(self.release, self.dyn.normal_force(q, v, tau))
         return out
 
-    def values_after_step(self, q: np.ndarray, v: np.ndarray) -> list:
-        """:meth:`values` at the state an integrator step just reached: N is the one of the
-        step's last right-hand side evaluation, which was at that state."""
-        out = self._heights(q) if self.frames else []
+    def values_and_rates(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray):
+        """(:meth:`values`, the frame rows' rates) at (q, v)."""
+        out, rates = self._heights_and_rates(q, v)
+        if self.release is not None:
+            out.insert(self.release, self.dyn.normal_force(q, v, tau))
+        return out, rates
+
+    def values_after_step(self, q: np.ndarray, v: np.ndarray):
+        """:meth:`values_and_rates` at the state an integrator step just reached: N is the
+        one of the step's last right-hand side evaluation, which was at that state."""
+        out, rates = self._heights_and_rates(q, v)
         if self.release is not None:
             out.insert(self.release, self.dyn.last_normal_force())
-        return out
+        return out, rates
+
+    def interior_crossing(self, j: int, dense, lo: float, hi: float):
+        """End of the bracket of frame event ``j``'s first crossing inside [lo, hi], where its
+        value is positive at both ends and its rate goes from negative to positive: the
+        minimum of the interpolant (Brent's method on the rate), or None when the minimum is
+        above zero (the frame passes over the terrain)."""
+        sim, frame, nq = self.sim, self.frames[self.frame_of[j]], self.sim.nq
+        model, data, normal = sim.model, sim.data, sim.normal_world
+
+        def rate(s):
+            y = dense(s)
+            return frame_heights_and_rates(model, data, y[:nq], y[nq:], [frame], normal)[1][0]
+        if not rate(lo) < 0.0 < rate(hi):           # the interpolant's end rates round
+            return None                              # to a minimum at an end, above zero
+        t_min = brentq(rate, lo, hi, xtol=EVENT_TIME_TOLERANCE, rtol=4 * np.finfo(float).eps)
+        return t_min if self.value(j, dense(t_min), None) <= 0.0 else None
 
     def value(self, j: int, y: np.ndarray, tau: np.ndarray) -> float:
         """Value of event ``j`` alone at y = [q, v] (the same float as in :meth:`values`)."""
