@@ -32,7 +32,7 @@ def _validate(args: argparse.Namespace) -> int:
         "modes": {name: {"contact": m.contact,
                          "max_duration_s": m.max_duration,
                          "stiffness": {s.name: float(k) for s, k in zip(robot.springs, m.stiffness)},
-                         "transitions": [{"guard": t.guard.kind, "frame": t.guard.frame,
+                         "transitions": [{"guard": t.guard.kind, "event": t.guard.describe(),
                                           "resets": [r.kind for r in t.resets], "target": t.target}
                                          for t in m.transitions]}
                   for name, m in system.modes.items()},
@@ -56,8 +56,7 @@ def _validate(args: argparse.Namespace) -> int:
     print(f"  joints     {', '.join(robot.joint_names)}")
     print(f"  terrain    slope {system.terrain.slope_deg:g} deg")
     for name, mode in summary["modes"].items():
-        exits = "; ".join(f"{t['guard']}{'(' + t['frame'] + ')' if t['frame'] and t['guard'] != 'contact_release' else ''}"
-                          f" -> {'+'.join(t['resets']) or 'no reset'} -> {t['target']}"
+        exits = "; ".join(f"{t['event']} -> {'+'.join(t['resets']) or 'no reset'} -> {t['target']}"
                           for t in mode["transitions"])
         print(f"  mode       {name}: contact {mode['contact']}, {exits}")
     for s in summary["springs"]:

@@ -237,7 +237,8 @@ def polish_fixed_point(pmap: PoincareMap, x: np.ndarray, u: np.ndarray,
     A step is halved (up to five times) until the step completes and the residual falls;
     otherwise the point is returned as it is, so polishing never makes a gait worse.
     """
-    shooting_speed = MultipleShooting(pmap, GaitConstraints(speed=speed, samples=1))
+    def section_speed(x):
+        return pmap.simulator.kinematics.com_speed_gradient(pmap.section_map, x)
     n = len(x)
 
     def residual(z):
@@ -246,14 +247,14 @@ def polish_fixed_point(pmap: PoincareMap, x: np.ndarray, u: np.ndarray,
             return None
         res = r.x_next - z[:n]
         if speed is not None:
-            res = np.concatenate((res, [shooting_speed._speed(z[:n])[0] - speed]))
+            res = np.concatenate((res, [section_speed(z[:n])[0] - speed]))
         return res
 
     def jacobian(z):
         lin = linearize(pmap, z[:n], z[n:])
         jac = np.hstack((lin.A - np.eye(n), lin.B))
         if speed is not None:
-            jac = np.vstack((jac, np.concatenate((shooting_speed._speed(z[:n])[1],
+            jac = np.vstack((jac, np.concatenate((section_speed(z[:n])[1],
                                                   np.zeros(len(z) - n)))))
         return jac
 

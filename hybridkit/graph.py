@@ -11,53 +11,15 @@ from pathlib import Path
 
 import numpy as np
 
+from .events.base import Guard, Reset
 from .robot import Robot
 from .terrain import Terrain
 
-__all__ = ["Guard", "Reset", "Transition", "Mode", "ControlPhase", "Section", "GaitDefaults",
-           "HybridSystem"]
-
-GUARD_KINDS = ("contact_release", "touchdown")
-RESET_KINDS = ("plastic_impact", "relabel")
-
-
-@dataclass(frozen=True)
-class Guard:
-    """Event function of a transition, crossing zero from above (direction -1).
-
-    - ``contact_release``: the normal ground reaction N of the mode's contact (paper 2.2).
-    - ``touchdown``: the height of ``frame`` above the terrain line, moving down (paper 2.4).
-      ``min_time`` (s) ignores crossings before that time in the mode; ``ahead_of`` (a
-      frame) ignores crossings where ``frame`` is not more than ``min_ahead`` (m) ahead of
-      that frame along the terrain (+X). The swing foot of a straight-legged walker touches
-      the terrain where it passes the stance foot near mid-stance (foot scuffing, ignored as
-      is standard); only the heel strike in front counts.
-    """
-
-    kind: str
-    frame: str | None = None
-    min_time: float = 0.0
-    ahead_of: str | None = None
-    min_ahead: float = 0.0
-
-
-@dataclass(frozen=True)
-class Reset:
-    """Jump map applied at a transition.
-
-    - ``plastic_impact``: M (v+ - v-) = J^T Lambda, J v+ = 0 at ``frame`` (paper eqs. 5-13).
-    - ``relabel``: swap coordinates (leg relabelling, eqs. 11-12); ``permutation[i]`` is the
-      old index of new coordinate i.
-    """
-
-    kind: str
-    frame: str | None = None
-    permutation: tuple[int, ...] | None = None
-
+__all__ = ["Transition", "Mode", "ControlPhase", "Section", "GaitDefaults", "HybridSystem"]
 
 @dataclass(frozen=True)
 class Transition:
-    """Edge of the mode graph: guard, resets in order, target mode.
+    """Edge of the mode graph: guard, resets in order, target mode (:mod:`hybridkit.events`).
 
     ``require_height`` maps frames to the least height above the terrain they must have when
     the guard fires (e.g. the swing foot at take-off), else the step fails.

@@ -18,14 +18,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import pinocchio as pin
 
-from .dynamics import ModeDynamics, frame_heights, frame_position, impact_derivatives
+from .dynamics import ModeDynamics, frame_position
 from .errors import SimulationError
 from .integrator import LeanDOP853
 from .poincare import PoincareMap, PoincareResult
 
-__all__ = ["LinearMap", "linearize", "section_tangent", "reset_jacobian"]
+__all__ = ["LinearMap", "linearize", "reset_jacobian"]
 
 
 @dataclass(frozen=True)
@@ -41,29 +40,6 @@ class LinearMap:
         return np.linalg.eigvals(self.A)
 
 
-def section_tangent(pmap: PoincareMap, x: np.ndarray) -> np.ndarray:
-    """d(q, v)/dx of the section embedding (anchor pinned at the origin, at rest), (2 nv, n)."""
-    sm = pmap.section_map
-    model, data = sm.model, sm.data
-    q, v = sm.to_full(x)
-    ind, dep = sm.independent, sm.dependent
-    k, nv = len(ind), model.nv
-    jac = sm._jacobian(q)
-    solve = -np.linalg.solve(jac[:, dep], jac[:, ind])        # dq_dep / dq_ind
-    dq_dx = np.zeros((nv, k))
-    dq_dx[ind, np.arange(k)] = 1.0
-    dq_dx[dep] = solve
-    tangent = np.zeros((2 * nv, 2 * k))
-    tangent[:nv, :k] = dq_dx
-    tangent[nv:, k:] = dq_dx
-    for j in range(k):                                        # d v_dep / d q_ind,j via dJ
-        pin.computeJointJacobiansTimeVariation(model, data, q, dq_dx[:, j])
-        djac = pin.getFrameJacobianTimeVariation(model, data, sm.anchor_id,
-                                                 pin.LOCAL_WORLD_ALIGNED)[sm.rows]
-        tangent[nv + dep, j] = -np.linalg.solve(jac[:, dep], djac @ v)
-    return tangent
-
-
 def linearize(pmap: PoincareMap, x: np.ndarray, u: np.ndarray) -> LinearMap:
     """Exact (A, B) of ``pmap`` at (x, u) from the sensitivity equations and saltation."""
     x = np.asarray(x, dtype=float)
@@ -75,7 +51,7 @@ def linearize(pmap: PoincareMap, x: np.ndarray, u: np.ndarray) -> LinearMap:
     n, nu, nq = len(x), len(u), sim.nq
     ncol = n + nu
     phi = np.zeros((2 * nq, ncol))
-    phi[:, :n] = section_tangent(pmap, x)
+    phi[:, :n] = pmap.section_map.tangent(x)
     q, v = pmap.section_map.to_full(x)
     mode, t_start = system.section.mode, 0.0
     n_motors = sim.n_motors
@@ -104,16 +80,12 @@ def linearize(pmap: PoincareMap, x: np.ndarray, u: np.ndarray) -> LinearMap:
         active = len(bounds) - 2                              # the interval at the event
         tau = dyn.motor_matrix @ torques[active]
         q_m, v_m = tr.q_before, tr.v_before
-        a, _, _, _, dn = dyn.derivatives(q_m, v_m, tau)
+        a = dyn.derivatives(q_m, v_m, tau)[0]
         f_minus = np.concatenate((v_m, a))
         dt_row = np.zeros(ncol)
         if not tr.at_switch:
             guard = system.transition(tr.source, tr.target).guard
-            g_y, g_u = _guard_gradient(sim, guard, q_m, n_motors)
-            if dn is not None and guard.kind == "contact_release":
-                normal = system.terrain.normal
-                g_y = np.concatenate((normal @ dn[0], normal @ dn[1]))
-                g_u = normal @ dn[2] @ dyn.motor_matrix
+            g_y, g_u = guard.gradient(sim.kinematics, dyn, q_m, v_m, torques[active])
             g_cols = np.zeros(ncol)
             if phase is not None:
                 g_cols[n + sl.start + active * n_motors: n + sl.start + (active + 1) * n_motors] = g_u
@@ -126,32 +98,12 @@ def linearize(pmap: PoincareMap, x: np.ndarray, u: np.ndarray) -> LinearMap:
     return LinearMap(phi[rows, :n], phi[rows, n:], result)
 
 
-def _guard_gradient(sim, guard, q: np.ndarray, n_motors: int):
-    """g_y and g_u of a touchdown guard g = n . p_frame(q)."""
-    fid = sim.system.robot.frame_id(guard.frame)
-    _, g_q = frame_heights(sim.model, sim.data, q, [fid], sim.normal_world, jacobian=True)
-    return np.concatenate((g_q[0], np.zeros_like(g_q[0]))), np.zeros(n_motors)
-
-
 def reset_jacobian(sim, transition, q: np.ndarray, v: np.ndarray):
     """Apply a transition's resets to (q, v); returns (q+, v+, d y+ / d y-)."""
-    nq = sim.nq
-    jac = np.eye(2 * nq)
+    jac = np.eye(2 * sim.nq)
     q, v = q.copy(), v.copy()
     for reset in transition.resets:
-        step = np.eye(2 * nq)
-        if reset.kind == "plastic_impact":
-            fid = sim.system.robot.frame_id(reset.frame)
-            dv_dq, dv_dv, _, _ = impact_derivatives(sim.model, sim.data, fid, q, v)
-            step[nq:, :nq] = dv_dq
-            step[nq:, nq:] = dv_dv
-            v = dv_dv @ v
-        else:
-            perm = np.array(reset.permutation)
-            step = np.zeros((2 * nq, 2 * nq))
-            step[np.arange(nq), perm] = 1.0
-            step[nq + np.arange(nq), nq + perm] = 1.0
-            q, v = q[perm], v[perm]
+        q, v, step = reset.jacobian(sim.kinematics, q, v)
         jac = step @ jac
     return q, v, jac
 

@@ -7,11 +7,10 @@ import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
-from .dynamics import FRICTION_FLOOR, frame_acceleration, frame_velocity
+from .dynamics import FRICTION_FLOOR
 from .errors import SimulationError
 from .periodic import linearize_period
 from .poincare import PoincareMap
-from .terrain import to_plane
 
 __all__ = ["gait_metrics", "friction_ratios", "contact_force_pieces", "event_margins",
            "real_eigenvalues_above_one", "tdfc_verdict"]
@@ -104,25 +103,12 @@ def event_margins(pmap: PoincareMap, x: np.ndarray, u: np.ndarray) -> dict:
     result = pmap(x, u)
     if not result.ok:
         raise SimulationError(result.message)
-    normal = system.terrain.normal
     out = {"lift_off": {}, "touchdown": {}, "least_height": dict(result.min_margin)}
     for record in result.transitions:
         spec = system.transition(record.source, record.target)
-        released = system.modes[record.source].contact
-        if spec.guard.kind == "contact_release" and released is not None:
-            dyn = sim.dynamics[record.target]
-            torque = system.phase_torques(record.target, u)[0][0]
-            q, v = record.q_after, record.v_after
-            a = dyn.derivatives(q, v, dyn.motor_matrix @ torque)[0]
-            acc = frame_acceleration(sim.model, sim.data, system.robot.frame_id(released), q, v, a)
-            out["lift_off"][released] = float(normal @ to_plane(acc))
+        spec.guard.margins(sim, record, u, out)
         for reset in spec.resets:
-            if reset.kind == "plastic_impact":
-                vel = frame_velocity(sim.model, sim.data, system.robot.frame_id(reset.frame),
-                                     record.q_before, record.v_before)
-                out["touchdown"][reset.frame] = {
-                    "speed": float(-normal @ to_plane(vel)),
-                    "normal_impulse": float(normal @ record.impulse)}
+            reset.margins(sim, record, out)
     return out
 
 

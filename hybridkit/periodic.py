@@ -20,7 +20,6 @@ from .errors import SimulationError
 from .linearize import linearize
 from .newton import damped_newton
 from .poincare import PoincareMap, PoincareResult
-from .shooting import GaitConstraints, MultipleShooting
 
 if TYPE_CHECKING:                                     # gait_solve imports this module's users
     from .gait_solve import FixedPoint
@@ -130,7 +129,7 @@ def solve_periodic(pmap: PoincareMap, x0: np.ndarray, u0: np.ndarray, period: in
     t_start = time.perf_counter()
     x, u = np.asarray(x0, dtype=float).copy(), np.asarray(u0, dtype=float).copy()
     nu = pmap.n_controls
-    section_speed = MultipleShooting(pmap, GaitConstraints(speed=speed, samples=1))._speed
+    kinematics, section_map = pmap.simulator.kinematics, pmap.section_map
     res = _residual(pmap, x, step_controls(pmap, u, period), speed)
     if res is None:
         raise SimulationError(f"{pmap.system.path}: the start of the period-{period} solve "
@@ -141,7 +140,8 @@ def solve_periodic(pmap: PoincareMap, x0: np.ndarray, u0: np.ndarray, period: in
         lin = linearize_period(pmap, z[:n], z[n:], period)
         jac = np.hstack((lin.A - np.eye(n), lin.B))
         if speed is not None:
-            jac = np.vstack((jac, np.concatenate((section_speed(z[:n])[1], np.zeros(period * nu)))))
+            speed_row = kinematics.com_speed_gradient(section_map, z[:n])[1]
+            jac = np.vstack((jac, np.concatenate((speed_row, np.zeros(period * nu)))))
         return jac
 
     z, _, done = damped_newton(

@@ -16,7 +16,6 @@ import pinocchio as pin
 from .graph import HybridSystem
 from .results import Status
 from .simulate import Simulator, StepRecord, Tolerances
-from .terrain import to_plane
 
 __all__ = ["PoincareResult", "PoincareMap"]
 
@@ -68,7 +67,6 @@ class PoincareMap:
         self.simulator = Simulator(system, tolerances)
         self.section_map = self.simulator.section_map
         self.model = system.robot.model
-        self.data = self.model.createData()
         self.anchor = system.section.anchor
         self.mass = system.robot.total_mass
         self.base_frame = self._base_frame()
@@ -83,11 +81,7 @@ class PoincareMap:
 
     def speed(self, x: np.ndarray) -> float:
         """Horizontal velocity of the centre of mass at the section (m/s)."""
-        return self._speed(*self.section_map.to_full(x))
-
-    def _speed(self, q: np.ndarray, v: np.ndarray) -> float:
-        pin.centerOfMass(self.model, self.data, q, v)
-        return float(to_plane(self.data.vcom[0])[0])
+        return self.simulator.kinematics.com_speed(*self.section_map.to_full(x))
 
     def __call__(self, x: np.ndarray, u: np.ndarray) -> PoincareResult:
         x = np.asarray(x, dtype=float)
@@ -96,7 +90,7 @@ class PoincareMap:
         q0, v0 = self.section_map.to_full(x)
         record = StepRecord()
         status, message, q1, v1, _ = sim.step(q0, v0, u, 0.0, record)
-        speed = self._speed(q0, v0)
+        speed = sim.kinematics.com_speed(q0, v0)
         leg_length = float(np.linalg.norm(sim.position(self.base_frame, q0)
                                            - sim.position(self.anchor, q0)))
         common = dict(durations=dict(record.durations), speed=speed, leg_length=leg_length,

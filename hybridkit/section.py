@@ -55,15 +55,37 @@ class SectionMap:
             p = pin.updateFramePlacement(self.model, self.data, self.anchor_id).translation[self.rows]
             if np.linalg.norm(p) < 1e-15:
                 break
-            jac = self._jacobian(q)
+            jac = self.anchor_jacobian(q)
             q[self.dependent] -= np.linalg.solve(jac[:, self.dependent], p)
-        jac = self._jacobian(q)
+        jac = self.anchor_jacobian(q)
         v = np.zeros(self.model.nv)
         v[self.independent] = x[k:]
         v[self.dependent] = -np.linalg.solve(jac[:, self.dependent], jac[:, self.independent] @ x[k:])
         return q, v
 
-    def _jacobian(self, q: np.ndarray) -> np.ndarray:
+    def anchor_jacobian(self, q: np.ndarray) -> np.ndarray:
+        """Jacobian of the anchor's position (paper X, Y rows) in q, shape (2, nv)."""
         pin.computeJointJacobians(self.model, self.data, q)
         return pin.getFrameJacobian(self.model, self.data, self.anchor_id,
                                     pin.LOCAL_WORLD_ALIGNED)[self.rows]
+
+    def tangent(self, x: np.ndarray) -> np.ndarray:
+        """d(q, v)/dx of the embedding :meth:`to_full` (anchor pinned at the origin, at
+        rest), shape (2 nv, n)."""
+        model, data = self.model, self.data
+        q, v = self.to_full(x)
+        ind, dep = self.independent, self.dependent
+        k, nv = len(ind), model.nv
+        jac = self.anchor_jacobian(q)
+        dq_dx = np.zeros((nv, k))
+        dq_dx[ind, np.arange(k)] = 1.0
+        dq_dx[dep] = -np.linalg.solve(jac[:, dep], jac[:, ind])    # dq_dep / dq_ind
+        tangent = np.zeros((2 * nv, 2 * k))
+        tangent[:nv, :k] = dq_dx
+        tangent[nv:, k:] = dq_dx
+        for j in range(k):                                        # d v_dep / d q_ind,j via dJ
+            pin.computeJointJacobiansTimeVariation(model, data, q, dq_dx[:, j])
+            djac = pin.getFrameJacobianTimeVariation(model, data, self.anchor_id,
+                                                     pin.LOCAL_WORLD_ALIGNED)[self.rows]
+            tangent[nv + dep, j] = -np.linalg.solve(jac[:, dep], djac @ v)
+        return tangent

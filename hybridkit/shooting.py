@@ -18,10 +18,10 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from .dynamics import (FRICTION_FLOOR, frame_acceleration, frame_heights, impact,
-                       impact_derivatives)
+from .dynamics import FRICTION_FLOOR
 from .errors import SimulationError
-from .linearize import reset_jacobian, section_tangent
+from .events.base import NlpRows
+from .linearize import reset_jacobian
 from .phase_flow import phase_flow
 from .poincare import PoincareMap
 from .terrain import PLANE_AXES, to_plane
@@ -127,19 +127,6 @@ RECORD_NAMES = {"min_impact_speed": "impact_speed", "min_impulse": "touchdown_im
 """Recorded under their command-line names (``--impact-speed``, ...), not the field names."""
 
 
-def _central_gradient(fn, point: np.ndarray):
-    """fn(point) and its gradient by central differences (relative step 1e-6): for the
-    scalar rates whose analytic gradient would need second derivatives of the dynamics."""
-    grad = np.zeros(len(point))
-    for i in range(len(point)):
-        h = 1e-6 * max(1.0, abs(point[i]))
-        plus, minus = point.copy(), point.copy()
-        plus[i] += h
-        minus[i] -= h
-        grad[i] = (fn(plus) - fn(minus)) / (2 * h)
-    return fn(point), grad
-
-
 def check_mode_min_durations(system, pairs) -> None:
     """Each (mode, seconds) pair names a mode of the step's cycle once, with seconds above
     every phase's least duration and below the mode's max_duration; ValueError otherwise."""
@@ -165,6 +152,7 @@ class MultipleShooting:
                  robust_gains=()):
         self.pmap = pmap
         self.sim = pmap.simulator
+        self.kinematics = self.sim.kinematics
         self.system = pmap.system
         self.spec = constraints
         self.cycle = self.system.step_cycle()
@@ -358,7 +346,7 @@ class MultipleShooting:
                 ineq.append(spec.robust_contraction ** 2 - ratio)
                 dineq.append(-dratio)
         if spec.speed is not None:
-            speed, dspeed = self._speed(x)
+            speed, dspeed = self.kinematics.com_speed_gradient(self.pmap.section_map, x)
             eq.append(speed - spec.speed)
             row = np.zeros(nz)
             row[self.ix] = dspeed
@@ -391,7 +379,7 @@ class MultipleShooting:
         q0, v0 = self.pmap.section_map.to_full(x0)
         y = np.concatenate((q0, v0))
         dy = np.zeros((ny, nz))
-        dy[:] = section_tangent(self.pmap, x0) @ dx0
+        dy[:] = self.pmap.section_map.tangent(x0) @ dx0
         n_motors = sim.n_motors
         variations = np.zeros(self.nu)
         previous_contact = None
@@ -434,7 +422,8 @@ class MultipleShooting:
             if previous_contact is not None and spec.lift_acceleration is not None:
                 lift = (spec.lift_acceleration if nominal
                         else min(spec.lift_acceleration, system.gravity))
-                acc, dacc_dy, dacc_du = self._lift_acceleration(dyn, previous_contact, y, torques[0])
+                acc, dacc_dy, dacc_du = self.kinematics.normal_acceleration_gradient(
+                    dyn, previous_contact, y, torques[0])
                 ineq.append((acc - lift) / system.gravity)
                 dineq.append((dacc_dy @ dy + dacc_du @ du_phase[:n_motors]) / system.gravity)
             # path samples
@@ -447,12 +436,13 @@ class MultipleShooting:
                     if ramp <= 0.0:
                         continue
                     margin = spec.clearance * ramp if nominal else 0.0
-                    h, dh = self._height(frame, ys[:nq])
+                    h, dh = self.kinematics.height_gradient(frame, ys[:nq])
                     ineq.append(h - minimum - margin)
                     dineq.append(np.concatenate((dh, np.zeros(nq))) @ dys)
                 if dyn.contact_frame is not None:
-                    lam, dlam = self._reaction(dyn, ys, torques[interval], dys,
-                                               du_phase[interval * n_motors:(interval + 1) * n_motors])
+                    lam, dlam = self.kinematics.reaction(
+                        dyn, ys, torques[interval], dys,
+                        du_phase[interval * n_motors:(interval + 1) * n_motors])
                     least = spec.min_normal_force if s > 0.0 or not nominal else max(
                         spec.min_normal_force, spec.entry_force * weight)
                     ineq.append((normal @ lam - least) / weight)
@@ -521,52 +511,19 @@ class MultipleShooting:
                 dineq.append(cone @ dlam / weight + 2.0 * RELAX_WEIGHTS * gap * dgap)
 
     def _guard_rows(self, dyn, transition, y_end, dy_end, torque, du, rows, nominal) -> None:
-        """A phase ends on its guard, crossing it the right way; an impact only pushes (and,
-        on the nominal step, within ``impulse_friction``)."""
-        sim, system, spec = self.sim, self.system, self.spec
+        """A phase ends on its guard, crossing it the right way (the guard's rows), its
+        ``require_height`` frames above their heights, then each reset's rows (an impact
+        only pushes and, on the nominal step, within ``impulse_friction``)."""
+        nq = self.sim.nq
         eq, deq, ineq, dineq = rows
-        nq = sim.nq
-        normal = system.terrain.normal
-        mass = system.robot.total_mass
-        weight = mass * system.gravity
-        if transition.guard.kind == "contact_release":
-            lam, dlam = self._reaction(dyn, y_end, torque, dy_end, du)
-            eq.append(normal @ lam / weight)
-            deq.append(normal @ dlam / weight)
-            # ... crossing zero from above: dN/dt <= -min_release_rate (the foot lifts)
-            rate, drate_dy, drate_du = self._release_rate(dyn, y_end, torque)
-            row = drate_dy @ dy_end + drate_du @ du
-            ineq.append((-rate - spec.min_release_rate) / weight)
-            dineq.append(-row / weight)
-        else:
-            h, dh = self._height(transition.guard.frame, y_end[:nq])
-            eq.append(h)
-            deq.append(np.concatenate((dh, np.zeros(nq))) @ dy_end)
-            if transition.guard.ahead_of is not None:   # the crossing that counts
-                d, dd = self._ahead(transition.guard, y_end[:nq])
-                ineq.append(d - transition.guard.min_ahead)
-                dineq.append(np.concatenate((dd, np.zeros(nq))) @ dy_end)
+        nlp_rows = NlpRows(eq, deq, ineq, dineq)
+        transition.guard.nlp_rows(self, dyn, y_end, dy_end, torque, du, nlp_rows)
         for frame, minimum in transition.require_height:
-            h, dh = self._height(frame, y_end[:nq])
+            h, dh = self.kinematics.height_gradient(frame, y_end[:nq])
             ineq.append(h - minimum - 1e-6)
             dineq.append(np.concatenate((dh, np.zeros(nq))) @ dy_end)
-        impacts = [r for r in transition.resets if r.kind == "plastic_impact"]
-        if impacts:                        # arrive moving down; the ground only pushes
-            fid = system.robot.frame_id(impacts[0].frame)
-            _, impulse = impact(sim.model, sim.data, fid, y_end[:nq], y_end[nq:])
-            _, _, di_dq, di_dv = impact_derivatives(sim.model, sim.data, fid, y_end[:nq],
-                                                    y_end[nq:])
-            ineq.append((normal @ impulse - spec.min_impulse) / mass)
-            dineq.append(np.concatenate((normal @ di_dq, normal @ di_dv)) @ dy_end / mass)
-            if nominal and spec.impulse_friction is not None:   # |T| <= mu N of the impulse
-                tangent = system.terrain.tangent
-                for sign in (1.0, -1.0):
-                    cone = spec.impulse_friction * normal - sign * tangent
-                    ineq.append(cone @ impulse / mass)
-                    dineq.append(np.concatenate((cone @ di_dq, cone @ di_dv)) @ dy_end / mass)
-            rate, drate = self._descent(impacts[0].frame, y_end)
-            ineq.append(-rate - spec.min_impact_speed)
-            dineq.append(-drate @ dy_end)
+        for reset in transition.resets:
+            reset.nlp_rows(self, y_end, dy_end, nlp_rows, nominal=nominal)
 
     def refine_samples(self, z: np.ndarray, grid: int = 512) -> int:
         """Add sample fractions where a dense check of z breaks a path constraint.
@@ -598,7 +555,7 @@ class MultipleShooting:
                 worst = None
                 for s, (ys, _) in zip(dense, flow.samples):
                     margin = self.spec.clearance * self._ramp(frame, s, transition, previous_contact)
-                    slack = self._height(frame, ys[:self.sim.nq])[0] - minimum - margin
+                    slack = self.kinematics.height(frame, ys[:self.sim.nq]) - minimum - margin
                     if slack < 0 and (worst is None or slack < worst[0]):
                         worst = (slack, s)
                 if worst is not None:
@@ -617,10 +574,9 @@ class MultipleShooting:
         the guard (else the event-driven simulation sees an earlier touchdown), unless the
         guard has ``ahead_of`` (crossings elsewhere, foot scuffing, do not fire it)."""
         frames = tuple(spec_mode.min_height)
-        guard = transition.guard
-        if guard.kind == "touchdown" and guard.ahead_of is None \
-                and guard.frame not in {f for f, _ in frames}:
-            frames += ((guard.frame, 0.0),)
+        for frame, minimum in transition.guard.kept_above():
+            if frame not in {f for f, _ in frames}:
+                frames += ((frame, minimum),)
         return frames
 
     @staticmethod
@@ -631,78 +587,9 @@ class MultipleShooting:
         ramp = 1.0
         if frame == previous_contact:
             ramp = min(ramp, s / RAMP)
-        if frame == transition.guard.frame:
+        if frame == transition.guard.watched_frame:
             ramp = min(ramp, (1.0 - s) / RAMP)
         return max(0.0, ramp) ** 3
-
-    def _height(self, frame: str, q: np.ndarray):
-        """Height above terrain and its gradient with respect to q."""
-        ids = [self.system.robot.frame_id(frame)]
-        h, dh_dq = frame_heights(self.sim.model, self.sim.data, q, ids,
-                                 self.sim.normal_world, jacobian=True)
-        return float(h[0]), dh_dq[0]
-
-    def _ahead(self, guard, q: np.ndarray):
-        """How far the guard's frame is ahead of its ``ahead_of`` frame along the terrain (m),
-        and the gradient with respect to q."""
-        ids = [self.system.robot.frame_id(f) for f in (guard.frame, guard.ahead_of)]
-        along, d_dq = frame_heights(self.sim.model, self.sim.data, q, ids,
-                                    self.sim.tangent_world, jacobian=True)
-        return float(along[0] - along[1]), d_dq[0] - d_dq[1]
-
-    def _lift_acceleration(self, dyn, frame: str, y: np.ndarray, torque: np.ndarray):
-        """Normal acceleration (m/s^2, away from the terrain) of ``frame`` at state y under the
-        mode's dynamics and torque, with its gradients in y and the torque (central
-        differences of the analytic value, as for the release rate)."""
-        model, data = self.sim.model, self.sim.data
-        nq = dyn.nq
-        fid = self.system.robot.frame_id(frame)
-        normal = self.system.terrain.normal
-        point = np.concatenate((y, torque))
-
-        def acceleration(p):
-            q, v = p[:nq], p[nq:2 * nq]
-            a = dyn.derivatives(q, v, dyn.motor_matrix @ p[2 * nq:])[0]
-            return float(normal @ to_plane(frame_acceleration(model, data, fid, q, v, a)))
-
-        value, grad = _central_gradient(acceleration, point)
-        return value, grad[:len(y)], grad[len(y):]
-
-    def _release_rate(self, dyn, y: np.ndarray, torque: np.ndarray):
-        """dN/dt = dN/dq v + dN/dv a along the flow (analytic), and its gradients in y and u.
-
-        The gradient needs second derivatives of the constrained dynamics, which Pinocchio's
-        Python API does not expose: it is the central difference of the analytic dN/dt
-        (relative step 1e-6, error ~1e-9 relative).
-        """
-        nq = dyn.nq
-        normal = self.system.terrain.normal
-        point = np.concatenate((y, torque))
-
-        def rate(p):
-            yy, tau = p[:len(y)], dyn.motor_matrix @ p[len(y):]
-            a, _, _, _, (dl_dq, dl_dv, _) = dyn.derivatives(yy[:nq], yy[nq:], tau)
-            return float(normal @ (dl_dq @ yy[nq:] + dl_dv @ a))
-
-        value, grad = _central_gradient(rate, point)
-        return value, grad[:len(y)], grad[len(y):]
-
-    def _descent(self, frame: str, y: np.ndarray):
-        """Normal velocity n . J(q) v of a frame (m/s, > 0 away from the ground), gradient in y."""
-        model, data = self.sim.model, self.sim.data
-        nq = model.nq
-        fid = self.system.robot.frame_id(frame)
-        q, v = y[:nq], y[nq:]
-        rows = list(PLANE_AXES)
-        normal = self.system.terrain.normal
-        pin.computeJointJacobians(model, data, q)
-        jac = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)[rows]
-        d_dq = np.zeros(nq)
-        for k in range(nq):                       # (dJ/dq_k) v via the Jacobian's variation
-            pin.computeJointJacobiansTimeVariation(model, data, q, np.eye(nq)[k])
-            djac = pin.getFrameJacobianTimeVariation(model, data, fid, pin.LOCAL_WORLD_ALIGNED)
-            d_dq[k] = normal @ (djac[rows] @ v)
-        return float(normal @ (jac @ v)), np.concatenate((d_dq, normal @ jac))
 
     def _anchor(self, q: np.ndarray, dq: np.ndarray):
         """Anchor position after the step (paper X, Y) and its derivative."""
@@ -712,27 +599,3 @@ class MultipleShooting:
         pin.updateFramePlacements(model, data)
         jac = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)[list(PLANE_AXES)]
         return to_plane(data.oMf[fid].translation).copy(), jac @ dq
-
-    def _reaction(self, dyn, y, torque, dy, du):
-        """Ground reaction (paper X, Y) and its derivative along dy and du (the active
-        torques' derivative, n_motors x nz)."""
-        nq = dyn.nq
-        tau = dyn.motor_matrix @ torque
-        q, v = y[:nq], y[nq:]
-        _, _, _, _, (dl_dq, dl_dv, dl_dtau) = dyn.derivatives(q, v, tau)
-        lam = to_plane(dyn.data.lambda_c).copy()
-        dlam = dl_dq @ dy[:nq] + dl_dv @ dy[nq:] + (dl_dtau @ dyn.motor_matrix) @ du
-        return lam, dlam
-
-    def _speed(self, x: np.ndarray):
-        """Horizontal centre-of-mass velocity at the section and its gradient in x."""
-        model, data = self.sim.model, self.sim.data
-        q, v = self.pmap.section_map.to_full(x)
-        tangent = section_tangent(self.pmap, x)
-        pin.computeForwardKinematicsDerivatives(model, data, q, v, np.zeros(model.nv))
-        pin.centerOfMass(model, data, q, v)
-        dvcom_dq = pin.getCenterOfMassVelocityDerivatives(model, data)
-        jcom = pin.jacobianCenterOfMass(model, data, q)
-        row = PLANE_AXES[0]
-        grad = dvcom_dq[row] @ tangent[:model.nq] + jcom[row] @ tangent[model.nq:]
-        return float(data.vcom[0][row]), grad

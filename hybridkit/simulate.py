@@ -20,13 +20,12 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import brentq
 
-from .dynamics import (ModeDynamics, frame_heights, frame_heights_and_rates, frame_position,
-                       impact)
+from .dynamics import ModeDynamics, frame_heights, frame_heights_and_rates, frame_position
 from .graph import HybridSystem, Transition
 from .integrator import LeanDOP853
+from .kinematics import Kinematics
 from .results import HybridTrajectory, Segment, Status, TransitionRecord
 from .section import SectionMap
-from .terrain import to_plane, to_world
 
 __all__ = ["Tolerances", "StepRecord", "Simulator", "simulate"]
 
@@ -75,8 +74,9 @@ class Simulator:
         self.tolerances = tolerances
         self.dynamics = {name: ModeDynamics(system, name) for name in system.modes}
         self.section_map = SectionMap(system)
-        self.model = system.robot.model
-        self.data = self.model.createData()
+        self.kinematics = Kinematics(system)
+        self.model = self.kinematics.model
+        self.data = self.kinematics.data
         self.n_motors = len(system.motors)
         self.motor_rows = system.motor_matrix().T            # theta_dot = motor_rows @ v
         self.motor_cols = np.ascontiguousarray(self.motor_rows.T)   # (theta, theta_dot) rows
@@ -85,29 +85,17 @@ class Simulator:
                               if c != 0.0])
                             for row in self.motor_rows]   # (theta, theta_dot) as y terms
         self.nq = self.model.nq
-        self.normal_world = to_world(system.terrain.normal)
-        self.tangent_world = to_world(system.terrain.tangent)
+        self.normal_world = self.kinematics.normal_world
         self._mode_events: dict[str, _Events] = {}
 
     # -- geometry ---------------------------------------------------------------------
     def position(self, frame: str, q: np.ndarray) -> np.ndarray:
         """Frame position, paper (X, Y)."""
-        return to_plane(frame_position(self.model, self.data, self.system.robot.frame_id(frame), q))
+        return self.kinematics.position(frame, q)
 
     def height(self, frame: str, q: np.ndarray) -> float:
         """Height of a frame above the terrain line (m)."""
-        return float(frame_heights(self.model, self.data, q, [self.system.robot.frame_id(frame)],
-                                   self.normal_world)[0])
-
-    def ahead(self, guard, q: np.ndarray) -> bool:
-        """Whether a guard's frame is more than ``min_ahead`` ahead of its ``ahead_of`` frame
-        along the terrain (or the guard has no ``ahead_of``): crossings elsewhere do not fire."""
-        if guard.ahead_of is None:
-            return True
-        frame_id = self.system.robot.frame_id
-        along = frame_heights(self.model, self.data, q,
-                              [frame_id(guard.frame), frame_id(guard.ahead_of)], self.tangent_world)
-        return along[0] - along[1] > guard.min_ahead
+        return self.kinematics.height(frame, q)
 
     # -- public API -------------------------------------------------------------------
     def run(self, x0: np.ndarray, u: np.ndarray, steps: int = 1, *,
@@ -188,16 +176,15 @@ class Simulator:
             tau = dyn.motor_matrix @ torques[i]
             abs_u = np.abs(torques[i])
             q, v = y[:self.nq], y[self.nq:]
-            if dyn.contact_frame is not None:
+            if i == 0 and dyn.contact_frame is not None:
                 force = dyn.normal_force(q, v, tau)
-                if i == 0 and force <= 0.0:
+                if force <= 0.0:
                     return _Outcome(Status.NO_CONTACT_FORCE, f"mode '{mode}': normal force "
                                     f"{force:.6g} N at the start is not positive", q, v, t)
-                if i > 0 and force <= 0.0:
-                    release = self._release_transition(spec)
-                    if release is not None:          # a torque switch drops N: take-off now
-                        self._store(segments, mode, dyn, samples_t, samples_y, samples_i, torques)
-                        return _Outcome(Status.OK, "", q.copy(), v.copy(), t, release, True)
+            switched = events.fired_by_switch(q, v, tau) if i > 0 else None
+            if switched is not None:                 # a torque switch drops a guard: it fires
+                self._store(segments, mode, dyn, samples_t, samples_y, samples_i, torques)
+                return _Outcome(Status.OK, "", q.copy(), v.copy(), t, switched, True)
             t_end = t_limit if i == n_int - 1 else min(t0 + (i + 1) * dt, t_limit)
             if t_end <= t:
                 continue
@@ -219,10 +206,6 @@ class Simulator:
         self._store(segments, mode, dyn, samples_t, samples_y, samples_i, torques)
         return _Outcome(Status.TIMEOUT, f"mode '{mode}' lasted {spec.max_duration:g} s without "
                         f"a transition", y[:self.nq].copy(), y[self.nq:].copy(), t)
-
-    @staticmethod
-    def _release_transition(spec):
-        return next((tr for tr in spec.transitions if tr.guard.kind == "contact_release"), None)
 
     def _integrate(self, dyn, y, t, t_end, tau, abs_u, events, t0, record, samples, interval):
         """Integrate one torque interval from (t, y) to ``t_end``, or to the first event.
@@ -254,19 +237,18 @@ class Simulator:
             if solver.status == "failed" or not isfinite(solver.y).all():
                 return Status.INTEGRATION, message or "non-finite state", solver.t, solver.y, None
             t_new, y_new = solver.t, solver.y
-            g_new, r_new = events.values_after_step(y_new[:nq], y_new[nq:])
+            g_new, r_new = events.values_and_rates(y_new[:nq], y_new[nq:], tau, True)
             dense, best = None, None
             for j, min_time in checks:
                 if g_old[j] <= 0.0 or t_new - t0 < min_time:
                     continue
                 t_cross = t_new
                 if g_new[j] > 0.0:                   # no crossing at the step's ends: a dip?
-                    row = events.frame_of.get(j)
-                    if row is None or not r_old[row] < 0.0 < r_new[row]:
+                    if j not in r_new or not r_old[j] < 0.0 < r_new[j]:
                         continue
                     if dense is None:
                         dense = solver.dense_output()
-                    t_cross = events.interior_crossing(j, dense, t_old, t_new)
+                    t_cross = events.interior_crossing(j, dense, t_old, t_new, tau)
                     if t_cross is None:
                         continue
                 if dense is None:
@@ -344,20 +326,15 @@ class Simulator:
             h = self.height(frame, q)
             if not h > minimum:
                 return (Status.CLEARANCE, f"mode '{mode}': frame '{frame}' is {h:.3g} m above the "
-                        f"terrain when '{tr.guard.kind}' fired; expected more than {minimum:g} m",
-                        q, v)
+                        f"terrain when '{tr.guard.describe()}' fired; expected more than "
+                        f"{minimum:g} m", q, v)
         impulse = None
         for reset in tr.resets:
-            if reset.kind == "plastic_impact":
-                fid = self.system.robot.frame_id(reset.frame)
-                v, impulse = impact(self.model, self.data, fid, q, v)
-                normal = float(self.system.terrain.normal @ impulse)
-                if normal < 0.0:
-                    return (Status.NEGATIVE_IMPULSE, f"touchdown of '{reset.frame}': normal "
-                            f"impulse {normal:.6g} N s is negative", q, v)
-            else:
-                perm = np.array(reset.permutation)
-                q, v = q[perm], v[perm]
+            jump = reset.apply(self.kinematics, q, v)
+            if not jump.status.ok:
+                return jump.status, jump.message, jump.q, jump.v
+            q, v = jump.q, jump.v
+            impulse = jump.impulse if jump.impulse is not None else impulse
         record.transitions.append(TransitionRecord(out.t, mode, tr.target, out.q.copy(),
                                                    out.v.copy(), q.copy(), v.copy(), impulse,
                                                    out.at_switch))
@@ -365,41 +342,48 @@ class Simulator:
 
 
 class _Events:
-    """The events of one mode: guards (normal force, or height of the touching frame) and
-    limits (height above terrain minus the allowed minimum), each a value that crosses from
-    > 0 to <= 0 at its event, in the order of the mode's transitions then its limits.
-    Frame heights share one forward-kinematics pass.
+    """The events of one mode: its guards, then its height limits (height above terrain
+    minus the allowed minimum), each a value that crosses from > 0 to <= 0 at its event.
+
+    Guards with a ``watched_frame`` and the limits are frame heights: one kinematics pass
+    gives them and their rates at every accepted step. Other guards are evaluated by their
+    own :meth:`~hybridkit.events.base.Guard.value` (and :meth:`~.rate` if they have one).
     """
 
     def __init__(self, sim: Simulator, dyn: ModeDynamics):
         frame_id = sim.system.robot.frame_id
-        self.sim, self.dyn = sim, dyn
-        self.events = []                            # (kind, payload, min_time)
-        self.release = None                         # index of the contact-release guard
-        frames, offsets = [], []
-        for tr in dyn.mode.transitions:
-            if tr.guard.kind == "contact_release":
-                self.release = len(self.events)
-            else:
-                frames.append(frame_id(tr.guard.frame))
-                offsets.append(0.0)
-            self.events.append(("guard", tr, tr.guard.min_time))
-        for frame, minimum in dyn.mode.min_height:
-            frames.append(frame_id(frame))
-            offsets.append(minimum)
-            self.events.append(("limit", (frame, minimum), 0.0))
-        self.frames, self.offsets = frames, np.array(offsets)
+        self.sim, self.dyn, self.kin = sim, dyn, sim.kinematics
+        self.events = []                            # ("guard", transition) | ("limit", (f, m))
+        self.min_times = []
+        self.frames, offsets = [], []
         self.frame_of = {}                          # event index -> row of frames
-        for j, (kind, obj, _) in enumerate(self.events):
-            if j != self.release:
-                self.frame_of[j] = len(self.frame_of)
+        self.generic = []                           # event indices of guards without a frame
+        for tr in dyn.mode.transitions:
+            j = len(self.events)
+            if tr.guard.watched_frame is not None:
+                self.frame_of[j] = len(self.frames)
+                self.frames.append(frame_id(tr.guard.watched_frame))
+                offsets.append(0.0)
+            else:
+                self.generic.append(j)
+            self.events.append(("guard", tr))
+            self.min_times.append(tr.guard.min_time)
+        for frame, minimum in dyn.mode.min_height:
+            self.frame_of[len(self.events)] = len(self.frames)
+            self.frames.append(frame_id(frame))
+            offsets.append(minimum)
+            self.events.append(("limit", (frame, minimum)))
+            self.min_times.append(0.0)
+        self.offsets = np.array(offsets)
         self.limits = [j for j, ev in enumerate(self.events) if ev[0] == "limit"]
         self.margin_frames = [(j, self.events[j][1][0]) for j in self.limits]
-        self.checks = [(j, ev[2]) for j, ev in enumerate(self.events)]
-        self.ahead_ids = {j: (frame_id(ev[1].guard.frame), frame_id(ev[1].guard.ahead_of),
-                              ev[1].guard.min_ahead)
-                          for j, ev in enumerate(self.events)
-                          if ev[0] == "guard" and ev[1].guard.ahead_of is not None}
+        self.checks = list(enumerate(self.min_times))
+        self.rated = [j for j in self.generic if self.events[j][1].guard.has_rate]
+        self.switch_guards = [j for j in self.generic
+                              if self.events[j][1].guard.depends_on_torque]
+
+    def guard(self, j: int):
+        return self.events[j][1].guard
 
     def _heights(self, q: np.ndarray) -> list:
         sim = self.sim
@@ -416,54 +400,75 @@ class _Events:
                                                  sim.normal_world)
         return (heights - self.offsets).tolist(), rates
 
-    def values(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> list:
-        """All event values at (q, v) under the motor torque ``tau`` (floats)."""
-        out = self._heights(q) if self.frames else []
-        if self.release is not None:
-            out.insert(self.release, self.dyn.normal_force(q, v, tau))
+    def _with_generic(self, rows: list, q, v, tau, after_step: bool) -> list:
+        """All event values in event order: the frame rows with the other guards' values."""
+        if not self.generic:
+            return rows
+        out = [0.0] * len(self.events)
+        for j, row in self.frame_of.items():
+            out[j] = rows[row]
+        for j in self.generic:
+            out[j] = self.guard(j).value(self.kin, self.dyn, q, v, tau, after_step=after_step)
         return out
 
-    def values_and_rates(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray):
-        """(:meth:`values`, the frame rows' rates) at (q, v)."""
-        out, rates = self._heights_and_rates(q, v)
-        if self.release is not None:
-            out.insert(self.release, self.dyn.normal_force(q, v, tau))
-        return out, rates
+    def values(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> list:
+        """All event values at (q, v) under the motor torque ``tau`` (floats)."""
+        return self._with_generic(self._heights(q) if self.frames else [], q, v, tau, False)
 
-    def values_after_step(self, q: np.ndarray, v: np.ndarray):
-        """:meth:`values_and_rates` at the state an integrator step just reached: N is the
-        one of the step's last right-hand side evaluation, which was at that state."""
-        out, rates = self._heights_and_rates(q, v)
-        if self.release is not None:
-            out.insert(self.release, self.dyn.last_normal_force())
-        return out, rates
-
-    def interior_crossing(self, j: int, dense, lo: float, hi: float):
-        """End of the bracket of frame event ``j``'s first crossing inside [lo, hi], where its
-        value is positive at both ends and its rate goes from negative to positive: the
-        minimum of the interpolant (Brent's method on the rate), or None when the minimum is
-        above zero (the frame passes over the terrain)."""
-        sim, frame, nq = self.sim, self.frames[self.frame_of[j]], self.sim.nq
-        model, data, normal = sim.model, sim.data, sim.normal_world
-
-        def rate(s):
-            y = dense(s)
-            return frame_heights_and_rates(model, data, y[:nq], y[nq:], [frame], normal)[1][0]
-        if not rate(lo) < 0.0 < rate(hi):           # the interpolant's end rates round
-            return None                              # to a minimum at an end, above zero
-        t_min = brentq(rate, lo, hi, xtol=EVENT_TIME_TOLERANCE, rtol=4 * np.finfo(float).eps)
-        return t_min if self.value(j, dense(t_min), None) <= 0.0 else None
+    def values_and_rates(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray,
+                         after_step: bool = False):
+        """(:meth:`values`, rates by event index for the events that have one). With
+        ``after_step``, (q, v) is the state an integrator step just reached (guards may read
+        the step's last right-hand side evaluation there)."""
+        heights, frame_rates = self._heights_and_rates(q, v)
+        rates = {j: frame_rates[row] for j, row in self.frame_of.items()}
+        for j in self.rated:
+            rates[j] = self.guard(j).rate(self.kin, self.dyn, q, v, tau)
+        return self._with_generic(heights, q, v, tau, after_step), rates
 
     def value(self, j: int, y: np.ndarray, tau: np.ndarray) -> float:
         """Value of event ``j`` alone at y = [q, v] (the same float as in :meth:`values`)."""
         nq = self.sim.nq
-        if j == self.release:
-            return self.dyn.normal_force(y[:nq], y[nq:], tau)
-        return self._heights(y[:nq])[self.frame_of[j]]
+        row = self.frame_of.get(j)
+        if row is None:
+            return self.guard(j).value(self.kin, self.dyn, y[:nq], y[nq:], tau)
+        return self._heights(y[:nq])[row]
+
+    def rate(self, j: int, y: np.ndarray, tau: np.ndarray) -> float:
+        """Rate of event ``j`` alone at y (frame rows: n . J v)."""
+        nq = self.sim.nq
+        row = self.frame_of.get(j)
+        if row is None:
+            return self.guard(j).rate(self.kin, self.dyn, y[:nq], y[nq:], tau)
+        sim = self.sim
+        return frame_heights_and_rates(sim.model, sim.data, y[:nq], y[nq:], [self.frames[row]],
+                                       sim.normal_world)[1][0]
+
+    def fired_by_switch(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray):
+        """The transition of the first torque-dependent guard that the new torque ``tau``
+        drops to zero or below at a switch, or None."""
+        for j in self.switch_guards:
+            if self.guard(j).value(self.kin, self.dyn, q, v, tau) <= 0.0:
+                return self.events[j][1]
+        return None
+
+    def interior_crossing(self, j: int, dense, lo: float, hi: float, tau: np.ndarray):
+        """End of the bracket of event ``j``'s first crossing inside [lo, hi], where its
+        value is positive at both ends and its rate goes from negative to positive: the
+        minimum of the interpolant (Brent's method on the rate), or None when the minimum is
+        above zero (the frame passes over the terrain)."""
+        rate = self.rate
+
+        def fun(s):
+            return rate(j, dense(s), tau)
+        if not fun(lo) < 0.0 < fun(hi):             # the interpolant's end rates round
+            return None                              # to a minimum at an end, above zero
+        t_min = brentq(fun, lo, hi, xtol=EVENT_TIME_TOLERANCE, rtol=4 * np.finfo(float).eps)
+        return t_min if self.value(j, dense(t_min), tau) <= 0.0 else None
 
     def locate(self, j: int, dense, lo: float, hi: float, tau: np.ndarray):
         """Crossing time of event ``j`` in [lo, hi] on the dense output (Brent's method), or
-        None when a guard's frame is not ahead of its reference frame there (a scuff)."""
+        None when the guard does not accept a crossing there (a scuff)."""
         value = self.value
         f_lo = value(j, dense(lo), tau)
 
@@ -471,18 +476,13 @@ class _Events:
             return f_lo if s == lo else value(j, dense(s), tau)
         t_root = lo if f_lo <= 0.0 else brentq(fun, lo, hi, xtol=EVENT_TIME_TOLERANCE,
                                                rtol=4 * np.finfo(float).eps)
-        ahead = self.ahead_ids.get(j)
-        if ahead is not None:
-            sim = self.sim
-            frame, reference, min_ahead = ahead
-            along = frame_heights(sim.model, sim.data, dense(t_root)[:sim.nq], [frame, reference],
-                                  sim.tangent_world)
-            if not along[0] - along[1] > min_ahead:
-                return None                          # behind the reference frame: a scuff
+        if self.events[j][0] == "guard" and not self.guard(j).accepts(
+                self.kin, dense(t_root)[:self.sim.nq]):
+            return None                              # not a crossing that counts: a scuff
         return t_root
 
     def fired(self, j: int) -> tuple:
-        return self.events[j][0], self.events[j][1]
+        return self.events[j]
 
     def record_margins(self, record: StepRecord, values: list) -> None:
         margins = record.min_margin

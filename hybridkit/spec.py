@@ -12,16 +12,17 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pinocchio as pin
 
 from .errors import UrdfError
-from .graph import (GUARD_KINDS, RESET_KINDS, ControlPhase, GaitDefaults, Guard, HybridSystem, Mode, Reset,
+from .events.base import Guard, Reset
+from .events.registry import GUARD_KINDS, RESET_KINDS
+from .graph import (ControlPhase, GaitDefaults, HybridSystem, Mode,
                     Section, Transition)
 from .robot import Robot
 from .terrain import Terrain
 from .yaml_source import YamlSource
 
-__all__ = ["GRAPH_FORMAT", "load_graph"]
+__all__ = ["GRAPH_FORMAT", "GraphReader", "load_graph"]
 
 GRAPH_FORMAT = "hybridkit.graph/1"
 _TOP_KEYS = {"format", "name", "robot", "gravity", "terrain", "section", "controls", "modes",
@@ -32,10 +33,16 @@ _MODE_KEYS = {"contact", "springs", "max_duration", "min_height", "transitions"}
 def load_graph(path: str | Path) -> HybridSystem:
     """Read and validate a mode graph; the URDF is found relative to the graph file."""
     src = YamlSource.load(path)
-    return _GraphReader(src).read()
+    return GraphReader(src).read()
 
 
-class _GraphReader:
+class GraphReader:
+    """Reads a mode graph document; its typed getters (``mapping``, ``number``, ``integer``,
+    ``string``, ``name``, ``frame``, ``sequence``) and ``src.error(path, message)`` raise
+    :class:`~hybridkit.errors.SpecError` naming the file, line and key path. Event kinds
+    (:mod:`hybridkit.events`) read their keys with them; ``robot`` is the loaded robot.
+    """
+
     def __init__(self, src: YamlSource):
         self.src = src
         self.robot: Robot | None = None
@@ -183,73 +190,23 @@ class _GraphReader:
         return Transition(guard, resets, target, require)
 
     def read_guard(self, value: Any, path: tuple, contact: str | None) -> Guard:
-        doc = self.mapping(value, path, {"type", "frame", "min_time", "ahead_of", "min_ahead"},
-                           {"type"})
-        kind = self.name(doc["type"], path + ("type",), GUARD_KINDS, "guard type")
-        min_time = self.number(doc.get("min_time", 0.0), path + ("min_time",), minimum=0.0)
-        for key in ("ahead_of", "min_ahead"):
-            if key in doc and (kind == "contact_release" or "ahead_of" not in doc):
-                raise self.src.error(path + (key,), f"{key} applies to touchdown guards with "
-                                     f"'ahead_of: <frame>'; expected no '{key}' here")
-        if kind == "contact_release":
-            if contact is None:
-                raise self.src.error(path + ("type",), "contact_release needs a mode with a contact; "
-                                     "expected 'contact: <frame>' in this mode, got no contact")
-            if "frame" in doc:
-                raise self.src.error(path + ("frame",), "contact_release takes the mode's contact; "
-                                     "expected no 'frame'")
-            return Guard(kind, contact, min_time)
-        if "frame" not in doc:
-            raise self.src.error(path, "missing key 'frame' (the frame that touches down)")
-        frame = self.frame(doc["frame"], path + ("frame",))
-        ahead_of = doc.get("ahead_of")
-        if ahead_of is not None:
-            ahead_of = self.frame(ahead_of, path + ("ahead_of",))
-            if ahead_of == frame:
-                raise self.src.error(path + ("ahead_of",), f"expected a frame other than the "
-                                     f"touching frame '{frame}'")
-        min_ahead = self.number(doc.get("min_ahead", 0.0), path + ("min_ahead",), minimum=0.0)
-        return Guard(kind, frame, min_time, ahead_of, min_ahead)
+        """A guard of a registered kind (:mod:`hybridkit.events.registry`), read by its class."""
+        cls = self.event_kind(value, path, GUARD_KINDS, "guard type")
+        return cls.from_spec(self, value, path, contact)
 
     def read_reset(self, value: Any, path: tuple) -> Reset:
-        doc = self.mapping(value, path, {"type", "frame", "swap"}, {"type"})
-        kind = self.name(doc["type"], path + ("type",), RESET_KINDS, "reset type")
-        if kind == "plastic_impact":
-            if "frame" not in doc:
-                raise self.src.error(path, "missing key 'frame' (the touching frame)")
-            return Reset(kind, frame=self.frame(doc["frame"], path + ("frame",)))
-        if "swap" not in doc:
-            raise self.src.error(path, "missing key 'swap' (a list of [joint, joint] pairs)")
-        permutation = list(range(self.robot.nv))
-        seen: set[str] = set()
-        for i, pair in enumerate(self.sequence(doc["swap"], path + ("swap",))):
-            ppath = path + ("swap", i)
-            if not isinstance(pair, list) or len(pair) != 2:
-                raise self.src.error(ppath, f"expected a pair [joint, joint], got {pair!r}")
-            a, b = (self.name(j, ppath + (k,), self.robot.joint_names, "joint")
-                    for k, j in enumerate(pair))
-            if {a, b} & seen or a == b:
-                raise self.src.error(ppath, "expected each joint in at most one pair")
-            seen |= {a, b}
-            ia, ib = self.robot.coordinate(a), self.robot.coordinate(b)
-            permutation[ia], permutation[ib] = ib, ia
-        self.check_symmetry(tuple(permutation), path + ("swap",))
-        return Reset(kind, permutation=tuple(permutation))
+        """A reset of a registered kind, read by its class."""
+        cls = self.event_kind(value, path, RESET_KINDS, "reset type")
+        return cls.from_spec(self, value, path)
 
-    def check_symmetry(self, permutation: tuple[int, ...], path: tuple) -> None:
-        """Relabelling is only a reset if it maps the robot onto itself: M(Pq) = P M(q) P^T."""
-        model, data = self.robot.model, self.robot.model.createData()
-        rng = np.random.default_rng(0)
-        perm = np.array(permutation)
-        for _ in range(3):
-            q = rng.uniform(-1.0, 1.0, model.nq)
-            m_q = pin.crba(model, data, q).copy()
-            m_pq = pin.crba(model, data, q[perm]).copy()
-            m_q, m_pq = (np.triu(m) + np.triu(m, 1).T for m in (m_q, m_pq))
-            if not np.allclose(m_pq, m_q[np.ix_(perm, perm)], rtol=1e-9, atol=1e-12):
-                raise self.src.error(path, "expected a symmetry of the robot (swapped joints "
-                                     "carrying identical bodies), got a swap that changes the "
-                                     "mass matrix")
+    def event_kind(self, value: Any, path: tuple, kinds: dict, what: str) -> type:
+        """The class of an event mapping's ``type``, its other keys checked against the
+        class's ``keys``."""
+        doc = self.mapping(value, path, set(value) if isinstance(value, dict) else set(),
+                           {"type"})
+        cls = kinds[self.name(doc["type"], path + ("type",), sorted(kinds), what)]
+        self.mapping(doc, path, {"type"} | set(cls.keys))
+        return cls
 
     def read_section(self, value: Any, mode_names: list[str], modes: dict[str, Mode]) -> Section:
         path = ("section",)

@@ -69,8 +69,7 @@ def test_failed_step_has_no_successor(pmap):
 
 
 def test_section_tangent_matches_finite_differences(pmap):
-    from hybridkit.linearize import section_tangent
-    tangent = section_tangent(pmap, X_STEP)
+    tangent = pmap.section_map.tangent(X_STEP)
     h = 1e-6
     fd = np.column_stack([
         (np.concatenate(pmap.section_map.to_full(X_STEP + h * e))

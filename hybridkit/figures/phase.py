@@ -71,8 +71,7 @@ def _relabel(system, record) -> np.ndarray:
     perm = np.arange(system.robot.nv)
     edge = system.transition(record.source, record.target)
     for reset in edge.resets:
-        if reset.kind == "relabel":
-            perm = perm[np.array(reset.permutation)]
+        perm = reset.relabel(perm)
     return perm
 
 
