@@ -85,7 +85,7 @@ def run_cell(task) -> dict:
     p = np.zeros(len(gait.x))
     p[i], p[j] = a, b
     run = run_closed_loop(gait, controller, p, steps, pmap=pmap)
-    return {"controller": name, "a": a, "b": b, "status": run.status,
+    return {"controller": name, "a": a, "b": b, "status": run.status.value,
             "settled_at": run.settled_at, "steps_run": len(run.steps) - 1,
             "final_error": run.steps[-1]["error"]}
 

@@ -7,7 +7,7 @@ with ||x(k) - x*|| <= 0.01 (eq. 36) after which the error stays there.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -15,6 +15,7 @@ from .errors import SimulationError
 from .gait_file import Gait
 from .linearize import linearize
 from .poincare import PoincareMap
+from .results import RunStatus, Status
 from .simulate import StepRecord
 
 __all__ = ["SETTLE_TOLERANCE", "RunResult", "run_closed_loop", "design_controller"]
@@ -25,19 +26,24 @@ DIVERGENCE_FACTOR = 10.0
 """A run has diverged when the error exceeds this multiple of its start value."""
 
 
-@dataclass
+@dataclass(frozen=True)
 class RunResult:
-    """A closed-loop run: ``steps[k]`` = {k, x, u, error, status} (DESIGN.md section 6)."""
+    """A closed-loop run: ``steps[k]`` = {k, x, u, error, status} (DESIGN.md section 6),
+    ``records[k]`` the (StepRecord, segments or None) of step k, the outcome ``status``."""
 
-    steps: list = field(default_factory=list)
-    settled_at: int | None = None
-    status: str = "not_settled"
-    records: list = field(default_factory=list)
+    steps: tuple
+    settled_at: int | None
+    status: RunStatus
+    records: tuple = ()
+
+    @property
+    def settled(self) -> bool:
+        return self.status is RunStatus.SETTLED
 
     def to_json(self, gait_path: str, controller: dict, perturb: float) -> dict:
         return {"format": "hybridkit.run/1", "gait": gait_path, "controller": controller,
-                "perturb": perturb, "steps": self.steps, "settled_at": self.settled_at,
-                "status": self.status}
+                "perturb": perturb, "steps": list(self.steps), "settled_at": self.settled_at,
+                "status": self.status.value}
 
 
 def design_controller(controller, gait: Gait, pmap: PoincareMap | None = None):
@@ -55,16 +61,17 @@ def run_closed_loop(gait: Gait, controller, perturb: float, steps: int, *,
     x_star = gait.x
     x = x_star * (1.0 + perturb)
     controller.reset()
-    out = RunResult()
+    entries, records = [], []
+    status = None
     e0 = float(np.linalg.norm(x - x_star))
     q, v = pmap.section_map.to_full(x)
     t = 0.0
     for k in range(steps + 1):
         error = float(np.linalg.norm(x - x_star))
         entry = {"k": k, "x": [float(a) for a in x], "u": None, "error": error, "status": "ok"}
-        out.steps.append(entry)
+        entries.append(entry)
         if not np.all(np.isfinite(x)) or error > DIVERGENCE_FACTOR * max(e0, SETTLE_TOLERANCE):
-            out.status = "diverged"
+            status = RunStatus.DIVERGED
             break
         if k == steps:
             break
@@ -73,21 +80,22 @@ def run_closed_loop(gait: Gait, controller, perturb: float, steps: int, *,
         rec = StepRecord()
         segments = [] if record else None
         try:
-            status, message, q, v, t = sim.step(q, v, u, t, rec, segments)
+            end = sim.step(q, v, u, t, rec, segments)
+            step_status, message, q, v, t = end.status, end.message, end.q, end.v, end.t
         except (SimulationError, ValueError, np.linalg.LinAlgError) as exc:
-            status, message = None, str(exc)
-        out.records.append((rec, segments))
-        if status is None or not status.ok:
-            entry["status"] = status.value if status is not None else "integration_failed"
+            step_status, message = Status.INTEGRATION, str(exc)
+        records.append((rec, segments))
+        if not step_status.ok:
+            entry["status"] = step_status.value
             entry["message"] = message
-            out.status = "fell"
+            status = RunStatus.FELL
             break
         x = pmap.section_map.from_full(q, v)
-    errors = [s["error"] for s in out.steps]
-    if out.status not in ("fell", "diverged"):
-        out.settled_at = _settled(errors)
-        out.status = "settled" if out.settled_at is not None else "not_settled"
-    return out
+    settled_at = None
+    if status is None:
+        settled_at = _settled([s["error"] for s in entries])
+        status = RunStatus.SETTLED if settled_at is not None else RunStatus.NOT_SETTLED
+    return RunResult(tuple(entries), settled_at, status, tuple(records))
 
 
 def _settled(errors: list[float]) -> int | None:

@@ -89,7 +89,8 @@ class PoincareMap:
         sim = self.simulator
         q0, v0 = self.section_map.to_full(x)
         record = StepRecord()
-        status, message, q1, v1, _ = sim.step(q0, v0, u, 0.0, record)
+        end = sim.step(q0, v0, u, 0.0, record)
+        status, message, q1, v1 = end.status, end.message, end.q, end.v
         speed = sim.kinematics.com_speed(q0, v0)
         leg_length = float(np.linalg.norm(sim.position(self.base_frame, q0)
                                            - sim.position(self.anchor, q0)))

@@ -7,7 +7,7 @@ from enum import Enum
 
 import numpy as np
 
-__all__ = ["Status", "Segment", "TransitionRecord", "HybridTrajectory"]
+__all__ = ["Status", "RunStatus", "StepOutcome", "Segment", "TransitionRecord", "HybridTrajectory"]
 
 
 class Status(str, Enum):
@@ -24,6 +24,34 @@ class Status(str, Enum):
     @property
     def ok(self) -> bool:
         return self is Status.OK
+
+
+class RunStatus(str, Enum):
+    """Outcome of a closed-loop run (DESIGN.md section 6); the value is written to run files."""
+
+    SETTLED = "settled"                      # error <= 0.01 from settled_at to the end (eq. 36)
+    NOT_SETTLED = "not_settled"              # all steps done without settling
+    DIVERGED = "diverged"                    # error above 10 times its start value
+    FELL = "fell"                            # a step failed (its entry's status says how)
+
+    def __str__(self) -> str:
+        return self.value
+
+
+@dataclass(frozen=True)
+class StepOutcome:
+    """Where one step of :meth:`~hybridkit.simulate.Simulator.step` ended: the full state
+    (q, v) at time t at the next section, or where it failed (``status``, ``message``)."""
+
+    status: Status
+    message: str
+    q: np.ndarray
+    v: np.ndarray
+    t: float
+
+    @property
+    def ok(self) -> bool:
+        return self.status.ok
 
 
 @dataclass(frozen=True)

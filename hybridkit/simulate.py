@@ -24,7 +24,7 @@ from .dynamics import ModeDynamics, frame_heights, frame_heights_and_rates, fram
 from .graph import HybridSystem, Transition
 from .integrator import LeanDOP853
 from .kinematics import Kinematics
-from .results import HybridTrajectory, Segment, Status, TransitionRecord
+from .results import HybridTrajectory, Segment, Status, StepOutcome, TransitionRecord
 from .section import SectionMap
 
 __all__ = ["Tolerances", "StepRecord", "Simulator", "simulate"]
@@ -122,19 +122,21 @@ class Simulator:
         status, message = Status.OK, ""
         for k in range(len(u)):
             rec = StepRecord()
-            status, message, q, v, t = self.step(q, v, u[k], t, rec, segments if record else None)
+            end = self.step(q, v, u[k], t, rec, segments if record else None)
+            q, v, t, status = end.q, end.v, end.t, end.status
             transitions += rec.transitions
             records.append(rec)
             if not status.ok:
-                message = f"step {k}: {message}"
+                message = f"step {k}: {end.message}"
                 break
             sections.append(self.section_map.from_full(q, v))
         return HybridTrajectory(tuple(segments), tuple(transitions), tuple(sections), status,
                                 message, tuple(records))
 
     def step(self, q: np.ndarray, v: np.ndarray, u: np.ndarray, t: float, record: StepRecord,
-             segments: list | None = None):
-        """One step from the section: returns (status, message, q, v, t) at the next section."""
+             segments: list | None = None) -> StepOutcome:
+        """One step from the section at time t; ``record`` collects its durations, work,
+        margins and switches, ``segments`` (if a list) its samples."""
         u = np.asarray(u, dtype=float)
         if u.shape != (self.system.n_controls,):
             raise ValueError(f"u: expected {self.system.n_controls} controls, got shape {u.shape}")
@@ -143,14 +145,14 @@ class Simulator:
             out = self.phase(mode, q, v, t, u, record, segments)
             record.durations[mode] = record.durations.get(mode, 0.0) + out.t - t
             if not out.status.ok:
-                return out.status, out.message, out.q, out.v, out.t
+                return StepOutcome(out.status, out.message, out.q, out.v, out.t)
             status, message, q, v = self.apply_transition(mode, out, record)
             t = out.t
             if not status.ok:
-                return status, message, q, v, t
+                return StepOutcome(status, message, q, v, t)
             mode = out.transition.target
             if mode == self.system.section.mode:
-                return Status.OK, "", q, v, t
+                return StepOutcome(Status.OK, "", q, v, t)
 
     # -- one mode ---------------------------------------------------------------------
     def phase(self, mode: str, q: np.ndarray, v: np.ndarray, t0: float, u: np.ndarray,

@@ -65,7 +65,7 @@ def _run_one(task):
     if isinstance(controller, str):
         return {"task": task, "settled_at": None, "status": f"design failed: {controller}"}
     result = run_closed_loop(gait, controller, perturb, steps, pmap=pmap)
-    return {"task": task, "settled_at": result.settled_at, "status": result.status}
+    return {"task": task, "settled_at": result.settled_at, "status": result.status.value}
 
 
 def _designed(gait_path, cls, params, search):

@@ -227,7 +227,8 @@ def simulate_steps(system: HybridSystem, x0: np.ndarray, controls) -> Trajectory
         u = np.asarray(u, dtype=float)
         rec, segments = StepRecord(), []
         try:
-            status, message, q, v, t = sim.step(q, v, u, t, rec, segments)
+            end = sim.step(q, v, u, t, rec, segments)
+            status, message, q, v, t = end.status, end.message, end.q, end.v, end.t
         except (SimulationError, ValueError, np.linalg.LinAlgError) as exc:   # e.g. brentq
             status, message = Status.INTEGRATION, str(exc)
         x_next = sim.section_map.from_full(q, v) if status.ok else None

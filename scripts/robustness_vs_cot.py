@@ -30,8 +30,8 @@ def largest_survived(gait, controller, perturbations, steps):
     best, trail = 0.0, []
     for p in perturbations:
         runs = [run_closed_loop(gait, controller, sign * p, steps) for sign in (1.0, -1.0)]
-        trail.append((p, [r.settled_at if r.status == "settled" else r.status for r in runs]))
-        if not all(r.status == "settled" for r in runs):
+        trail.append((p, [r.settled_at if r.settled else r.status.value for r in runs]))
+        if not all(r.settled for r in runs):
             break
         best = p
     return best, trail

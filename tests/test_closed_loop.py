@@ -10,6 +10,7 @@ from hybridkit.cli import main
 from hybridkit.closed_loop import SETTLE_TOLERANCE, _settled, design_controller, run_closed_loop
 from hybridkit.controllers import load_controller
 from hybridkit.gait_file import load_gait
+from hybridkit.results import RunStatus
 
 ROOT = Path(__file__).resolve().parent.parent
 GAIT = ROOT / "gaits" / "running_level_basin10.json"      # the widest-basin level gait
@@ -28,7 +29,7 @@ def test_controller_settles_on_the_nonlinear_model(gait, spec):
     controller, _ = load_controller(ROOT / "controllers" / f"{spec}.yaml")
     design_controller(controller, gait)
     run = run_closed_loop(gait, controller, 0.001, 12)
-    assert run.status == "settled", [s["error"] for s in run.steps]
+    assert run.status is RunStatus.SETTLED, [s["error"] for s in run.steps]
     assert run.settled_at <= 8
     errors = [s["error"] for s in run.steps]
     assert errors[-1] < 1e-4 and errors[-1] < errors[0] * 1e-2
@@ -41,7 +42,7 @@ def test_dlqr_settles_from_the_papers_5_percent(gait, perturb):
     controller, _ = load_controller(ROOT / "controllers" / "dlqr.yaml")
     design_controller(controller, gait)
     run = run_closed_loop(gait, controller, perturb, 40)
-    assert run.status == "settled" and run.settled_at <= 30, [s["error"] for s in run.steps]
+    assert run.status is RunStatus.SETTLED and run.settled_at <= 30, [s["error"] for s in run.steps]
     assert run.steps[-1]["error"] < 1e-3
 
 
@@ -49,7 +50,7 @@ def test_open_loop_fixed_point_stays(gait):
     controller, _ = load_controller(ROOT / "controllers" / "pole_placement.yaml")
     design_controller(controller, gait)
     run = run_closed_loop(gait, controller, 0.0, 3)
-    assert run.status == "settled" and run.settled_at == 0
+    assert run.status is RunStatus.SETTLED and run.settled_at == 0
     assert max(s["error"] for s in run.steps) <= 1e-7
 
 
@@ -80,8 +81,8 @@ def test_failed_step_ends_the_run(gait):
     controller, _ = load_controller(ROOT / "controllers" / "pole_placement_robust.yaml")
     design_controller(controller, gait)
     run = run_closed_loop(gait, controller, 0.05, 10)
-    assert run.status in ("fell", "diverged")
-    if run.status == "fell":
+    assert run.status in (RunStatus.FELL, RunStatus.DIVERGED)
+    if run.status is RunStatus.FELL:
         last = run.steps[-1]
         assert last["status"] != "ok" and "message" in last
 
@@ -101,5 +102,5 @@ def test_pole_placement_brings_the_gaits_back_from_5_percent(name, perturb, with
     controller, _ = load_controller(ROOT / "controllers" / "pole_placement.yaml")
     design_controller(controller, gait)
     run = run_closed_loop(gait, controller, perturb, 25)
-    assert run.status == "settled" and run.settled_at <= within, [s["error"] for s in run.steps]
+    assert run.status is RunStatus.SETTLED and run.settled_at <= within, [s["error"] for s in run.steps]
     assert run.steps[-1]["error"] < 1e-6

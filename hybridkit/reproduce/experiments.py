@@ -264,7 +264,7 @@ def _robust(system, fp, robust: dict | None) -> str | None:
         except DesignError as exc:
             return f"{spec.name}: design failed ({exc})"
         run = run_closed_loop(gait, controller, sign * robust["perturb"], RUN_STEPS)
-        if run.status != "settled":
+        if not run.settled:
             return f"{spec.name} from {sign * robust['perturb']:+.0%}: {run.status}"
     return None
 
@@ -402,7 +402,7 @@ def _closed_loop(params, files, folder, executor=None) -> dict:
                         "design": controller.describe()}, params["perturb"])
     write_json_atomic(folder / "run.json", data)
     done = sum(1 for s in data["steps"] if s["u"] is not None)
-    out = base | {"status": run.status, "settled_at": run.settled_at, "design": controller.describe(),
+    out = base | {"status": run.status.value, "settled_at": run.settled_at, "design": controller.describe(),
                   "errors": [s["error"] for s in data["steps"]], "steps_done": done,
                   "last_message": data["steps"][-1].get("message", ""), "figures": {},
                   "max_torque": max((float(np.max(np.abs(s["u"]))) for s in data["steps"]
