@@ -13,7 +13,6 @@ not moved). Default axes: 4 and 7, the two largest section rates of the shipped 
 from __future__ import annotations
 
 import csv
-import json
 import sys
 import time
 from dataclasses import dataclass
@@ -21,12 +20,14 @@ from pathlib import Path
 
 import numpy as np
 
-from .argtypes import int_at_least, positive_float
+from .argtypes import int_at_least, int_in, positive_float
 from .errors import SpecError
 
 __all__ = ["DEFAULT_AXES", "BasinMap", "basin_map", "register", "write_basin"]
 
 DEFAULT_AXES = (4, 7)
+MAX_GRID = 101
+"""Most grid points per axis (101^2 runs per controller: hours on a few cores)."""
 BASIN_FORMAT = "hybridkit.basin/1"
 FAILURE_COLOURS = {"not_settled": (0.78, 0.78, 0.78), "diverged": (0.85, 0.33, 0.1),
                    "fell": (0.0, 0.0, 0.0)}
@@ -111,13 +112,13 @@ def basin_map(gait_path, specs, *, axes=DEFAULT_AXES, span: float = 0.1, grid: i
         raise SpecError(given, "--axes", f"expected two distinct section coordinates in "
                         f"0..{len(names) - 1} ({', '.join(names)}), got {i} {j}")
     controllers = []
-    for spec in specs:
+    for spec, name in zip(specs, controller_names(specs)):
         controller, doc = load_controller(spec)
         try:
             design_controller(controller, gait)       # fail early, and describe the design
         except DesignError as exc:
             raise DesignError(f"{spec}: design failed: {exc}") from None
-        controllers.append({"name": _unique(Path(spec).stem, controllers),
+        controllers.append({"name": name,
                             "spec": str(Path(spec).resolve()), "class": doc["class"],
                             "params": doc.get("params") or {}, "design": controller.describe()})
     offsets = [float(v) for v in np.linspace(-span, span, grid)]
@@ -140,12 +141,22 @@ def _map(executor, tasks, grid, steps, progress):
     return executor.map(run_cell, tasks, progress=progress, label="basin cells")
 
 
-def _unique(name: str, taken: list) -> str:
-    used = {c["name"] for c in taken}
-    out, n = name, 2
-    while out in used:
-        out, n = f"{name}_{n}", n + 1
-    return out
+def controller_names(specs) -> list[str]:
+    """Each spec's map name: its file stem, made unique with _2, _3, ..."""
+    names = []
+    for spec in specs:
+        stem = Path(spec).stem
+        name, n = stem, 2
+        while name in names:
+            name, n = f"{stem}_{n}", n + 1
+        names.append(name)
+    return names
+
+
+def output_names(specs) -> list[str]:
+    """The files :func:`write_basin` writes into its folder."""
+    return ["basin.json", "basin.csv"] + [f"basin_{name}.{fmt}" for name in controller_names(specs)
+                                          for fmt in ("png", "svg")]
 
 
 def _settled_fraction(cells) -> float:
@@ -209,13 +220,30 @@ def _plot(outdir: Path, basin: BasinMap, controller: dict) -> list[Path]:
     return save_figure(fig, outdir / f"basin_{controller['name']}")
 
 
+def _check_cli_files(args) -> None:
+    """The gait, its graph and URDF, the specs (checked against the gait's sizes) and their
+    modules are inputs, which the output folder's files must not be."""
+    from .controllers import controller_inputs, load_controller
+    from .files import check_outputs
+    from .gait_file import gait_inputs, load_gait
+
+    gait = load_gait(args.gait)
+    inputs = gait_inputs(gait)
+    for spec in args.controller:
+        controller, _ = load_controller(spec, n_state=len(gait.x), n_controls=len(gait.u))
+        inputs |= controller_inputs(spec, controller)
+    check_outputs(inputs, folders=[("-o", args.output, output_names(args.controller))])
+
+
 def _cli(args) -> int:
     from .controllers import DesignError
     from .executor import make_executor
+    from .files import dumps_strict
 
     def progress(message):
         print(message, file=sys.stderr, flush=True)
 
+    _check_cli_files(args)
     with make_executor(args.scheduler, args.workers) as executor:
         try:
             basin = basin_map(args.gait, args.controller, axes=args.axes, span=args.range,
@@ -230,7 +258,7 @@ def _cli(args) -> int:
                "settled_fraction": {c["name"]: _settled_fraction(basin.cells[c["name"]])
                                     for c in basin.controllers}}
     if args.json:
-        print(json.dumps(summary))
+        print(dumps_strict(summary))
     else:
         for name, frac in summary["settled_fraction"].items():
             print(f"{name}: {frac:.0%} of {args.grid}x{args.grid} starts settle within "
@@ -251,7 +279,8 @@ def register(sub) -> None:
                    help="section coordinates perturbed (default 4 7: dhip_1, dknee_2)")
     p.add_argument("--range", type=positive_float, default=0.1,
                    help="relative perturbations in [-range, range] (default 0.1)")
-    p.add_argument("--grid", type=int_at_least(2), default=11, help="points per axis (default 11)")
+    p.add_argument("--grid", type=int_in(2, MAX_GRID), default=11,
+                   help=f"points per axis (default 11, at most {MAX_GRID})")
     p.add_argument("--steps", type=int_at_least(1), default=50, help="steps per run (default 50)")
     p.add_argument("-o", "--output", default="basin", help="output folder (default basin/)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler (tcp://host:port); "

@@ -9,9 +9,13 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import traceback
+from pathlib import Path
 
-from .argtypes import mode_seconds, non_negative_int, positive_float, positive_int
-from .errors import HybridkitError, SpecError
+from .argtypes import (finite_float, float_in, mode_seconds, non_negative_float, non_negative_int,
+                       positive_float, positive_int)
+from .errors import HybridkitError, SpecError, capped
+from .files import check_outputs, dumps_strict, sigterm_as_exit
 from .spec import load_graph
 from .viz.cli import add_play_parser
 
@@ -124,6 +128,8 @@ def _gait_solve(args: argparse.Namespace) -> int:
     if args.slope is not None:
         system = system.with_slope(args.slope)
     system = system.with_phases(_phases_from_args(system, args))
+    warm = load_gait(args.warm_start) if args.warm_start else None
+    _check_solve_outputs(args, system, warm)
     speed = system.gait.speed if args.speed is None else args.speed
     if args.speed is not None and system.gait.speed is None:
         raise SpecError(system.path, "gait.speed", "this graph has no speed constraint; "
@@ -141,12 +147,7 @@ def _gait_solve(args: argparse.Namespace) -> int:
         min_impulse=(GaitConstraints.min_impulse if args.touchdown_impulse is None
                      else args.touchdown_impulse),
         mode_min_durations=_mode_min_durations(system, args.min_duration))
-    initial = None
-    if args.warm_start:
-        warm = load_gait(args.warm_start)
-        initial = (warm.x, _resample_controls(warm, system))
-    if args.period < 1:
-        raise SpecError(system.path, "--period", f"expected a positive integer, got {args.period}")
+    initial = None if warm is None else (warm.x, _resample_controls(warm, system))
     if args.period > 1 and args.robust:
         raise SpecError(system.path, "--period", "the robustness check is for period-one gaits; "
                         "expected no --robust with --period > 1")
@@ -168,7 +169,7 @@ def _gait_solve(args: argparse.Namespace) -> int:
     if not fp.success:
         text = (f"no fixed point found: best residual {fp.residual:.3e} ({fp.message}); "
                 f"{'nothing written' if args.output else 'no output requested'}")
-        print(json.dumps(summary) if args.json else text)
+        print(dumps_strict(summary) if args.json else text)
         return 1
     pmap_metrics = gait_metrics(_pmap(system), fp.x, fp.u, args.period)
     summary["metrics"] = pmap_metrics
@@ -186,7 +187,7 @@ def _gait_solve(args: argparse.Namespace) -> int:
                   period=args.period)
         summary["output"] = str(args.output)
     if args.json:
-        print(json.dumps(summary))
+        print(dumps_strict(summary))
     else:
         m = pmap_metrics
         print(f"fixed point found in {fp.seconds:.1f} s: residual {fp.residual:.2e}, COT "
@@ -197,6 +198,27 @@ def _gait_solve(args: argparse.Namespace) -> int:
         if args.period > 1:
             print(_period_line(m))
     return 0
+
+
+def _check_solve_outputs(args, system, warm) -> None:
+    """``gait solve -o``: not the graph, its URDF, the warm start (and its graph and URDF)
+    or the robustness controller's spec."""
+    from .gait_file import gait_inputs, graph_inputs
+
+    inputs = graph_inputs(system)
+    if warm is not None:
+        inputs |= gait_inputs(warm, "the warm start")
+    if args.robust and args.robust_controller:
+        inputs |= _spec_inputs(args.robust_controller, system.n_state, system.n_controls)
+    check_outputs(inputs, files=[("-o", args.output)] if args.output else [])
+
+
+def _spec_inputs(spec, n_state: int, n_controls: int) -> dict:
+    """A controller spec loaded and checked against the sizes; its input files."""
+    from .controllers import controller_inputs, load_controller
+
+    controller, _ = load_controller(spec, n_state=n_state, n_controls=n_controls)
+    return controller_inputs(spec, controller)
 
 
 def _solve_period(system, period: int, speed, initial, seed: int):
@@ -323,7 +345,7 @@ def _gait_check(args: argparse.Namespace) -> int:
     if args.update and ok:
         _update_metrics(gait, _json_metrics(metrics), " ".join(args.command_line))
     if args.json:
-        print(json.dumps(out))
+        print(dumps_strict(out))
     else:
         print(f"{gait.path}: residual {out['residual']:.3e} "
               f"({'periodic' if ok else 'NOT periodic: above 1e-6'}"
@@ -369,15 +391,21 @@ def _update_metrics(gait, metrics: dict, command: str) -> None:
 
 def _run(args: argparse.Namespace) -> int:
     from .closed_loop import design_controller, run_closed_loop
-    from .controllers import load_controller
-    from .gait_file import load_gait, write_json_atomic
+    from .controllers import ParameterError, controller_inputs, load_controller
+    from .gait_file import gait_inputs, load_gait, write_json_atomic
 
     gait = load_gait(args.gait)
-    controller, spec = load_controller(args.controller)
+    controller, spec = load_controller(args.controller, n_state=len(gait.x),
+                                       n_controls=len(gait.u))
+    check_outputs(gait_inputs(gait) | controller_inputs(args.controller, controller),
+                  files=[(option, path) for option, path in (("-o", args.output),
+                                                             ("--html", args.html)) if path])
     try:
         design_controller(controller, gait)
+    except ParameterError as exc:                     # a user class's own parameter check
+        raise SpecError(args.controller, f"params.{exc.key}", exc.message) from None
     except ValueError as exc:                         # DesignError: the design is impossible
-        print(f"{args.controller}: design failed: {exc}", file=sys.stderr)
+        print(f"{args.controller}: design failed: {capped(exc)}", file=sys.stderr)
         return 1
     _progress(f"running {args.steps} steps from {args.perturb:+.1%} with {type(controller).__name__}")
     result = run_closed_loop(gait, controller, args.perturb, args.steps, record=bool(args.html))
@@ -392,8 +420,8 @@ def _run(args: argparse.Namespace) -> int:
                                                                data["steps"][-1]["status"]))
         _progress(f"animation written to {args.html} ({size / 1e6:.2f} MB)")
     if args.json:
-        print(json.dumps({k: data[k] for k in ("status", "settled_at")} |
-                         {"errors": [s["error"] for s in data["steps"]]}))
+        print(dumps_strict({k: data[k] for k in ("status", "settled_at")} |
+                           {"errors": [s["error"] for s in data["steps"]]}))
     else:
         errors = ", ".join(f"{s['error']:.3g}" for s in data["steps"])
         print(f"{data['status']}" + (f" at step {data['settled_at']}" if data["settled_at"] is not None
@@ -406,8 +434,16 @@ def _run(args: argparse.Namespace) -> int:
 
 def _table3(args: argparse.Namespace) -> int:
     from .executor import make_executor
+    from .gait_file import gait_inputs, load_gait
     from .table3 import PAPER_TABLE3, table3, write_table3
 
+    gait = load_gait(args.gait)
+    inputs = gait_inputs(gait)
+    for spec in args.controller or ():
+        inputs |= _spec_inputs(spec, len(gait.x), len(gait.u))
+    if args.output:
+        check_outputs(inputs, files=[("-o", args.output),
+                                     ("-o", Path(args.output).with_suffix(".md"))])
     with make_executor(args.scheduler, args.workers) as executor:
         _progress(f"table3 on {executor!r}")
         rows, spread = table3(args.gait, steps=args.steps, progress=_progress, executor=executor,
@@ -415,15 +451,40 @@ def _table3(args: argparse.Namespace) -> int:
     if args.output:
         write_table3(args.output, rows, spread)
     if args.json:
-        print(json.dumps({"rows": rows, "spread": spread}))
+        print(dumps_strict({"rows": rows, "spread": spread}))
     else:
         from .table3 import markdown_table3
         print(markdown_table3(rows, spread, PAPER_TABLE3))
     return 0
 
 
+SLOPE = float_in(-90.0, 90.0, low_open=True, high_open=True,
+                 expected="a slope in signed degrees in (-90, 90)")
+PERTURBATION = float_in(0.0, 1.0, low_open=True, high_open=True,
+                        expected="a relative perturbation in (0, 1)")
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse with its error as one line naming the option (exit 2); usage with --help."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: {capped(message)} (--help for the usage)\n")
+
+
+def _add_debug(parser: argparse.ArgumentParser) -> None:
+    """``--debug`` before or after any verb (a subcommand's default leaves the global one)."""
+    for action in parser._actions:                 # argparse has no public walk of its verbs
+        if isinstance(action, argparse._SubParsersAction):
+            for sub in action.choices.values():
+                sub.add_argument("--debug", action="store_true", default=argparse.SUPPRESS,
+                                 help="on an error, also print its traceback")
+                _add_debug(sub)
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="hybridkit", description=__doc__.splitlines()[0])
+    parser = Parser(prog="hybridkit", description=__doc__.splitlines()[0])
+    parser.add_argument("--debug", action="store_true",
+                        help="on an error, also print its traceback")
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("validate", help="load and check a robot and its mode graph")
     p.add_argument("graph", help="mode graph YAML file")
@@ -434,45 +495,45 @@ def build_parser() -> argparse.ArgumentParser:
     gsub = gait.add_subparsers(dest="gait_command", required=True)
     p = gsub.add_parser("solve", help="minimum-COT fixed point with IPOPT")
     p.add_argument("graph", help="mode graph YAML file")
-    p.add_argument("--speed", type=float, help="speed at the section, m/s (graph default)")
-    p.add_argument("--slope", type=float, help="terrain slope, signed degrees (graph default)")
-    p.add_argument("--clearance", type=float, help="foot clearance margin, m (graph default)")
-    p.add_argument("--friction", type=float, help="bound on |T|/N at the stance foot")
-    p.add_argument("--entry-force", type=float, default=0.0, metavar="W",
+    p.add_argument("--speed", type=finite_float, help="speed at the section, m/s (graph default)")
+    p.add_argument("--slope", type=SLOPE, help="terrain slope, signed degrees (graph default)")
+    p.add_argument("--clearance", type=non_negative_float, help="foot clearance margin, m (graph default)")
+    p.add_argument("--friction", type=positive_float, help="bound on |T|/N at the stance foot")
+    p.add_argument("--entry-force", type=non_negative_float, default=0.0, metavar="W",
                    help="least normal force at touchdown, in body weights (default 0)")
-    p.add_argument("--lift-acceleration", type=float, metavar="A", help="the foot that has "
+    p.add_argument("--lift-acceleration", type=finite_float, metavar="A", help="the foot that has "
                    "just left the ground starts accelerating away from it at least at A m/s^2")
-    p.add_argument("--impact-speed", type=float, metavar="V", help="the landing foot arrives "
+    p.add_argument("--impact-speed", type=non_negative_float, metavar="V", help="the landing foot arrives "
                    "moving down at least at V m/s (default 0.05): a grazing touchdown makes "
                    "the map's touchdown time, and so the map, very sensitive")
     p.add_argument("--touchdown-impulse", type=positive_float, metavar="J", help="the landing "
                    "foot's normal impulse is at least J N s (default 1): the first touchdown "
                    "under a large correction can otherwise ask the ground to pull")
-    p.add_argument("--impulse-friction", type=float, metavar="MU", help="bound on |T|/N of "
+    p.add_argument("--impulse-friction", type=positive_float, metavar="MU", help="bound on |T|/N of "
                    "the touchdown impulse (small: the foot lands at the ground's speed)")
     p.add_argument("--min-duration", type=mode_seconds, action="append", metavar="MODE=S",
                    help="the gait's MODE phase lasts at least S seconds (repeatable; e.g. "
                    "stance=0.056, the paper's stance time)")
-    p.add_argument("--max-torque", type=float, metavar="NM",
+    p.add_argument("--max-torque", type=positive_float, metavar="NM",
                    help="tighter bound on every motor torque (N m; default: URDF efforts)")
-    p.add_argument("--starts", type=int, default=8, help="random starts (default 8)")
-    p.add_argument("--seed", type=int, default=0, help="random seed of the starts")
+    p.add_argument("--starts", type=positive_int, default=8, help="random starts (default 8)")
+    p.add_argument("--seed", type=non_negative_int, default=0, help="random seed of the starts")
     p.add_argument("--warm-start", metavar="GAIT.json", help="start from this gait instead")
-    p.add_argument("--period", type=int, default=1, metavar="P", help="steps of the map whose "
+    p.add_argument("--period", type=positive_int, default=1, metavar="P", help="steps of the map whose "
                    "fixed point is sought (default 1; 2: a period-two gait, by Newton's method "
                    "from a start that has followed the map)")
-    p.add_argument("--max-iter", type=int, default=400, metavar="N",
+    p.add_argument("--max-iter", type=positive_int, default=400, metavar="N",
                    help="IPOPT iterations per stage and refinement (default 400)")
-    p.add_argument("--jitter", type=float, default=0.0, metavar="S", help="with --warm-start: "
+    p.add_argument("--jitter", type=non_negative_float, default=0.0, metavar="S", help="with --warm-start: "
                    "--starts - 1 more starts around it, entries scaled by 1 + S N(0, 1)")
     for mode in ("stance", "flight"):
-        p.add_argument(f"--{mode}-intervals", type=int, help=f"torque intervals in {mode}")
-        p.add_argument(f"--{mode}-dt", type=float, help=f"interval duration in {mode}, s")
-    p.add_argument("--robust", type=float, metavar="P", help="the first closed-loop step "
+        p.add_argument(f"--{mode}-intervals", type=positive_int, help=f"torque intervals in {mode}")
+        p.add_argument(f"--{mode}-dt", type=positive_float, help=f"interval duration in {mode}, s")
+    p.add_argument("--robust", type=PERTURBATION, metavar="P", help="the first closed-loop step "
                    "from x* (1 +- P) under the robustness controller must be feasible (extra "
                    "shooting branches, gain redesigned per round); keep only gaits that the "
                    "controller brings back from there")
-    p.add_argument("--robust-contraction", type=float, metavar="C", help="with --robust: "
+    p.add_argument("--robust-contraction", type=positive_float, metavar="C", help="with --robust: "
                    "the first closed-loop step must also shrink the error, ||x(1) - x*|| <= "
                    "C ||x(0) - x*||")
     p.add_argument("--robust-steps", type=positive_int, default=1, metavar="S",
@@ -498,8 +559,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("run", help="closed-loop run on the full nonlinear hybrid model")
     p.add_argument("gait", help="gait file (JSON)")
     p.add_argument("--controller", required=True, help="controller spec (YAML)")
-    p.add_argument("--perturb", type=float, default=0.05, help="x(0) = x* (1 + p) (default 0.05)")
-    p.add_argument("--steps", type=int, default=15, help="steps to run (default 15)")
+    p.add_argument("--perturb", type=finite_float, default=0.05, help="x(0) = x* (1 + p) (default 0.05)")
+    p.add_argument("--steps", type=positive_int, default=15, help="steps to run (default 15)")
     p.add_argument("-o", "--output", help="run file to write")
     p.add_argument("--html", metavar="OUT.html", help="also write a self-contained HTML animation")
     p.add_argument("--json", action="store_true", help="print one JSON object")
@@ -510,8 +571,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("table3", help="the paper's Table 3 sweep")
     p.add_argument("gait", help="gait file (JSON)")
     p.add_argument("-o", "--output", help="CSV file (a Markdown table is written beside it)")
-    p.add_argument("--steps", type=int, default=50, help="steps per run (default 50)")
-    p.add_argument("--workers", type=int, default=None, help="processes (default: all cores)")
+    p.add_argument("--steps", type=positive_int, default=50, help="steps per run (default 50)")
+    p.add_argument("--workers", type=positive_int, default=None, help="processes (default: all cores)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler (tcp://host:port) "
                    "instead of local processes; an unreachable one exits 1")
     p.add_argument("--controller", action="append", metavar="SPEC.yaml", help="extra "
@@ -527,21 +588,38 @@ def build_parser() -> argparse.ArgumentParser:
 
     from .reproduce.cli import add_reproduce_parser
     add_reproduce_parser(sub)
+    _add_debug(parser)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run one verb; the exit status of DESIGN.md section 4 (tracebacks only with --debug)."""
     argv = sys.argv[1:] if argv is None else list(argv)
     args = build_parser().parse_args(argv)
     args.command_line = ["hybridkit", *argv]
-    try:
-        return args.func(args)
-    except SpecError as exc:
-        print(str(exc).splitlines()[0] if str(exc) else type(exc).__name__, file=sys.stderr)
-        return 2
-    except HybridkitError as exc:
-        print(f"hybridkit: {exc}", file=sys.stderr)
-        return 1
+    with sigterm_as_exit():
+        try:
+            return args.func(args)
+        except Exception as exc:  # noqa: BLE001 - every error ends as one line and a status
+            if args.debug:
+                traceback.print_exception(exc)
+            line, status = _error_line(exc)
+            print(line, file=sys.stderr)
+            return status
+
+
+def _error_line(exc: Exception) -> tuple[str, int]:
+    """The one-line message and exit status of an error: 2 bad input, 1 a failure."""
+    from .controllers import DesignError, ParameterError
+
+    if isinstance(exc, SpecError):
+        return str(exc) or type(exc).__name__, 2
+    if isinstance(exc, ParameterError):
+        return f"hybridkit: controller parameter {capped(exc)}", 2
+    if isinstance(exc, (HybridkitError, DesignError)):
+        return f"hybridkit: {capped(exc)}", 1
+    return (f"hybridkit: unexpected error: {type(exc).__name__}: {capped(exc)} (--debug shows "
+            "the traceback)", 1)
 
 
 if __name__ == "__main__":

@@ -14,14 +14,16 @@ import contextlib
 import json
 import math
 import os
+import signal
 import sys
 import tempfile
+import threading
 from pathlib import Path
 
 from .errors import SpecError
 
 __all__ = ["atomic_open", "check_outputs", "dumps_strict", "read_json_object", "strict_json",
-           "write_bytes_atomic", "write_json_atomic", "write_text_atomic"]
+           "sigterm_as_exit", "write_bytes_atomic", "write_json_atomic", "write_text_atomic"]
 
 FLOAT_DIGITS = 309
 """An integer in a JSON input with more digits than this is beyond the range of a float."""
@@ -58,6 +60,24 @@ def atomic_open(path: str | Path, mode: str = "w", **kwargs):
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+@contextlib.contextmanager
+def sigterm_as_exit():
+    """Inside the block (main thread only), SIGTERM raises SystemExit(143), so that cleanup
+    runs: :func:`atomic_open` removes its temporary file."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGTERM, _terminate)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _terminate(signum, frame):
+    raise SystemExit(128 + signum)
 
 
 def _replace(tmp: str, path: Path) -> None:
@@ -181,11 +201,12 @@ def check_outputs(inputs: dict, files=(), folders=()) -> None:
         real = _real(path)
         for source, what in known.items():
             if source == real or real in source.parents:
-                raise SpecError(path, "", f"{option}: refused: this output would overwrite "
-                                f"{what} ({source}), an input of this command; choose another "
-                                "path")
-        if real in seen and seen[real] != option:
-            raise SpecError(path, "", f"{option}: refused: {seen[real]} names the same file")
+                it = f"it is {what}" if source == real else f"it holds {what} ({source})"
+                raise SpecError(path, "", f"{option}: refused: {it}, an input of this "
+                                "command; choose another path")
+        if real in seen:
+            raise SpecError(path, "", f"{option}: refused: the file would be written twice "
+                            f"(also by {seen[real]})")
         seen[real] = option
 
 

@@ -20,7 +20,8 @@ from .files import read_json_object, write_json_atomic
 from .graph import ControlPhase, HybridSystem
 from .spec import load_graph
 
-__all__ = ["GAIT_FORMAT", "Gait", "load_gait", "save_gait", "control_block", "write_json_atomic"]
+__all__ = ["GAIT_FORMAT", "Gait", "load_gait", "save_gait", "control_block", "gait_inputs",
+           "graph_inputs", "write_json_atomic"]
 
 GAIT_FORMAT = "hybridkit.gait/1"
 
@@ -35,6 +36,16 @@ class Gait:
     u: np.ndarray
     period: int
     data: dict
+
+
+def graph_inputs(system: HybridSystem) -> dict:
+    """{path: what} of a mode graph and its URDF (inputs for check_outputs)."""
+    return {system.path: "the mode graph", system.robot.urdf_path: "the URDF of the mode graph"}
+
+
+def gait_inputs(gait: Gait, what: str = "the gait file") -> dict:
+    """{path: what} of a gait file, its mode graph and the URDF."""
+    return {**graph_inputs(gait.system), gait.path: what}
 
 
 def control_block(system: HybridSystem) -> dict:

@@ -396,7 +396,7 @@ def test_unwritable_html_exits_2(tmp_path, capsys):
     target = blocker / "gait.html"                       # a folder that is a file
     assert main(["play", str(GAIT), "--steps", "1", "--html", str(target)]) == 2
     err = capsys.readouterr().err
-    assert err.startswith(f"{target}: cannot write the HTML file") and err.count("\n") == 1
+    assert err.startswith(f"{target}: --html: cannot be written") and err.count("\n") == 1
 
 
 def test_html_document_escapes_the_title(scene):

@@ -6,11 +6,12 @@ The figure modules are imported by the handlers, so registering the parser costs
 from __future__ import annotations
 
 import argparse
-import json
 import sys
+from pathlib import Path
 
 from ..argtypes import non_negative_int, positive_int
 from ..errors import SpecError
+from ..files import check_outputs, dumps_strict
 
 __all__ = ["KINDS", "add_plot_parser"]
 
@@ -75,27 +76,54 @@ def _eigenvalues(args):
     return eigenvalue_plot(d), info, text
 
 
+CSV_KINDS = ("cot-slope", "cot-intervals")
+
+
+def _inputs(args) -> dict:
+    """{path: what} of the figure's inputs: the CSV, or the gait or run file with its graph
+    and URDF, and the controller spec (checked against the gait's sizes)."""
+    from ..controllers import controller_inputs, load_controller
+    from ..gait_file import gait_inputs
+    from ..trajectory import load_source
+
+    if args.kind in CSV_KINDS:
+        return {Path(args.input): "the input CSV"}
+    src = load_source(args.input)
+    inputs = gait_inputs(src.gait) | {src.path: "the run file" if src.is_run else "the gait file"}
+    if args.controller:
+        controller, _ = load_controller(args.controller, n_state=len(src.gait.x),
+                                        n_controls=len(src.gait.u))
+        inputs |= controller_inputs(args.controller, controller)
+    return inputs
+
+
 HANDLERS = {"stick": _stick, "phase": _phase, "effort": _effort, "cot-slope": _cot_slope,
             "cot-intervals": _cot_intervals, "eigenvalues": _eigenvalues}
 
 
 def _plot(args: argparse.Namespace) -> int:
-    from ..controllers import DesignError
+    from ..controllers import DesignError, ParameterError
     from ..trajectory import replay_warnings_to
-    from .output import output_stem, save_figure
+    from .output import FORMATS, output_stem, save_figure
 
     if args.controller and args.kind != "eigenvalues":
         raise SpecError(args.input, "--controller", f"only the 'eigenvalues' figure takes a "
                         f"controller, not '{args.kind}'")
+    stem = output_stem(args.output)
+    check_outputs(_inputs(args), files=[("-o", stem.parent / f"{stem.name}.{fmt}")
+                                        for fmt in FORMATS])
     try:
         with replay_warnings_to(lambda line: print(line, file=sys.stderr, flush=True)):
             ax, info, text = HANDLERS[args.kind](args)
+    except ParameterError as exc:                 # a user class's own parameter check
+        raise SpecError(args.controller or args.input, f"params.{exc.key}", exc.message) \
+            from None
     except DesignError as exc:
         print(f"{args.controller or args.input}: design failed: {exc}", file=sys.stderr)
         return 1
-    png, svg = save_figure(ax.figure, output_stem(args.output))
+    png, svg = save_figure(ax.figure, stem)
     if args.json:
-        print(json.dumps({"kind": args.kind, "input": str(args.input), "png": str(png),
+        print(dumps_strict({"kind": args.kind, "input": str(args.input), "png": str(png),
                           "svg": str(svg), **info}))
     else:
         print(f"wrote {png} and {svg}: {args.kind} of {args.input}, {text}")

@@ -3,23 +3,41 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
+from pathlib import Path
 
 from ..argtypes import positive_int
+from ..files import check_outputs, dumps_strict
 
 __all__ = ["add_reproduce_parser"]
 
 
+def _shipped_inputs() -> dict:
+    """{folder: what} of the shipped files the experiments read."""
+    from .. import controllers
+    from ..data import data_path
+    from .experiments import ROOT
+
+    inputs = {data_path("gaits", "running.yaml").parent: "the shipped gaits folder",
+              data_path("urdf", "kneed_biped.urdf").parent: "the shipped URDF folder",
+              Path(controllers.__file__).parent: "the shipped controllers folder"}
+    results = ROOT / "docs" / "results"
+    if results.is_dir():
+        inputs[results] = "the shipped results folder (sweep CSVs)"
+    return inputs
+
+
 def _reproduce(args: argparse.Namespace) -> int:
     from .pipeline import reproduce
+    from .report import MANAGED
 
+    check_outputs(_shipped_inputs(), folders=[("-o", args.output, (*MANAGED, ".cache"))])
     summary = reproduce(args.output, quick=args.quick, fresh=args.fresh, workers=args.workers,
                         scheduler=args.scheduler)
     failed = [s["step"] for s in summary["steps"] if s["failed"]]
     cached = sum(s["cached"] for s in summary["steps"])
     if args.json:
-        print(json.dumps({"output": str(args.output), "seconds": summary["seconds"],
+        print(dumps_strict({"output": str(args.output), "seconds": summary["seconds"],
                           "steps": len(summary["steps"]), "cached": cached, "failed": failed}))
     else:
         agree = sum(r["verdict"].startswith("agrees") for r in summary["comparison"])

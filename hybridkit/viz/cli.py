@@ -4,18 +4,23 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import json
 import sys
 from pathlib import Path
 
-from ..argtypes import positive_float, positive_int
+from ..argtypes import float_in, int_in
 from ..errors import SpecError
+from ..files import check_outputs, dumps_strict
 from .playback import DEFAULT_GAIT_STEPS
 
 __all__ = ["add_play_parser", "write_run_html"]
 
 DEFAULT_FPS = 200.0
 """Frames per second of simulated time."""
+MAX_FPS = 1000.0
+MAX_FRAMES = 100_000
+"""Most frames of one animation (about 2 minutes of simulated running at the default fps)."""
+MAX_STEPS = 1000
+RATES = (0.01, 100.0)
 
 
 def add_play_parser(sub) -> None:
@@ -23,14 +28,15 @@ def add_play_parser(sub) -> None:
     p = sub.add_parser("play", help="play a run or gait file in meshcat (127.0.0.1 only), "
                        "or export a standalone HTML animation")
     p.add_argument("file", help="run file (hybridkit run -o) or gait file (JSON)")
-    p.add_argument("--rate", type=positive_float, default=1.0,
+    p.add_argument("--rate", type=float_in(*RATES), default=1.0,
                    help="playback speed, 1 = real time (default 1; 0.25 = four times slower)")
     p.add_argument("--html", metavar="OUT.html", help="write a self-contained HTML animation "
                    "(no server; opens from disk) instead of live playback")
-    p.add_argument("--steps", type=positive_int, help=f"gait files: periods to play "
-                   f"(default {DEFAULT_GAIT_STEPS})")
-    p.add_argument("--fps", type=positive_float, default=DEFAULT_FPS,
-                   help=f"frames per second of simulated time (default {DEFAULT_FPS:g})")
+    p.add_argument("--steps", type=int_in(1, MAX_STEPS), help=f"gait files: periods to play "
+                   f"(default {DEFAULT_GAIT_STEPS}, at most {MAX_STEPS})")
+    p.add_argument("--fps", type=float_in(0.0, MAX_FPS, low_open=True), default=DEFAULT_FPS,
+                   help=f"frames per second of simulated time (default {DEFAULT_FPS:g}, at most "
+                   f"{MAX_FPS:g}; at most {MAX_FRAMES} frames in all)")
     p.add_argument("--no-wait", action="store_true",
                    help="live: start playing without waiting for a browser to connect")
     p.add_argument("--loop", action="store_true", help="live: repeat until Ctrl-C")
@@ -43,16 +49,25 @@ def _progress(message: str) -> None:
 
 
 def _play(args: argparse.Namespace) -> int:
-    from ..trajectory import replay_warnings_to
+    from ..gait_file import gait_inputs
+    from ..trajectory import load_source, replay_warnings_to
     from .playback import load_playback
     from .scene import build_scene
 
     path = Path(args.file)
+    src = load_source(path)
+    check_outputs(gait_inputs(src.gait) | {src.path: "the run file" if src.is_run else
+                                           "the gait file"},
+                  files=[("--html", args.html)] if args.html else [])
     with replay_warnings_to(_progress):               # a run that does not replay: one line
         playback = load_playback(path, steps=args.steps)
     if not playback.segments:
         print(f"{path}: nothing to play: {playback.message or 'no samples'}", file=sys.stderr)
         return 1
+    if playback.duration * args.fps > MAX_FRAMES:
+        raise SpecError(path, "", f"--fps {args.fps:g}: {playback.duration:.3g} s would take "
+                        f"{playback.duration * args.fps:.3g} frames; expected at most "
+                        f"{MAX_FRAMES} (lower --fps or --steps)")
     frames = playback.frames(args.fps)
     scene = build_scene(playback, frames)
     summary = {"file": str(path), "steps": playback.steps, "status": playback.status,
@@ -64,7 +79,7 @@ def _play(args: argparse.Namespace) -> int:
     else:
         summary["url"] = _play_live(scene, args)
     if args.json:
-        print(json.dumps(summary))
+        print(dumps_strict(summary))
         return 0
     ended = "" if playback.status == "ok" else f", ended by {playback.status} ({playback.message})"
     print(f"{path}: {playback.steps} steps, {playback.duration:.3f} s simulated{ended}; "
