@@ -158,3 +158,21 @@ def test_tangential_touchdown_at_depth_1e_9(simulator):
     out = flight(simulator, dip)
     assert out.status.ok and out.transition is not None
     assert out.t < dip.t_min and abs(dip.height(out.t)) < 1e-10
+
+
+def test_gait_whose_scuff_hides_between_steps_is_not_confirmed(tmp_path, capsys):
+    """tests/data/var8_mincot_hidden_dip.json is the 8 + 8 interval minimum-COT gait as the
+    step-end event check confirmed it (gait solve, 2026-12-13): its old stance foot sinks
+    1.18 um below the terrain (the limit is 1e-6 m) for 1.1 ms right after take-off, between
+    two accepted steps 2.1 ms apart. gait check now reports the fall."""
+    import json
+
+    from hybridkit.cli import main
+
+    gait = json.loads((DATA / "var8_mincot_hidden_dip.json").read_text())
+    gait["graph"] = str(Path(__file__).parent.parent / "gaits" / "running.yaml")
+    path = tmp_path / "gait.json"
+    path.write_text(json.dumps(gait))
+    assert main(["gait", "check", str(path)]) == 1
+    err = capsys.readouterr().err
+    assert "'foot_1' went below -1e-06 m above the terrain" in err and "flight" in err
