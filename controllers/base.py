@@ -12,7 +12,7 @@ import difflib
 
 import numpy as np
 
-from hybridkit.errors import quoted
+from hybridkit.errors import ControlError, quoted
 
 __all__ = ["Controller", "DesignError", "ParameterError", "number"]
 
@@ -110,6 +110,9 @@ class Controller:
 
     def __call__(self, k: int, x: np.ndarray) -> np.ndarray:
         u = np.asarray(self.control(k, np.asarray(x, dtype=float)), dtype=float)
+        if self.u_star is not None and (u.shape != self.u_star.shape or not np.all(np.isfinite(u))):
+            raise ControlError(f"{type(self).__name__}.control at step {k}: expected "
+                               f"{self.u_star.size} finite controls, got {quoted(u.tolist())}")
         self.history.append((np.asarray(x, dtype=float).copy(), u.copy()))
         return u
 

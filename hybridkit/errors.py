@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import re
 
-__all__ = ["HybridkitError", "SpecError", "UrdfError", "SimulationError", "MAX_MESSAGE",
-           "capped", "quoted"]
+__all__ = ["HybridkitError", "SpecError", "UrdfError", "SimulationError", "ControlError",
+           "MAX_MESSAGE", "capped", "quoted"]
 
 MAX_MESSAGE = 400
 """Characters of a message kept after the file and key: a message never echoes a file."""
@@ -57,3 +57,7 @@ class UrdfError(SpecError):
 
 class SimulationError(HybridkitError, RuntimeError):
     """A simulation that could not be carried out (not a failed step, which is a status)."""
+
+
+class ControlError(HybridkitError, RuntimeError):
+    """A controller that returned controls the step cannot use (wrong size, not finite)."""
