@@ -4,6 +4,11 @@ A controller is designed on the linearised map dx(k+1) = A dx(k) + B du(k) about
 (x*, u*) and then, once per step, maps the section state x(k) (and its own history) to the
 controls u(k) of the whole next step. Subclass :class:`Controller` and implement
 :meth:`design` and :meth:`control`; name the subclass in a spec as ``module:Class``.
+
+A controller that plans on the full map sets ``NEEDS_MAP``: :meth:`Controller.attach` then
+takes the :class:`~hybridkit.poincare.PoincareMap` (``pmap``), which :meth:`Controller.predict`
+(P(x, u) with the step's status and events) and :meth:`Controller.linearize_at` (the exact
+(A, B) there) evaluate. :meth:`Controller.step_report` adds keys to the run file's step entry.
 """
 
 from __future__ import annotations
@@ -62,11 +67,14 @@ class Controller:
 
     PARAMETERS: tuple[str, ...] | None = None
     """Names of the spec parameters; None accepts any name (a user class checks its own)."""
+    NEEDS_MAP: bool = False
+    """Whether :meth:`design` and :meth:`control` evaluate the Poincare map (``pmap``)."""
 
     def __init__(self, **params):
         self.params = params
         self.history: list[tuple[np.ndarray, np.ndarray]] = []
         self.x_star = self.u_star = self.A = self.B = None
+        self.pmap = None
 
     @classmethod
     def validate(cls, params: dict, n: int | None = None, m: int | None = None) -> None:
@@ -75,8 +83,9 @@ class Controller:
         controls when known."""
         for key in params:
             if cls.PARAMETERS is not None and key not in cls.PARAMETERS:
-                close = difflib.get_close_matches(str(key), cls.PARAMETERS, n=1)
-                hint = f"did you mean '{close[0]}'? " if close else ""
+                lower = {name.lower(): name for name in cls.PARAMETERS}
+                close = difflib.get_close_matches(str(key).lower(), lower, n=1)
+                hint = f"did you mean '{lower[close[0]]}'? " if close else ""
                 raise ParameterError(str(key), f"unknown parameter of {cls.__name__}; {hint}"
                                      f"expected one of: {', '.join(cls.PARAMETERS)}")
         cls.check_params(params, n, m)
@@ -96,14 +105,40 @@ class Controller:
         raise NotImplementedError
 
     # -- provided ---------------------------------------------------------------------
-    def attach(self, x_star: np.ndarray, u_star: np.ndarray, A: np.ndarray, B: np.ndarray):
-        """Design about the fixed point (x*, u*) with A = dP/dx, B = dP/du; returns self."""
+    def attach(self, x_star: np.ndarray, u_star: np.ndarray, A: np.ndarray, B: np.ndarray,
+               *, pmap=None):
+        """Design about the fixed point (x*, u*) with A = dP/dx, B = dP/du; returns self.
+
+        ``pmap`` is the gait's :class:`~hybridkit.poincare.PoincareMap` (required when
+        ``NEEDS_MAP``; DesignError without it)."""
+        if self.NEEDS_MAP and pmap is None:
+            raise DesignError(f"{type(self).__name__} plans on the Poincare map: expected "
+                              "attach(..., pmap=PoincareMap(gait.system)), got no map "
+                              "(hybridkit.closed_loop.design_controller passes it)")
         self.x_star = np.asarray(x_star, dtype=float)
         self.u_star = np.asarray(u_star, dtype=float)
         self.A, self.B = np.asarray(A, dtype=float), np.asarray(B, dtype=float)
+        self.pmap = pmap
         self.validate(self.params, *self.B.shape)
         self.design(self.A, self.B)
         return self
+
+    def predict(self, x: np.ndarray, u: np.ndarray):
+        """P(x, u) on the full model: a :class:`~hybridkit.poincare.PoincareResult` (its
+        ``status`` says whether the step fails, ``transitions`` holds its events)."""
+        return self.pmap(x, u)
+
+    def linearize_at(self, x: np.ndarray, u: np.ndarray):
+        """The exact (A, B) of P at (x, u): a :class:`~hybridkit.linearize.LinearMap` (its
+        ``result`` the step, ``events`` the pre-reset sensitivities); SimulationError when
+        the step fails."""
+        from hybridkit.linearize import linearize
+        return linearize(self.pmap, x, u)
+
+    def step_report(self) -> dict:
+        """Keys the last :meth:`control` call adds to its run-file step entry (DESIGN.md
+        section 6: finite numbers, strings, None); none by default."""
+        return {}
 
     def reset(self) -> None:
         self.history = []

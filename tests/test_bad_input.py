@@ -1,0 +1,547 @@
+"""Bad input never crashes and never destroys (issue 17, DESIGN.md sections 4 and 6).
+
+Every verb is fed bad numbers, outputs that are inputs, folders or paths under a file, broken
+controller specs and modules, bad robots and hostile files: each must exit 2 with one line on
+stderr (no traceback) before doing any work, and leave its inputs as they were. A property
+test feeds mutated gait files, run files, controller specs and mode graphs to the loaders.
+"""
+
+import copy
+import json
+import os
+import stat
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+import yaml
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from hybridkit.cli import main
+from hybridkit.controllers import load_controller
+from hybridkit.errors import HybridkitError
+from hybridkit.files import atomic_open, read_json_object, write_json_atomic
+from hybridkit.gait_file import load_gait
+from hybridkit.spec import load_graph
+from hybridkit.trajectory import load_source
+
+ROOT = Path(__file__).resolve().parent.parent
+GAIT = ROOT / "gaits" / "running_level.json"
+GRAPH = ROOT / "gaits" / "running.yaml"
+URDF = ROOT / "urdf" / "kneed_biped.urdf"
+PP = ROOT / "controllers" / "pole_placement.yaml"
+DLQR = ROOT / "controllers" / "dlqr.yaml"
+GAIT_DATA = json.loads(GAIT.read_text())
+
+
+def exit_code(argv) -> int:
+    try:
+        return main([str(a) for a in argv])
+    except SystemExit as exc:                       # argparse refuses before main's body
+        return exc.code
+
+
+def refused(capsys, *argv, start: str | None = None, contains: str | None = None) -> str:
+    """``hybridkit argv`` exits 2 with one line on stderr (no traceback); that line."""
+    code = exit_code(argv)
+    out, err = capsys.readouterr()
+    assert code == 2, err
+    assert err.count("\n") == 1 and err.endswith("\n"), err
+    assert "Traceback" not in err and len(err) < 700, err
+    if start is not None:
+        assert err.startswith(str(start)), err
+    if contains is not None:
+        assert contains in err, err
+    return err
+
+
+def snapshot(*paths) -> dict:
+    return {p: Path(p).read_bytes() for p in paths}
+
+
+@pytest.fixture
+def work(tmp_path, monkeypatch):
+    """A folder with copies of the gait, graph, URDF and controller specs (graph paths kept)."""
+    for sub, name in (("gaits", "running_level.json"), ("gaits", "running.yaml"),
+                      ("urdf", "kneed_biped.urdf"), ("controllers", "dlqr.yaml"),
+                      ("controllers", "pole_placement.yaml")):
+        (tmp_path / sub).mkdir(exist_ok=True)
+        (tmp_path / sub / name).write_bytes((ROOT / sub / name).read_bytes())
+    (tmp_path / "file").write_text("a regular file\n")
+    monkeypatch.chdir(tmp_path)
+    return tmp_path
+
+
+def spec(folder: Path, name: str, text: str) -> Path:
+    path = folder / name
+    path.write_text(textwrap.dedent(text))
+    return path
+
+
+# -- numbers: refused while the arguments are parsed, naming the option ----------------------
+NUMBERS = {
+    "run": [("--steps", "-1"), ("--steps", "0"), ("--steps", "1e3"), ("--perturb", "nan"),
+            ("--perturb", "inf"), ("--perturb", "-inf")],
+    "table3": [("--workers", "0"), ("--steps", "-1"), ("--steps", "x")],
+    "play": [("--fps", "1e7"), ("--fps", "0"), ("--fps", "nan"), ("--rate", "0"),
+             ("--rate", "1e9"), ("--steps", "0"), ("--steps", "100000")],
+    "gait solve": [("--speed", "nan"), ("--starts", "0"), ("--slope", "95"), ("--slope", "inf"),
+                   ("--period", "0"), ("--seed", "-1"), ("--max-iter", "0"), ("--jitter", "-1"),
+                   ("--friction", "0"), ("--stance-intervals", "0"), ("--stance-dt", "-0.1"),
+                   ("--robust", "1.5"), ("--clearance", "nan"),
+                   ("--entry-force", "9" * 5000)],
+    "basin": [("--grid", "1000"), ("--grid", "1"), ("--range", "nan"), ("--steps", "0"),
+              ("--workers", "0")],
+    "plot stick": [("--step", "-1")],
+    "plot phase": [("--steps", "0")],
+    "reproduce": [("--workers", "0")],
+}
+POSITIONAL = {"run": [GAIT, "--controller", DLQR], "table3": [GAIT], "play": [GAIT],
+              "gait solve": [GRAPH], "basin": [GAIT, "--controller", DLQR],
+              "plot stick": [GAIT, "-o", "x"], "plot phase": [GAIT, "-o", "x"], "reproduce": []}
+NUMBER_CASES = [(verb, option, value) for verb, cases in NUMBERS.items() for option, value in cases]
+
+
+@pytest.mark.parametrize("verb,option,value", NUMBER_CASES,
+                         ids=[f"{v}{o}={x[:8]}" for v, o, x in NUMBER_CASES])
+def test_numbers_are_refused_naming_the_option(capsys, tmp_path, monkeypatch, verb, option, value):
+    monkeypatch.chdir(tmp_path)
+    err = refused(capsys, *verb.split(), *POSITIONAL[verb], option, value,
+                  start=f"hybridkit {verb.split()[0]}")
+    assert f": argument {option}: " in err
+    assert "expected" in err
+    assert list(tmp_path.iterdir()) == []                   # nothing written
+
+
+# -- outputs that are inputs, folders, or under a file ------------------------------------
+def output_cases(w: Path):
+    gait, graph, urdf = w / "gaits/running_level.json", w / "gaits/running.yaml", \
+        w / "urdf/kneed_biped.urdf"
+    dlqr = w / "controllers/dlqr.yaml"
+    run = [gait, "--controller", dlqr, "--steps", "1"]
+    return {
+        "run -o gait": (["run", *run, "-o", gait], gait, "it is the gait file"),
+        "run --html gait": (["run", *run, "--html", gait], gait, "it is the gait file"),
+        "run -o spec": (["run", *run, "-o", dlqr], dlqr, "the controller spec"),
+        "run -o graph": (["run", *run, "-o", graph], graph, "the mode graph"),
+        "run -o urdf": (["run", *run, "-o", urdf], urdf, "the URDF"),
+        "run -o via ..": (["run", *run, "-o", w / "gaits/../gaits/running_level.json"], None,
+                          "the gait file"),
+        "run -o folder": (["run", *run, "-o", w / "gaits"], None, "expected a file path"),
+        "run -o under file": (["run", *run, "-o", w / "file/run.json"], None, "is a file"),
+        "run -o == --html": (["run", *run, "-o", w / "r.json", "--html", w / "r.json"], None,
+                             "written twice"),
+        "solve -o graph": (["gait", "solve", graph, "-o", graph], graph, "the mode graph"),
+        "solve -o urdf": (["gait", "solve", graph, "-o", urdf], urdf, "the URDF"),
+        "solve -o warm start": (["gait", "solve", graph, "--warm-start", gait, "-o", gait], gait,
+                                "the warm start"),
+        "solve -o robust spec": (["gait", "solve", graph, "--robust", "0.05",
+                                  "--robust-controller", dlqr, "-o", dlqr], dlqr, "spec"),
+        "solve -o folder": (["gait", "solve", graph, "-o", w], None, "expected a file path"),
+        "play --html gait": (["play", gait, "--html", gait], gait, "the gait file"),
+        "play --html graph": (["play", gait, "--html", graph], graph, "the mode graph"),
+        "play --html folder": (["play", gait, "--html", w], None, "expected a file path"),
+        "play --html under file": (["play", gait, "--html", w / "file/x.html"], None, "is a file"),
+        "table3 -o gait": (["table3", gait, "-o", gait], gait, "the gait file"),
+        "table3 -o .md": (["table3", gait, "-o", w / "t.md"], None, "written twice"),
+        "table3 -o under file": (["table3", gait, "-o", w / "file/t.csv"], None, "is a file"),
+        "basin -o file": (["basin", gait, "--controller", dlqr, "-o", gait], gait,
+                          "expected a folder"),
+        "basin -o under file": (["basin", gait, "--controller", dlqr, "-o", w / "file/b"], None,
+                                "is a file"),
+        "plot -o under file": (["plot", "stick", gait, "-o", w / "file/fig"], None, "is a file"),
+        "plot -o folder": (["plot", "stick", gait, "-o", w / "gaits"], None, None),
+        "plot -o input": (["plot", "stick", w / "gaits/fig.png", "-o", w / "gaits/fig"],
+                          w / "gaits/fig.png", "it is the gait file"),
+        "reproduce -o file": (["reproduce", "-o", gait], gait, "expected a folder"),
+        "reproduce -o under file": (["reproduce", "-o", w / "file/report"], None, "is a file"),
+        "reproduce -o checkout": (["reproduce", "-o", ROOT], None, "the shipped gaits folder"),
+    }
+
+
+OUTPUT_IDS = list(output_cases(Path("/w")))
+
+
+@pytest.mark.parametrize("case", OUTPUT_IDS)
+def test_outputs_never_destroy_inputs(work, capsys, case):
+    (work / "gaits/fig.png").write_bytes((work / "gaits/running_level.json").read_bytes())
+    argv, victim, message = output_cases(work)[case]
+    if case == "plot -o folder":
+        (work / "gaits.png").mkdir()           # the stem's .png is a folder
+    before = snapshot(*(work / p for p in ("gaits/running_level.json", "gaits/running.yaml",
+                                           "urdf/kneed_biped.urdf", "controllers/dlqr.yaml")))
+    err = refused(capsys, *argv, contains=message)
+    assert "-o" in err or "--html" in err
+    if victim is not None:
+        assert err.startswith(f"{victim}:")
+    assert snapshot(*before) == before
+    assert not [p for p in work.rglob(".*") if p.is_file()]      # no temporaries left
+
+
+# -- controller specs and user modules ------------------------------------------------------
+SPECS = {
+    "typo": ("class: PolePlacement\nparams: {raduis: 0.9}\n",
+             "params.raduis: unknown parameter of PolePlacement; did you mean 'radius'?"),
+    "dlqr typo": ("class: DLQR\nparams: {Q: 1, r: 0.01}\n", "did you mean 'R'?"),
+    "radius 2": ("class: PolePlacement\nparams: {radius: 2}\n",
+                 "params.radius: expected a number in [0, 1), got 2"),
+    "radius big": ("class: PolePlacement\nparams: {radius: big}\n", "got 'big'"),
+    "radius nan": ("class: PolePlacement\nparams: {radius: .nan}\n", "params.radius"),
+    "pole count": ("class: PolePlacement\nparams: {poles: [0.1, 0.2]}\n",
+                   "params.poles: expected a list of 8 real numbers"),
+    "pole outside": ("class: PolePlacement\nparams: {poles: [0, 0, 0, 0, 0, 0, 0, 1.5]}\n",
+                     "inside the unit circle"),
+    "radius and poles": ("class: PolePlacement\nparams: {radius: 0.1, poles: [0, 0, 0, 0, 0, 0, "
+                         "0, 0]}\n", "got both"),
+    "Q negative": ("class: DLQR\nparams: {Q: -1, R: 0.01}\n", "params.Q: expected non-negative"),
+    "Q nan": ("class: DLQR\nparams: {Q: [1, .nan, 1, 1, 1, 1, 1, 1], R: 1}\n",
+              "params.Q: expected finite numbers"),
+    "Q size": ("class: DLQR\nparams: {Q: [1, 1], R: 1}\n", "8 diagonal entries"),
+    "R zero": ("class: DLQR\nparams: {Q: 1, R: 0}\n", "params.R: expected positive"),
+    "R inf": ("class: DLQR\nparams: {Q: 1, R: .inf}\n", "params.R: expected finite"),
+    "R huge int": (f"class: DLQR\nparams: {{Q: 1, R: {'9' * 400}}}\n", "params.R"),
+    "OGY index": ("class: LinearOGY\nparams: {radius: 0.2, candidates: 3, index: 5}\n",
+                  "params.index: expected an integer in [0, 3)"),
+    "OGY select": ("class: LinearOGY\nparams: {select: best}\n", "params.select"),
+    "delayed K": ("class: DelayedFeedback\nparams: {K: [1, 2]}\n", "params.K: expected 48"),
+    "unknown class": ("class: Magic\nparams: {}\n", "class: unknown controller 'Magic'"),
+    "not a mapping": ("- PolePlacement\n", "expected a mapping"),
+}
+MODULES = {
+    "missing import": ("import nonexistent_module_xyz\n", "ModuleNotFoundError"),
+    "syntax error": ("def f(:\n", "SyntaxError"),
+    "raises": ("raise RuntimeError('boom while importing')\n", "RuntimeError: boom while importing"),
+    "exits": ("import sys\nsys.exit(3)\n", "SystemExit"),
+    "no class": ("X = 1\n", "'Mine' in module"),
+    "not a controller": ("class Mine:\n    pass\n", "not a hybridkit Controller subclass"),
+}
+
+
+SPEC_CASES = [("run", case) for case in SPECS] + [
+    (verb, case) for verb in ("basin", "table3", "plot")
+    for case in ("typo", "radius 2", "pole count", "R zero")]
+
+
+@pytest.mark.parametrize("verb,case", SPEC_CASES, ids=[f"{v}-{c}" for v, c in SPEC_CASES])
+def test_bad_controller_specs_exit_2(tmp_path, capsys, monkeypatch, verb, case):
+    """Every case through run, a sample through the other verbs that take a spec."""
+    monkeypatch.chdir(tmp_path)
+    path = spec(tmp_path, "c.yaml", SPECS[case][0])
+    argv = {"run": ["run", GAIT, "--controller", path, "--steps", "1"],
+            "basin": ["basin", GAIT, "--controller", path, "-o", tmp_path / "b"],
+            "table3": ["table3", GAIT, "--controller", path],
+            "plot": ["plot", "eigenvalues", GAIT, "--controller", path, "-o", tmp_path / "e"]}[verb]
+    refused(capsys, *argv, start=path, contains=SPECS[case][1])
+
+
+@pytest.mark.parametrize("case", MODULES)
+def test_user_module_errors_are_one_line(tmp_path, capsys, monkeypatch, case):
+    monkeypatch.chdir(tmp_path)
+    name = f"usermod_{abs(hash(case))}"
+    (tmp_path / f"{name}.py").write_text(MODULES[case][0])
+    path = spec(tmp_path, "user.yaml", f"class: {name}:Mine\nparams: {{}}\n")
+    try:
+        err = refused(capsys, "run", GAIT, "--controller", path, start=f"{path}: class: ",
+                      contains=MODULES[case][1])
+    finally:
+        sys.modules.pop(name, None)
+    assert name in err
+
+
+def test_debug_prints_the_traceback(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "boom_mod.py").write_text("raise RuntimeError('boom')\n")
+    path = spec(tmp_path, "user.yaml", "class: boom_mod:Mine\n")
+    try:
+        for argv in (["--debug", "run", GAIT, "--controller", path],
+                     ["run", GAIT, "--controller", path, "--debug"]):
+            assert exit_code(argv) == 2
+            err = capsys.readouterr().err
+            assert "Traceback" in err and "RuntimeError: boom" in err
+            assert err.splitlines()[-1].startswith(f"{path}: class: cannot import module")
+    finally:
+        sys.modules.pop("boom_mod", None)
+
+
+def test_non_finite_controls_end_the_run_in_one_line(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "nan_mod.py").write_text(textwrap.dedent("""\
+        import numpy as np
+        from hybridkit.controllers import Controller
+
+        class Mine(Controller):
+            def design(self, A, B):
+                pass
+
+            def control(self, k, x):
+                return self.u_star * np.nan
+        """))
+    path = spec(tmp_path, "user.yaml", "class: nan_mod:Mine\n")
+    try:
+        assert exit_code(["run", GAIT, "--controller", path, "-o", tmp_path / "r.json"]) == 1
+    finally:
+        sys.modules.pop("nan_mod", None)
+    err = capsys.readouterr().err.splitlines()[-1]
+    assert err.startswith("hybridkit: Mine.control at step 0: expected 6 finite controls")
+    assert not (tmp_path / "r.json").exists()
+
+
+# -- robots ---------------------------------------------------------------------------------
+ROBOTS = {
+    "negative mass": ('<mass value="8"/>', '<mass value="-8"/>', "<link name='thigh_1'> <mass>"),
+    "zero mass": ('<mass value="50"/>', '<mass value="0"/>', "<link name='hip'> <mass>: "
+                  "attribute 'value': expected a mass > 0 kg"),
+    "negative inertia": ('ixx="0.135" ixy="0"', 'ixx="-0.135" ixy="0"',
+                         "<link name='thigh_1'> <inertia>: expected a positive semi-definite"),
+    "triangle": ('<inertia ixx="0.146" ixy="0" ixz="0" iyy="0.146" iyz="0" izz="0"/>',
+                 '<inertia ixx="0.146" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0"/>',
+                 "<link name='shank_1'> <inertia>: expected principal moments that satisfy the "
+                 "triangle inequality"),
+    "indefinite off-diagonal": ('<inertia ixx="0.146" ixy="0" ixz="0" iyy="0.146" iyz="0" izz="0"/>',
+                                '<inertia ixx="0.146" ixy="0.5" ixz="0" iyy="0.146" iyz="0" izz="0"/>',
+                                "<link name='shank_1'> <inertia>: expected a positive "
+                                "semi-definite"),
+}
+
+
+@pytest.mark.parametrize("case", ROBOTS)
+def test_bad_masses_and_inertias_name_the_link(work, capsys, case):
+    old, new, message = ROBOTS[case]
+    urdf = work / "urdf/kneed_biped.urdf"
+    assert old in urdf.read_text()
+    urdf.write_text(urdf.read_text().replace(old, new, 1))
+    refused(capsys, "validate", work / "gaits/running.yaml", start=work / "gaits/running.yaml",
+            contains=f"kneed_biped.urdf: {message}")
+
+
+def test_point_masses_and_rods_are_valid(capsys):
+    """Zero principal moments (a point mass, a thin rod about its axis) are accepted: both
+    shipped robots use them."""
+    assert main(["validate", str(GRAPH)]) == 0
+    assert main(["validate", str(ROOT / "gaits" / "compass_gait.yaml")]) == 0
+    capsys.readouterr()
+
+
+# -- hostile files --------------------------------------------------------------------------
+def gait_with(tmp_path: Path, text: str) -> Path:
+    path = tmp_path / "g.json"
+    path.write_text(text)
+    return path
+
+
+def test_hostile_gait_files(tmp_path, capsys):
+    base = dict(GAIT_DATA, graph=str(GRAPH))
+    huge = json.dumps(base).replace(f'"period": {base["period"]}', '"period": ' + "7" * 5000)
+    cases = {
+        "5000-digit integer": (huge, "an integer of 5000 digits"),
+        "400-digit number in x": (json.dumps(base).replace(
+            json.dumps(base["x"][0]), "1" + "0" * 400, 1), "an integer of 401 digits"),
+        "nested": ("[" * 100000, "not valid JSON"),
+        "NaN in x": (json.dumps(dict(base, x=[float("nan")] * 8)), "x[0]: expected a finite"),
+        "NUL in graph": (json.dumps(dict(base, graph="a\0b")), "graph: mode graph"),
+        "long format": (json.dumps(dict(base, format="x" * 100000)), "format: expected"),
+        "graph is a folder": (json.dumps(dict(base, graph=str(tmp_path))), "not found"),
+    }
+    for name, (text, message) in cases.items():
+        path = gait_with(tmp_path, text)
+        for argv in (["gait", "check", path], ["play", path, "--html", tmp_path / "p.html"],
+                     ["run", path, "--controller", DLQR]):
+            refused(capsys, *argv, start=path, contains=message)
+
+
+def test_message_never_echoes_a_big_file(tmp_path, capsys):
+    """A gait whose graph is a big non-YAML file: one capped line, not the file."""
+    (tmp_path / "big.txt").write_text(("lorem ipsum " * 100 + "\n") * 2000)
+    path = gait_with(tmp_path, json.dumps(dict(GAIT_DATA, graph="big.txt")))
+    err = refused(capsys, "gait", "check", path, start=tmp_path / "big.txt")
+    assert len(err) < 600 and "more characters" in err
+
+
+def test_deep_yaml_is_one_line(tmp_path, capsys):
+    graph = tmp_path / "deep.yaml"
+    graph.write_text("a: " + "[" * 5000 + "]" * 5000 + "\n")
+    refused(capsys, "validate", graph, start=graph)
+
+
+# -- what hybridkit writes: strict JSON, the umask's mode, no temporaries ---------------------
+def strict_loads(text: str):
+    def refuse(name):
+        raise ValueError(f"not strict JSON: {name}")
+    return json.loads(text, parse_constant=refuse)
+
+
+def test_json_is_strict_and_says_why(tmp_path):
+    path = tmp_path / "r.json"
+    write_json_atomic(path, {"status": "diverged", "perturb": float("inf"),
+                             "steps": [{"k": 0, "x": [1.0, float("nan")], "status": "ok"}]})
+    data = strict_loads(path.read_text())
+    assert data["perturb"] is None and data["non_finite"] == ["perturb"]
+    assert data["steps"][0] == {"k": 0, "x": [1.0, None], "status": "non_finite",
+                                "non_finite": ["x[1]"]}
+    assert data["status"] == "diverged"
+
+
+def test_what_run_writes_play_reads_back(tmp_path, capsys):
+    run = tmp_path / "run.json"
+    assert main(["run", str(GAIT), "--controller", str(DLQR), "--steps", "1", "-o", str(run),
+                 "--json"]) == 0
+    strict_loads(capsys.readouterr().out)
+    strict_loads(run.read_text())
+    assert main(["play", str(run), "--html", str(tmp_path / "run.html")]) == 0
+    capsys.readouterr()
+
+
+@pytest.mark.parametrize("umask", [0o022, 0o077, 0o002])
+def test_files_get_the_umask_mode(tmp_path, umask):
+    old = os.umask(umask)
+    try:
+        write_json_atomic(tmp_path / "a.json", {"a": 1})
+    finally:
+        os.umask(old)
+    assert stat.S_IMODE((tmp_path / "a.json").stat().st_mode) == 0o666 & ~umask
+
+
+def test_failed_write_leaves_no_temporary(tmp_path):
+    with pytest.raises(RuntimeError), atomic_open(tmp_path / "a.txt") as fh:
+        fh.write("half")
+        raise RuntimeError("killed")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_sigterm_removes_the_temporary(tmp_path):
+    script = textwrap.dedent(f"""\
+        import os, signal, time
+        from hybridkit.files import atomic_open, sigterm_as_exit
+        with sigterm_as_exit(), atomic_open({str(tmp_path / 'out.txt')!r}) as fh:
+            fh.write("half")
+            fh.flush()
+            os.kill(os.getpid(), signal.SIGTERM)
+            time.sleep(30)
+        """)
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          timeout=60)
+    assert done.returncode == 143, done.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_console_script_prints_no_traceback(tmp_path):
+    """The installed command, from a clean process: one line, exit 2."""
+    (tmp_path / "boom_cs.py").write_text("raise ZeroDivisionError('on import')\n")
+    path = spec(tmp_path, "user.yaml", "class: boom_cs:Mine\n")
+    done = subprocess.run([sys.executable, "-m", "hybridkit.cli", "run", str(GAIT),
+                           "--controller", str(path), "-o", str(GAIT)], cwd=tmp_path,
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2 and done.stdout == ""
+    assert done.stderr.count("\n") == 1 and "Traceback" not in done.stderr
+    assert done.stderr.startswith(f"{path}: class: cannot import module 'boom_cs' "
+                                  "(ZeroDivisionError: on import)")
+
+
+# -- property: the loaders raise a hybridkit error or succeed, nothing else -----------------
+VALUES = st.recursive(
+    st.none() | st.booleans() | st.integers() | st.integers(10 ** 300, 10 ** 320)
+    | st.floats() | st.text(max_size=12),
+    lambda inner: st.lists(inner, max_size=3) | st.dictionaries(st.text(max_size=6), inner,
+                                                                max_size=3),
+    max_leaves=6)
+PROPERTY = settings(max_examples=int(os.environ.get("HYBRIDKIT_EXAMPLES", 100)), deadline=None,
+                    derandomize=not os.environ.get("HYBRIDKIT_EXAMPLES"),
+                    suppress_health_check=[HealthCheck.function_scoped_fixture,
+                                           HealthCheck.too_slow])
+
+
+def key_paths(doc, prefix=()):
+    if isinstance(doc, dict):
+        items = doc.items()
+    elif isinstance(doc, list):
+        items = enumerate(doc)
+    else:
+        return
+    for key, value in items:
+        yield prefix + (key,)
+        yield from key_paths(value, prefix + (key,))
+
+
+@st.composite
+def mutated(draw, doc):
+    """``doc`` with one to three keys or elements replaced by any JSON value, or removed."""
+    doc = copy.deepcopy(doc)
+    for _ in range(draw(st.integers(1, 3))):
+        paths = list(key_paths(doc))
+        if not paths:
+            break
+        path = draw(st.sampled_from(paths))
+        parent = doc
+        for key in path[:-1]:
+            parent = parent[key]
+        if draw(st.booleans()):
+            parent[path[-1]] = draw(VALUES)
+        else:
+            del parent[path[-1]]
+    return doc
+
+
+def loads_cleanly(load, path) -> None:
+    try:
+        load(path)
+    except HybridkitError:
+        pass
+
+
+GAIT_DOC = dict(GAIT_DATA, graph=str(GRAPH))
+RUN_DOC = {"format": "hybridkit.run/1", "gait": str(GAIT),
+           "controller": {"class": "DLQR", "params": {}}, "perturb": 0.0,
+           "steps": [{"k": 0, "x": GAIT_DATA["x"], "u": GAIT_DATA["u"], "error": 0.0,
+                      "status": "ok"},
+                     {"k": 1, "x": GAIT_DATA["x"], "u": None, "error": 0.0, "status": "ok"}],
+           "settled_at": 0, "status": "settled"}
+GRAPH_DOC = dict(yaml.safe_load(GRAPH.read_text()), robot=str(URDF))
+SPEC_DOC = {"format": "hybridkit.controller/1", "class": "PolePlacement",
+            "params": {"radius": 0.2, "eigenvectors": "auto", "starts": 6, "state_weight": 0.0}}
+
+
+@PROPERTY
+@given(doc=mutated(GAIT_DOC))
+def test_property_gait_files(tmp_path, doc):
+    (tmp_path / "g.json").write_text(json.dumps(doc))
+    loads_cleanly(load_gait, tmp_path / "g.json")
+
+
+@PROPERTY
+@given(doc=mutated(RUN_DOC))
+def test_property_run_files(tmp_path, doc):
+    (tmp_path / "r.json").write_text(json.dumps(doc))
+    loads_cleanly(load_source, tmp_path / "r.json")
+
+
+@PROPERTY
+@given(doc=mutated(GRAPH_DOC))
+def test_property_mode_graphs(tmp_path, doc):
+    (tmp_path / "g.yaml").write_text(json.dumps(doc))             # JSON is YAML
+    loads_cleanly(load_graph, tmp_path / "g.yaml")
+
+
+@PROPERTY
+@given(doc=mutated(SPEC_DOC) | st.fixed_dictionaries(
+    {"class": st.sampled_from(["PolePlacement", "DLQR", "LinearOGY", "NonlinearOGY",
+                               "DelayedFeedback"]),
+     "params": st.dictionaries(st.sampled_from(["radius", "poles", "Q", "R", "C", "K", "index",
+                                                "candidates", "seed", "starts", "select",
+                                                "eigenvectors", "state_weight"]), VALUES,
+                               max_size=3)}))
+def test_property_controller_specs(tmp_path, doc):
+    (tmp_path / "c.yaml").write_text(json.dumps(doc))
+    loads_cleanly(lambda p: load_controller(p, n_state=8, n_controls=6), tmp_path / "c.yaml")
+
+
+@PROPERTY
+@given(text=st.text(max_size=200) | st.binary(max_size=200).map(lambda b: b.decode("latin-1")))
+def test_property_raw_bytes(tmp_path, text):
+    """Any text at all as a gait, run file, graph or spec."""
+    (tmp_path / "f").write_text(text, encoding="utf-8", errors="surrogateescape")
+    for load in (load_gait, load_source, load_graph, load_controller,
+                 lambda p: read_json_object(p, "file")):
+        loads_cleanly(load, tmp_path / "f")
