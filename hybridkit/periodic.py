@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -20,9 +19,8 @@ from .errors import SimulationError
 from .linearize import linearize
 from .newton import damped_newton
 from .poincare import PoincareMap, PoincareResult
-
-if TYPE_CHECKING:                                     # gait_solve imports this module's users
-    from .gait_solve import FixedPoint
+from .results import FixedPoint
+from .starts import random_start
 
 __all__ = [
     "PeriodicLinearMap",
@@ -91,9 +89,8 @@ def follow(pmap: PoincareMap, x: np.ndarray, u: np.ndarray, steps: int) -> np.nd
 
 def periodic_start(pmap: PoincareMap, rng: np.random.Generator, period: int,
                    speed: float | None, candidates: int = 20):
-    """A random start (:func:`~hybridkit.gait_solve.random_start`) that has followed the map
+    """A random start (:func:`~hybridkit.starts.random_start`) that has followed the map
     for ``SETTLE_STEPS`` steps without failing, with its controls repeated ``period`` times."""
-    from .gait_solve import random_start
     for _ in range(candidates):
         x, u = random_start(pmap, rng, speed, pool=1)
         settled = follow(pmap, x, u, SETTLE_STEPS)
@@ -125,7 +122,6 @@ def solve_periodic(pmap: PoincareMap, x0: np.ndarray, u0: np.ndarray, period: in
     the residual at most 1e-8 and an orbit of minimal period ``period`` (its steps' section
     states distinct). The result's ``iterations`` counts the Newton steps taken.
     """
-    from .gait_solve import FixedPoint
     t_start = time.perf_counter()
     x, u = np.asarray(x0, dtype=float).copy(), np.asarray(u0, dtype=float).copy()
     nu = pmap.n_controls

@@ -4,10 +4,15 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from enum import Enum
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-__all__ = ["Status", "RunStatus", "StepOutcome", "Segment", "TransitionRecord", "HybridTrajectory"]
+if TYPE_CHECKING:
+    from .poincare import PoincareResult
+
+__all__ = ["Status", "RunStatus", "StepOutcome", "Segment", "TransitionRecord", "HybridTrajectory",
+           "FixedPoint"]
 
 
 class Status(str, Enum):
@@ -127,3 +132,23 @@ class HybridTrajectory:
     def mode(self) -> np.ndarray:
         """Mode name of each sample."""
         return np.concatenate([np.full(len(s.t), s.mode, dtype=object) for s in self.segments])
+
+
+@dataclass(frozen=True)
+class FixedPoint:
+    """A solved gait. ``result`` is the event-driven re-simulation of (x, u)."""
+
+    x: np.ndarray
+    u: np.ndarray
+    residual: float
+    result: PoincareResult
+    success: bool
+    message: str
+    iterations: int = 0
+    seconds: float = 0.0
+    starts: int = 0
+    history: tuple = field(default=())
+
+    @property
+    def cot(self) -> float:
+        return self.result.cot

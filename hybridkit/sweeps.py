@@ -17,7 +17,8 @@ import numpy as np
 
 from .errors import SimulationError
 from .files import atomic_open
-from .gait_solve import FixedPoint, solve_gait
+from .gait_solve import solve_gait
+from .results import FixedPoint
 from .graph import HybridSystem
 from .metrics import gait_metrics
 from .poincare import PoincareMap
