@@ -7,6 +7,7 @@ with ||x(k) - x*|| <= 0.01 (eq. 36) after which the error stays there.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -28,7 +29,8 @@ DIVERGENCE_FACTOR = 10.0
 
 @dataclass(frozen=True)
 class RunResult:
-    """A closed-loop run: ``steps[k]`` = {k, x, u, error, status} (DESIGN.md section 6),
+    """A closed-loop run: ``steps[k]`` = {k, x, u, error, status, controller_seconds and
+    what the controller reports} (DESIGN.md section 6),
     ``records[k]`` the (StepRecord, segments or None) of step k, the outcome ``status``."""
 
     steps: tuple
@@ -47,10 +49,22 @@ class RunResult:
 
 
 def design_controller(controller, gait: Gait, pmap: PoincareMap | None = None):
-    """Attach ``controller`` to the exact linearisation at the gait's fixed point."""
+    """Attach ``controller`` to the exact linearisation at the gait's fixed point and to the
+    Poincare map ``pmap`` (built from the gait when not given)."""
     pmap = pmap or PoincareMap(gait.system)
     lin = linearize(pmap, gait.x, gait.u)
-    return controller.attach(gait.x, gait.u, lin.A, lin.B)
+    return controller.attach(gait.x, gait.u, lin.A, lin.B, pmap=pmap)
+
+
+def _control(controller, k: int, x: np.ndarray, entry: dict) -> np.ndarray:
+    """u(k) = controller(k, x); ``entry`` gets ``u``, ``controller_seconds`` (wall time of
+    the call) and the keys of the controller's :meth:`step_report`."""
+    started = time.perf_counter()
+    u = controller(k, x)
+    entry["controller_seconds"] = time.perf_counter() - started
+    entry["u"] = [float(a) for a in u]
+    entry.update(controller.step_report())
+    return u
 
 
 def run_closed_loop(gait: Gait, controller, perturb: float, steps: int, *,
@@ -75,8 +89,7 @@ def run_closed_loop(gait: Gait, controller, perturb: float, steps: int, *,
             break
         if k == steps:
             break
-        u = controller(k, x)
-        entry["u"] = [float(a) for a in u]
+        u = _control(controller, k, x, entry)
         rec = StepRecord()
         segments = [] if record else None
         try:

@@ -34,6 +34,9 @@ class LinearMap:
     A: np.ndarray
     B: np.ndarray
     result: PoincareResult
+    events: tuple = ()
+    """Per transition of ``result``: d[q-, v-]/d[x, u] of the state just before its resets
+    (along the guard), shape (2 nq, n + m), for event margins with gradients."""
 
     @property
     def eigenvalues(self) -> np.ndarray:
@@ -55,6 +58,7 @@ def linearize(pmap: PoincareMap, x: np.ndarray, u: np.ndarray) -> LinearMap:
     q, v = pmap.section_map.to_full(x)
     mode, t_start = system.section.mode, 0.0
     n_motors = sim.n_motors
+    events = []
     for tr in result.transitions:
         dyn = sim.dynamics[mode]
         if dyn.contact_frame is not None:
@@ -92,10 +96,11 @@ def linearize(pmap: PoincareMap, x: np.ndarray, u: np.ndarray) -> LinearMap:
             dt_row = -(g_y @ phi + g_cols) / (g_y @ f_minus)
         transition = system.transition(tr.source, tr.target)
         _, _, r_y = reset_jacobian(sim, transition, tr.q_before, tr.v_before)
-        phi = r_y @ (phi + np.outer(f_minus, dt_row))
+        events.append(phi + np.outer(f_minus, dt_row))
+        phi = r_y @ events[-1]
         mode, t_start, q, v = tr.target, tr.time, tr.q_after, tr.v_after
     rows = np.concatenate((pmap.section_map.independent, nq + pmap.section_map.independent))
-    return LinearMap(phi[rows, :n], phi[rows, n:], result)
+    return LinearMap(phi[rows, :n], phi[rows, n:], result, tuple(events))
 
 
 def reset_jacobian(sim, transition, q: np.ndarray, v: np.ndarray):
