@@ -94,7 +94,7 @@ def test_incomplete_report_keeps_the_old_one(tmp_path, capsys, reduced, monkeypa
     def broken(*args):
         raise RuntimeError("stop while writing")
     monkeypatch.setattr(report, "_tdfc", broken)
-    with pytest.raises(RuntimeError):
-        main(["reproduce", "-o", str(out), "--quick", "--workers", "1"])
+    assert main(["reproduce", "-o", str(out), "--quick", "--workers", "1"]) == 1
+    assert "RuntimeError: stop while writing" in capsys.readouterr().err.splitlines()[-1]
     assert (out / "README.md").read_text() == before
     assert not [p for p in out.iterdir() if p.name.startswith((".staging", ".old"))]
