@@ -2,7 +2,8 @@
 
 Built-ins: :class:`PolePlacement` (eq. 26, deadbeat included), :class:`DLQR` (eq. 27),
 :class:`LinearOGY` (eq. 30), :class:`NonlinearOGY` (eq. 33), :class:`DelayedFeedback`
-(Pyragas/Ushio), :class:`StepMPC` (nonlinear MPC on the full map). A spec (YAML) names a class, built-in or ``module:Class``, and its params::
+(Pyragas/Ushio), :class:`StepMPC` (nonlinear MPC on the full map). A spec (YAML) names a
+class, built-in or ``module:Class``, and its params::
 
     class: PolePlacement
     params: {radius: 0.2}
@@ -32,8 +33,9 @@ from .pole_placement import PolePlacement
 from .step_mpc import StepMPC
 
 __all__ = ["Controller", "StateFeedback", "DesignError", "ParameterError", "PolePlacement", "DLQR",
-           "LinearOGY", "NonlinearOGY", "DelayedFeedback", "StepMPC", "BUILT_IN", "load_controller",
-           "controller_class", "controller_from", "controller_inputs", "controller_search"]
+           "LinearOGY", "NonlinearOGY", "DelayedFeedback", "StepMPC", "BUILT_IN",
+           "load_controller", "controller_class", "controller_from", "controller_inputs",
+           "controller_search"]
 
 BUILT_IN = {cls.__name__: cls for cls in (PolePlacement, DLQR, LinearOGY, NonlinearOGY,
                                            DelayedFeedback, StepMPC)}

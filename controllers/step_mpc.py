@@ -28,8 +28,12 @@ still gives a step to check.
 iterations stop early when the control step is below ``STEP_TOLERANCE``. The guess is the
 previous solution shifted by one step (the last stage under the fallback law); a stage whose
 step fails at every guess (shifted, fallback law, u*) is planned on the linearisation at the
-fixed point instead. When no checked step is found, the step applies the ``fallback`` law
-(a linear controller spec, by default ``controllers/dlqr.yaml``) and reports it.
+fixed point instead, the QP carrying the offset to x. For the first stage that is a
+recovery: while its checked step fails, up to ``recovery`` more iterations move its point
+half way (else a quarter, an eighth) towards x(k), where a step under the last QP's controls
+succeeds. When no checked step is found, the step applies the ``fallback`` law (a linear
+controller spec, by default ``controllers/dlqr.yaml``) and reports it; a fall under it is
+still a fall (the run simulates whatever is applied).
 """
 
 from __future__ import annotations
@@ -90,7 +94,8 @@ class StepMPC(Controller):
 
     Parameters: ``horizon`` H (steps, >= 1), ``Q`` (section state) and ``R`` (torques) as
     DLQR's, ``terminal`` (``dare``: the DLQR cost-to-go S of (A, B, Q, R) on x_H; ``Q``),
-    ``iterations`` (SQP iterations per step; 1: real-time iteration), ``trust_radius``
+    ``iterations`` (SQP iterations per step; 1: real-time iteration), ``recovery`` (further
+    iterations while the first step fails at every guess), ``trust_radius``
     (N m, the largest control change of one iteration), ``max_torque`` (N m, tightens the
     URDF's effort limits), ``margin_penalty`` (weight of the event margins' violation),
     ``lift_acceleration`` (m/s^2, the lifted foot's least acceleration away from the
@@ -104,7 +109,7 @@ class StepMPC(Controller):
 
     @classmethod
     def check_params(cls, params, n=None, m=None):
-        number(params, "horizon", 3, integer=True, low=1, high=11)
+        number(params, "horizon", 2, integer=True, low=1, high=11)
         _weight(params.get("Q", 1.0), n, "Q", positive=False)
         _weight(params.get("R", 1e-4), m, "R", positive=True)
         if params.get("terminal", "dare") not in TERMINAL_RULES:
@@ -126,7 +131,7 @@ class StepMPC(Controller):
     def design(self, A, B):
         n, m = B.shape
         p = self.params
-        self.horizon = p.get("horizon", 3)
+        self.horizon = p.get("horizon", 2)
         self.Q = _weight(p.get("Q", 1.0), n, "Q", positive=False)
         self.R = _weight(p.get("R", 1e-4), m, "R", positive=True)
         self.terminal = self.Q
@@ -404,8 +409,7 @@ class StepMPC(Controller):
             grad[iu] += 2 * self.R @ (stage.u - self.u_star)
             hess[np.ix_(ix, ix)] += 2 * weight
             grad[ix] += 2 * weight @ (next_states[j] - self.x_star)
-            lbx[iu] = np.maximum(-self.effort - stage.u, -trust)
-            ubx[iu] = np.minimum(self.effort - stage.u, trust)
+            lbx[iu], ubx[iu] = _control_box(self.effort, stage.u, trust)
             row = np.zeros((n, nd))                # dx_{j+1} - A dx_j - B du_j = f - x_{j+1}
             row[:, ix] = np.eye(n)
             row[:, iu] = -stage.B
@@ -429,8 +433,11 @@ class StepMPC(Controller):
         uba = np.concatenate(b_eq + [np.full(len(b), np.inf) for b in b_in])
         with clock("qp"):
             solver = self._solver(hess.shape, a.shape)
-            out = solver(h=ca.DM(hess), g=ca.DM(grad), a=ca.DM(a), lba=lba, uba=uba,
-                         lbx=lbx, ubx=ubx)
+            try:
+                out = solver(h=ca.DM(hess), g=ca.DM(grad), a=ca.DM(a), lba=lba, uba=uba,
+                             lbx=lbx, ubx=ubx)
+            except RuntimeError:                 # CasADi refuses an ill-posed QP
+                return None
             ok = solver.stats()["success"]
         z = np.asarray(out["x"]).ravel()
         if not ok or not np.all(np.isfinite(z)):
@@ -489,6 +496,13 @@ class _Clock:
 
     def parts(self) -> dict:
         return {k: float(v) for k, v in self.seconds.items()}
+
+
+def _control_box(effort, u, trust):
+    """Bounds on du: u + du within the effort limits, |du| <= trust unless reaching the
+    limits from a u beyond them needs more."""
+    low, high = -effort - u, effort - u
+    return np.maximum(low, np.minimum(-trust, high)), np.minimum(high, np.maximum(trust, low))
 
 
 def _fallback_path(value) -> Path:

@@ -1,12 +1,12 @@
 # Nonlinear step-to-step MPC on the full Poincare map (controllers/step_mpc.py, issue 19):
-# three steps planned by multiple shooting on the hybrid model with the exact (A, B) of each
+# two steps planned by multiple shooting on the hybrid model with the exact (A, B) of each
 # step, the URDF's effort limits and the event margins of `gait solve` as constraints; one
 # SQP iteration per step (real-time iteration), warm-started from the last plan shifted by
 # one; DLQR (controllers/dlqr.yaml) for a step whose solve fails.
 format: hybridkit.controller/1
 class: StepMPC
 params:
-  horizon: 3
+  horizon: 2
   Q: [1, 1, 1, 1, 0.01, 0.01, 0.01, 0.01]
   R: 0.0001
   terminal: dare

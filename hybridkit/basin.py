@@ -72,7 +72,7 @@ def _designed(gait_path: str, spec_path: str):
     def build():
         gait, pmap, lin = gait_and_map(gait_path)
         controller, _ = load_controller(spec_path)
-        controller.attach(gait.x, gait.u, lin.A, lin.B)
+        controller.attach(gait.x, gait.u, lin.A, lin.B, pmap=pmap)
         return gait, pmap, controller
     return worker_cache(("basin", gait_path, spec_path), build)
 

@@ -77,10 +77,10 @@ def _designed(gait_path, cls, params, search):
     from .executor import worker_cache
 
     def build():
-        gait, _, lin = gait_and_map(gait_path)
+        gait, pmap, lin = gait_and_map(gait_path)
         controller = controller_from(cls, params, search=search)
         try:
-            return controller.attach(gait.x, gait.u, lin.A, lin.B)
+            return controller.attach(gait.x, gait.u, lin.A, lin.B, pmap=pmap)
         except DesignError as exc:
             return str(exc)
     if search:

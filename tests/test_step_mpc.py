@@ -1,0 +1,115 @@
+"""StepMPC (controllers/step_mpc.py) on the full model of gaits/running_level.json."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hybridkit.controllers import DesignError, ParameterError, StepMPC, load_controller
+
+from hybridkit.closed_loop import design_controller, run_closed_loop
+from hybridkit.files import dumps_strict
+from hybridkit.gait_file import load_gait
+from hybridkit.linearize import linearize
+from hybridkit.poincare import PoincareMap
+
+ROOT = Path(__file__).resolve().parent.parent
+SPEC = ROOT / "controllers" / "step_mpc.yaml"
+
+
+@pytest.fixture(scope="module")
+def gait_map():
+    gait = load_gait(ROOT / "gaits" / "running_level.json")
+    return gait, PoincareMap(gait.system)
+
+
+def designed(gait_map, **params):
+    gait, pmap = gait_map
+    controller, spec = load_controller(SPEC)
+    controller = StepMPC(**(spec["params"] | params))
+    return design_controller(controller, gait, pmap)
+
+
+def test_settles_from_minus_10_percent_and_reports_each_step(gait_map):
+    gait, pmap = gait_map
+    run = run_closed_loop(gait, designed(gait_map), -0.10, 50, pmap=pmap)
+    assert run.settled and run.settled_at <= 50
+    acted = [s for s in run.steps if s["u"] is not None]
+    for now, after in zip(acted, run.steps[1:]):
+        assert now["controller_seconds"] > 0.0 and now["iterations"] >= 1
+        if now["fallback"] is None:            # the plan's first step is the full model's
+            np.testing.assert_allclose(now["predicted_next_state"], after["x"], atol=1e-9)
+    json.loads(dumps_strict(run.to_json("g", {}, -0.1)))      # strict JSON
+
+
+def test_applied_controls_respect_the_urdf_limits(gait_map):
+    gait, pmap = gait_map
+    run = run_closed_loop(gait, designed(gait_map), 0.05, 3, pmap=pmap)
+    limit = min(gait.system.robot.motor(m).effort for m in gait.system.motors)
+    planned = [s["u"] for s in run.steps if s["u"] is not None and s["fallback"] is None]
+    assert planned and np.max(np.abs(planned)) <= limit + 1e-9
+
+
+def test_failing_solve_falls_back_and_says_so(gait_map):
+    gait, pmap = gait_map
+    controller = designed(gait_map, max_torque=1.0)    # no step of the gait runs on 1 N m
+    x = gait.x * 1.01
+    u = controller(0, x)
+    report = controller.step_report()
+    assert report["fallback"] == "dlqr" and report["iterations"] >= 1
+    np.testing.assert_array_equal(u, gait.u - controller.fallback.K @ (x - gait.x))
+    predicted = pmap(x, u)
+    assert report["predicted_next_state"] == (None if not predicted.ok else
+                                              [float(a) for a in predicted.x_next])
+
+
+def test_fallback_never_hides_a_fall(gait_map):
+    gait, pmap = gait_map
+    run = run_closed_loop(gait, designed(gait_map, max_torque=1.0), 0.10, 5, pmap=pmap)
+    last = run.steps[-1]
+    assert run.status.value == "fell"
+    assert last["status"] != "ok" and last["fallback"] == "dlqr"
+    assert last["predicted_next_state"] is None                 # the fallback's step fails too
+
+
+def test_every_controller_reports_its_compute_time(gait_map):
+    gait, pmap = gait_map
+    controller, _ = load_controller(ROOT / "controllers" / "dlqr.yaml")
+    run = run_closed_loop(gait, design_controller(controller, gait, pmap), 0.01, 2, pmap=pmap)
+    assert all(s["controller_seconds"] >= 0.0 for s in run.steps if s["u"] is not None)
+    assert "fallback" not in run.steps[0]
+
+
+def test_needs_the_map(gait_map):
+    gait, pmap = gait_map
+    lin = linearize(pmap, gait.x, gait.u)
+    with pytest.raises(DesignError, match="pmap"):
+        StepMPC().attach(gait.x, gait.u, lin.A, lin.B)
+
+
+@pytest.mark.parametrize("params, key", [({"horizon": 0}, "horizon"),
+                                         ({"terminal": "lqr"}, "terminal"),
+                                         ({"fallback": "no_such_spec"}, "fallback"),
+                                         ({"max_torque": 0}, "max_torque"),
+                                         ({"horizn": 3}, "horizn")])
+def test_bad_parameters_name_the_key(params, key):
+    with pytest.raises(ParameterError) as info:
+        StepMPC.validate(params, 8, 6)
+    assert info.value.key == key
+
+
+def test_event_margins_have_exact_gradients(gait_map):
+    """The margins' gradient in [x, u] against central differences of the margins."""
+    gait, _ = gait_map
+    controller = designed(gait_map)
+    stage = controller.fixed_point
+    z = np.concatenate((gait.x, gait.u))
+    for i in (0, 4, 8, 12):
+        h = 1e-6 * max(1.0, abs(z[i]))
+        plus, minus = z.copy(), z.copy()
+        plus[i] += h
+        minus[i] -= h
+        g_p = controller._linearised(plus[:8], plus[8:]).g
+        g_m = controller._linearised(minus[:8], minus[8:]).g
+        np.testing.assert_allclose(stage.G[:, i], (g_p - g_m) / (2 * h), rtol=1e-3,
+                                   atol=1e-4 * np.abs(stage.G).max())
