@@ -31,6 +31,12 @@ __all__ = ["Tolerances", "StepRecord", "Simulator", "simulate"]
 
 EVENT_TIME_TOLERANCE = 1e-14
 """Absolute tolerance (s) of the root finder locating guard crossings on the dense output."""
+DIP_REACH = 2.0
+"""A dip inside a step is looked for only where the value could reach zero within it: if
+its rate stays within max(|r_old|, |r_new|) + |r_new - r_old| over the step (its end speeds
+plus its change, so one turn of the rate inside the step is allowed), a minimum below zero
+needs both end values below that speed times dt; this factor doubles the allowance. A foot
+released at rest and first pushed into the ground (r_old ~ 0) is still looked at."""
 
 
 @dataclass(frozen=True)
@@ -140,6 +146,9 @@ class Simulator:
         u = np.asarray(u, dtype=float)
         if u.shape != (self.system.n_controls,):
             raise ValueError(f"u: expected {self.system.n_controls} controls, got shape {u.shape}")
+        if not (np.isfinite(u).all() and np.isfinite(q).all() and np.isfinite(v).all()):
+            return StepOutcome(Status.INTEGRATION, "non-finite controls or start state "
+                               f"(u = {np.array2string(u, precision=4, threshold=12)})", q, v, t)
         mode = self.system.section.mode
         while True:
             out = self.phase(mode, q, v, t, u, record, segments)
@@ -248,6 +257,9 @@ class Simulator:
                 if g_new[j] > 0.0:                   # no crossing at the step's ends: a dip?
                     if j not in r_new or not r_old[j] < 0.0 < r_new[j]:
                         continue
+                    speed = max(-r_old[j], r_new[j]) + r_new[j] - r_old[j]
+                    if max(g_old[j], g_new[j]) > DIP_REACH * speed * (t_new - t_old):
+                        continue                     # too far up to reach zero in this step
                     if dense is None:
                         dense = solver.dense_output()
                     t_cross = events.interior_crossing(j, dense, t_old, t_new, tau)

@@ -29,6 +29,8 @@ CASES = {
                                               U_STEP, Status.NO_CONTACT_FORCE, "normal force"),
     "negative touchdown impulse": (X_STEP, np.r_[U_STEP[:5], 400.0], Status.NEGATIVE_IMPULSE,
                                    "normal impulse"),
+    "non-finite torque": (X_STEP, np.r_[U_STEP[:5], np.nan], Status.INTEGRATION, "non-finite"),
+    "non-finite start": (np.r_[X_STEP[:7], np.inf], U_STEP, Status.INTEGRATION, "non-finite"),
 }
 
 
