@@ -171,8 +171,8 @@ def _gait_solve(args: argparse.Namespace) -> int:
                 f"{'nothing written' if args.output else 'no output requested'}")
         print(dumps_strict(summary) if args.json else text)
         return 1
-    pmap_metrics = gait_metrics(_pmap(system), fp.x, fp.u, args.period)
-    summary["metrics"] = pmap_metrics
+    metrics = gait_metrics(_pmap(system), fp.x, fp.u, args.period)
+    summary["metrics"] = metrics.to_json()
     if args.output:
         provenance = {"solver": f"IPOPT via CasADi {casadi.__version__}, multiple shooting, "
                                 f"exact Jacobians, limited-memory Hessian" if args.period == 1 else
@@ -183,18 +183,18 @@ def _gait_solve(args: argparse.Namespace) -> int:
                       "robust": None if not args.robust else {
                           "perturb": args.robust, "rounds": args.robust_rounds,
                           "controller": args.robust_controller or "controllers/pole_placement.yaml"}}
-        save_gait(args.output, system, fp.x, fp.u, _json_metrics(pmap_metrics), provenance,
+        save_gait(args.output, system, fp.x, fp.u, metrics.file_block(), provenance,
                   period=args.period)
         summary["output"] = str(args.output)
     if args.json:
         print(dumps_strict(summary))
     else:
-        m = pmap_metrics
+        m = metrics
         print(f"fixed point found in {fp.seconds:.1f} s: residual {fp.residual:.2e}, COT "
-              f"{m['cot']:.4f}, speed {m['speed']:.3f} m/s, stance {m['stance_time']:.4f} s, "
-              f"flight {m['flight_time']:.4f} s, step {m['step_length']:.4f} m, Froude "
-              f"{m['froude']:.2f}, max |eig| {m['max_abs_eigenvalue']:.3f}, friction "
-              f"{m['max_friction_ratio']:.3f}" + (f"; written to {args.output}" if args.output else ""))
+              f"{m.cot:.4f}, speed {m.speed:.3f} m/s, stance {m.stance_time:.4f} s, "
+              f"flight {m.flight_time:.4f} s, step {m.step_length:.4f} m, Froude "
+              f"{m.froude:.2f}, max |eig| {m.max_abs_eigenvalue:.3f}, friction "
+              f"{m.max_friction_ratio:.3f}" + (f"; written to {args.output}" if args.output else ""))
         if args.period > 1:
             print(_period_line(m))
     return 0
@@ -240,10 +240,10 @@ def _solve_period(system, period: int, speed, initial, seed: int):
     return solve_periodic(pmap, x, u, period, speed=speed)
 
 
-def _period_line(metrics: dict) -> str:
+def _period_line(metrics) -> str:
     return "  steps " + "; ".join(f"{k + 1}: stance {s['stance_time']:.4f} s, flight "
                                   f"{s['flight_time']:.4f} s, length {s['step_length']:.4f} m"
-                                  for k, s in enumerate(metrics["steps"]))
+                                  for k, s in enumerate(metrics.steps))
 
 
 ROBUST_STEPS = 50
@@ -320,15 +320,6 @@ def _pmap(system):
     return PoincareMap(system)
 
 
-def _json_metrics(metrics: dict) -> dict:
-    keep = ("cot", "speed", "stance_time", "flight_time", "step_length", "froude", "residual",
-            "max_friction_ratio", "impulse_friction_ratio", "eigenvalues", "max_abs_eigenvalue")
-    out = {k: metrics[k] for k in keep}
-    if len(metrics["steps"]) > 1:                  # a period-p gait: each step's times
-        out["steps"] = metrics["steps"]
-    return out
-
-
 def _gait_check(args: argparse.Namespace) -> int:
     from .gait_file import load_gait
     from .metrics import event_margins, gait_metrics, real_eigenvalues_above_one, tdfc_verdict
@@ -336,14 +327,14 @@ def _gait_check(args: argparse.Namespace) -> int:
     gait = load_gait(args.gait)
     pmap = _pmap(gait.system)
     metrics = gait_metrics(pmap, gait.x, gait.u, gait.period)
-    eig = [complex(re, im) for re, im in metrics["eigenvalues"]]
-    out = _json_metrics(metrics)
+    eig = metrics.eigenvalues
+    out = metrics.file_block()
     out["real_eigenvalues_above_one"] = real_eigenvalues_above_one(eig)
     out["tdfc"] = tdfc_verdict(eig)
     out["margins"] = event_margins(pmap, gait.x, gait.u[:pmap.n_controls])
-    ok = metrics["residual"] <= 1e-6
+    ok = metrics.residual <= 1e-6
     if args.update and ok:
-        _update_metrics(gait, _json_metrics(metrics), " ".join(args.command_line))
+        _update_metrics(gait, metrics.file_block(), " ".join(args.command_line))
     if args.json:
         print(dumps_strict(out))
     else:

@@ -3,6 +3,8 @@ ratios, eigenvalues of the linearised map and the TDFC (Ushio) verdict."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass, fields
+
 import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
@@ -12,7 +14,7 @@ from .errors import SimulationError
 from .periodic import linearize_period
 from .poincare import PoincareMap
 
-__all__ = ["gait_metrics", "friction_ratios", "contact_force_pieces", "event_margins",
+__all__ = ["GaitMetrics", "gait_metrics", "friction_ratios", "contact_force_pieces", "event_margins",
            "real_eigenvalues_above_one", "tdfc_verdict"]
 
 
@@ -112,8 +114,54 @@ def event_margins(pmap: PoincareMap, x: np.ndarray, u: np.ndarray) -> dict:
     return out
 
 
-def gait_metrics(pmap: PoincareMap, x: np.ndarray, u: np.ndarray, period: int = 1) -> dict:
-    """The ``metrics`` block of a gait file (DESIGN.md section 3), recomputed.
+@dataclass(frozen=True)
+class GaitMetrics:
+    """What a gait does, recomputed (DESIGN.md sections 2-3): COT (eq. 15), speed (m/s),
+    stance and flight times (s), step length (m), Froude number, periodicity residual,
+    friction ratios, the eigenvalues of the linearised map (complex, by decreasing
+    modulus), motor work W (J, eq. 14), each limited frame's least height margin (m) and,
+    per step of the period, its times, length and speed."""
+
+    cot: float
+    speed: float
+    stance_time: float
+    flight_time: float
+    step_length: float
+    froude: float
+    residual: float
+    max_friction_ratio: float
+    impulse_friction_ratio: float
+    eigenvalues: np.ndarray
+    max_abs_eigenvalue: float
+    work: float
+    min_margin: dict
+    steps: tuple
+
+    FILE_KEYS = ("cot", "speed", "stance_time", "flight_time", "step_length", "froude",
+                 "residual", "max_friction_ratio", "impulse_friction_ratio", "eigenvalues",
+                 "max_abs_eigenvalue")
+    """The entries of a gait file's ``metrics`` block, in its order."""
+
+    def to_json(self) -> dict:
+        """Every field, JSON-ready (eigenvalues as [re, im] pairs)."""
+        out = {f.name: getattr(self, f.name) for f in fields(self)}
+        out["eigenvalues"] = [[float(e.real), float(e.imag)] for e in self.eigenvalues]
+        out["steps"] = list(self.steps)
+        return out
+
+    def file_block(self) -> dict:
+        """The ``metrics`` block of a gait file: FILE_KEYS, and for a period-p gait (p > 1)
+        each step's times, length and speed under ``steps``."""
+        data = self.to_json()
+        out = {k: data[k] for k in self.FILE_KEYS}
+        if len(self.steps) > 1:
+            out["steps"] = data["steps"]
+        return out
+
+
+def gait_metrics(pmap: PoincareMap, x: np.ndarray, u: np.ndarray,
+                 period: int = 1) -> GaitMetrics:
+    """The metrics of a gait (DESIGN.md section 3), recomputed.
 
     For a period-p gait (``u`` holds each step's controls in turn) the residual and the
     eigenvalues are the p-step map's, COT covers the whole period, friction ratios are the
@@ -133,20 +181,20 @@ def gait_metrics(pmap: PoincareMap, x: np.ndarray, u: np.ndarray, period: int = 
     steps = [{"stance_time": r.durations.get(section, 0.0),
               "flight_time": sum(t for m, t in r.durations.items() if m != section),
               "step_length": r.step_length, "speed": r.speed} for r in results]
-    return {
-        "cot": (result.cot if period == 1 else sum(r.work for r in results)
-                / (system.robot.total_mass * system.gravity * distance)),
-        "speed": result.speed,
-        "stance_time": result.durations.get(section, 0.0),
-        "flight_time": sum(t for m, t in result.durations.items() if m != section),
-        "step_length": result.step_length,
-        "froude": result.froude(system.gravity),
-        "residual": float(np.linalg.norm(results[-1].x_next - x)),
-        "max_friction_ratio": max_friction,
-        "impulse_friction_ratio": impulse_friction,
-        "eigenvalues": [[float(e.real), float(e.imag)] for e in eig],
-        "max_abs_eigenvalue": float(np.max(np.abs(eig))),
-        "work": sum(r.work for r in results),
-        "min_margin": {f: min(r.min_margin[f] for r in results) for f in result.min_margin},
-        "steps": steps,
-    }
+    return GaitMetrics(
+        cot=(result.cot if period == 1 else sum(r.work for r in results)
+             / (system.robot.total_mass * system.gravity * distance)),
+        speed=result.speed,
+        stance_time=result.durations.get(section, 0.0),
+        flight_time=sum(t for m, t in result.durations.items() if m != section),
+        step_length=result.step_length,
+        froude=result.froude(system.gravity),
+        residual=float(np.linalg.norm(results[-1].x_next - x)),
+        max_friction_ratio=max_friction,
+        impulse_friction_ratio=impulse_friction,
+        eigenvalues=eig,
+        max_abs_eigenvalue=float(np.max(np.abs(eig))),
+        work=sum(r.work for r in results),
+        min_margin={f: min(r.min_margin[f] for r in results) for f in result.min_margin},
+        steps=tuple(steps),
+    )

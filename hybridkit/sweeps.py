@@ -20,7 +20,7 @@ from .files import atomic_open
 from .gait_solve import solve_gait
 from .results import FixedPoint
 from .graph import HybridSystem
-from .metrics import gait_metrics
+from .metrics import GaitMetrics, gait_metrics
 from .poincare import PoincareMap
 from .shooting import GaitConstraints
 
@@ -33,7 +33,7 @@ class SweepPoint:
 
     slope_deg: float
     fixed_point: FixedPoint | None
-    metrics: dict | None
+    metrics: GaitMetrics | None
     message: str
 
 
@@ -74,7 +74,7 @@ def _branch(task, progress=_stderr) -> list[SweepPoint]:
             metrics = gait_metrics(PoincareMap(sloped), fp.x, fp.u)
             points.append(SweepPoint(slope, fp, metrics, fp.message))
             guess, at = (fp.x, fp.u), slope
-            progress(f"slope {slope:+.2f} deg: COT {metrics['cot']:.4f} ({fp.message})")
+            progress(f"slope {slope:+.2f} deg: COT {metrics.cot:.4f} ({fp.message})")
         else:
             points.append(SweepPoint(slope, None, None, message))
             progress(f"slope {slope:+.2f} deg: failed ({message})")
@@ -110,5 +110,5 @@ def write_sweep_csv(path: str | Path, points: list[SweepPoint]) -> None:
         writer = csv.writer(fh)
         writer.writerow(("slope_deg",) + keys)
         for p in points:
-            writer.writerow([p.slope_deg] + [("" if p.metrics is None else f"{p.metrics[k]:.6g}")
+            writer.writerow([p.slope_deg] + [("" if p.metrics is None else f"{getattr(p.metrics, k):.6g}")
                                              for k in keys])

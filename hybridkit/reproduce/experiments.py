@@ -197,12 +197,6 @@ def _gait_check(params, files, folder, executor=None) -> dict:
     return out
 
 
-METRIC_KEYS = ("cot", "speed", "stance_time", "flight_time", "step_length", "froude",
-               "residual", "max_friction_ratio", "impulse_friction_ratio", "eigenvalues",
-               "max_abs_eigenvalue")
-"""The ``metrics`` block of a gait file (DESIGN.md section 3)."""
-
-
 def _gait_solve(params, files, folder, executor=None) -> dict:
     """Re-solve a shipped gait with solve_gait warm-started from it, then as _gait_check.
 
@@ -229,8 +223,7 @@ def _gait_solve(params, files, folder, executor=None) -> dict:
     verdict = _robust(system, fp, prov.get("robust")) if fp.success else fp.message
     if fp.success and verdict is None:
         metrics = gait_metrics(PoincareMap(system), fp.x, fp.u)
-        save_gait(folder / "gait.json", system, fp.x, fp.u,
-                  {k: metrics[k] for k in METRIC_KEYS},
+        save_gait(folder / "gait.json", system, fp.x, fp.u, metrics.file_block(),
                   {"solver": "solve_gait warm-started by hybridkit reproduce",
                    "warm_start": name, "seconds": round(seconds, 2),
                    "constraints": prov.get("constraints", {}), "robust": prov.get("robust")})
@@ -283,8 +276,8 @@ def _gait_report(path: Path, folder: Path) -> dict:
 
     gait = load_gait(path)
     metrics = gait_metrics(PoincareMap(gait.system), gait.x, gait.u, gait.period)
-    eig = np.array([complex(a, b) for a, b in metrics["eigenvalues"]])
-    out = {"metrics": {k: metrics[k] for k in METRIC_KEYS}, "tdfc": tdfc_verdict(eig),
+    eig = metrics.eigenvalues
+    out = {"metrics": metrics.file_block(), "tdfc": tdfc_verdict(eig),
            "real_eigenvalues_above_one": real_eigenvalues_above_one(eig),
            "max_torque": float(np.max(np.abs(gait.u))), "n_controls": int(gait.u.size),
            "slope_deg": gait.system.terrain.slope_deg,
