@@ -1,0 +1,59 @@
+"""scripts/table3_score.py: the count of Table 3 cells that match the paper's."""
+
+import csv
+import importlib.util
+from pathlib import Path
+
+import pytest
+
+from hybridkit.table3 import COLUMNS, PAPER_TABLE3
+
+ROOT = Path(__file__).resolve().parent.parent
+_spec = importlib.util.spec_from_file_location("table3_score", ROOT / "scripts" / "table3_score.py")
+score_mod = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(score_mod)
+
+
+def _write(path, cells):
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(("r", *COLUMNS, "dlqr_5", "dlqr_10"))
+        for r, row in cells.items():
+            w.writerow([r, *row, 10, "Divergent"])
+    return path
+
+
+def test_paper_against_itself_matches_every_cell(tmp_path):
+    s = score_mod.score(score_mod.read_cells(_write(tmp_path / "t.csv", PAPER_TABLE3)))
+    assert s["matched"] == s["cells"] == 60
+    assert all(n == 10 for n in s["per_column"].values())
+    assert s["state_feedback_10_settles_r0.2_0.6"] and s["linear_ogy_5_within_8_r_le_0.6"]
+
+
+def test_tolerance_and_divergent_rule(tmp_path):
+    cells = {r: list(row) for r, row in PAPER_TABLE3.items()}
+    cells[0.0][0] = 9           # paper 7: +2 still matches
+    cells[0.1][0] = 9           # paper 6: +3 does not
+    cells[0.8][0] = 30          # paper Divergent: settling is a mismatch
+    cells[0.2][1] = "Divergent"  # paper 6: a mismatch, and fails the OGY check
+    s = score_mod.score(score_mod.read_cells(_write(tmp_path / "t.csv", cells)))
+    assert s["matched"] == 57 and s["per_column"]["state_feedback_5"] == 8
+    assert s["per_column"]["linear_ogy_5"] == 9
+    assert not s["linear_ogy_5_within_8_r_le_0.6"] and s["state_feedback_10_settles_r0.2_0.6"]
+    assert score_mod.score(score_mod.read_cells(tmp_path / "t.csv"), tolerance=3)["matched"] == 58
+
+
+@pytest.mark.parametrize("name, expected", [("table3.csv", 22), ("table3_basin10.csv", 18),
+                                            ("table3_var8.csv", 24)])
+def test_shipped_tables_score_as_issue_18_counted(name, expected):
+    """The counts issue 18 gives for the tables shipped before it."""
+    path = ROOT / "docs" / "results" / name
+    assert score_mod.score(score_mod.read_cells(path))["matched"] == expected
+
+
+def test_bad_cell_is_a_clear_error(tmp_path):
+    cells = {r: list(row) for r, row in PAPER_TABLE3.items()}
+    cells[0.3][2] = "soon"
+    with pytest.raises(ValueError, match=r"r = 0.3, nonlinear_ogy_5: expected an integer"):
+        score_mod.read_cells(_write(tmp_path / "t.csv", cells))
+    assert score_mod.main([str(tmp_path / "t.csv")]) == 2
