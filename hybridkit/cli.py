@@ -16,13 +16,14 @@ from .argtypes import (finite_float, float_in, mode_seconds, non_negative_float,
                        positive_float, positive_int)
 from .errors import HybridkitError, SpecError, capped
 from .files import check_outputs, dumps_strict, sigterm_as_exit
-from .spec import load_graph
 from .viz.cli import add_play_parser
 
 __all__ = ["main"]
 
 
 def _validate(args: argparse.Namespace) -> int:
+    from .spec import load_graph
+
     system = load_graph(args.graph)
     robot = system.robot
     summary = {
@@ -123,6 +124,7 @@ def _gait_solve(args: argparse.Namespace) -> int:
     from .gait_solve import solve_gait
     from .metrics import gait_metrics
     from .shooting import GaitConstraints
+    from .spec import load_graph
 
     system = load_graph(args.graph)
     if args.slope is not None:

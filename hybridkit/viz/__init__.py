@@ -1,14 +1,21 @@
 """Playback of runs and gaits: meshcat scenes, live viewing on 127.0.0.1, standalone HTML.
 
-meshcat is imported only when a scene is built or shown.
+Names load on first use (PEP 562): meshcat and SciPy are imported only when a scene is built,
+a run is replayed or a viewer is shown, not by the command line's parser.
 """
 
-from .meshcat_player import LoopbackServer as LoopbackServer
-from .meshcat_player import MeshcatPlayer as MeshcatPlayer
-from .meshcat_player import html_document as html_document
-from .meshcat_player import write_html as write_html
-from .playback import Frames as Frames
-from .playback import Playback as Playback
-from .playback import load_playback as load_playback
-from .scene import Scene as Scene
-from .scene import build_scene as build_scene
+from importlib import import_module
+
+_EXPORTS = {
+    ".meshcat_player": ("LoopbackServer", "MeshcatPlayer", "html_document", "write_html"),
+    ".playback": ("Frames", "Playback", "load_playback"),
+    ".scene": ("Scene", "build_scene"),
+}
+__all__ = [name for names in _EXPORTS.values() for name in names]
+_MODULE = {name: module for module, names in _EXPORTS.items() for name in names}
+
+
+def __getattr__(name: str):
+    if name not in _MODULE:
+        raise AttributeError(f"module 'hybridkit.viz' has no attribute '{name}'")
+    return getattr(import_module(_MODULE[name], __name__), name)

@@ -10,7 +10,10 @@ from pathlib import Path
 from ..argtypes import float_in, int_in
 from ..errors import SpecError
 from ..files import check_outputs, dumps_strict
-from .playback import DEFAULT_GAIT_STEPS
+
+DEFAULT_GAIT_STEPS = 4
+"""Periods of a gait file that ``play`` (and :func:`~hybridkit.viz.load_playback`) simulate
+without ``--steps``."""
 
 __all__ = ["add_play_parser", "write_run_html"]
 

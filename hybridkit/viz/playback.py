@@ -19,6 +19,7 @@ from ..errors import SimulationError, SpecError
 from ..graph import HybridSystem
 from ..results import Segment, TransitionRecord
 from ..trajectory import Trajectory, load_source, trajectory_of
+from .cli import DEFAULT_GAIT_STEPS
 
 __all__ = [
     "DEFAULT_GAIT_STEPS",
@@ -29,9 +30,6 @@ __all__ = [
     "load_playback",
     "playback_from_records",
 ]
-
-DEFAULT_GAIT_STEPS = 4
-"""Periods of a gait file that :func:`load_playback` simulates by default."""
 
 
 @dataclass(frozen=True)
