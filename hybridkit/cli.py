@@ -325,6 +325,8 @@ def _pmap(system):
 def _gait_check(args: argparse.Namespace) -> int:
     from .gait_file import load_gait
     from .metrics import event_margins, gait_metrics, real_eigenvalues_above_one, tdfc_verdict
+    from .penetration import below_terrain
+    from .trajectory import gait_trajectory
 
     gait = load_gait(args.gait)
     pmap = _pmap(gait.system)
@@ -334,6 +336,7 @@ def _gait_check(args: argparse.Namespace) -> int:
     out["real_eigenvalues_above_one"] = real_eigenvalues_above_one(eig)
     out["tdfc"] = tdfc_verdict(eig)
     out["margins"] = event_margins(pmap, gait.x, gait.u[:pmap.n_controls])
+    out["below_terrain"] = [vars(e) for e in below_terrain(gait_trajectory(gait, gait.period))]
     ok = metrics.residual <= 1e-6
     if args.update and ok:
         _update_metrics(gait, metrics.file_block(), " ".join(args.command_line))
@@ -357,6 +360,11 @@ def _gait_check(args: argparse.Namespace) -> int:
         parts.append("least height above limit " + ", ".join(
             f"{f} {h:.4f} m" for f, h in margins["least_height"].items()))
         print("  margins: " + "; ".join(parts))
+        for e in out["below_terrain"]:
+            depth = (f"{e['depth'] * 1e3:.3g} mm" if e["depth"] >= 1e-3
+                     else f"{e['depth'] * 1e6:.3g} um")
+            print(f"  warning: {e['frame']} {depth} below the terrain at t = {e['time']:.4f} s "
+                  f"({e['mode']}, step {e['step']})")
         print("  eigenvalues " + ", ".join(f"{e.real:.4f}{e.imag:+.4f}j" for e in eig))
         print(f"  max |eigenvalue| {out['max_abs_eigenvalue']:.4f}; real eigenvalues > 1: "
               f"{out['real_eigenvalues_above_one']}; TDFC: "
