@@ -9,11 +9,21 @@ basin on the full model. ``eigenvectors`` names the rule:
   :mod:`hybridkit.controllers.least_effort`;
 - ``robust``: python-control's ``place`` (SciPy's ``place_poles``, Tits-Yang), eigenvectors
   as orthogonal as possible;
-- ``auto`` (default): ``least_effort`` when rank(B) < n, ``robust`` when the controls reach
-  every direction (rank(B) = n: the piecewise-constant gaits), where orthogonal eigenvectors
-  cost no large gain. Measured on the shipped gaits (docs/results/robustness_vs_cot.csv):
-  least effort is the better rule on every constant-torque gait, robust on the 8 + 8 and
-  4 + 4 interval gaits (+-10 % against +-2-3 %).
+- ``auto`` (default): decided on the full model when the design is given the gait's
+  Poincare map (``attach(..., pmap=...)``, as ``run``, ``table3`` and ``reproduce`` do): both
+  rules are designed and each runs from x* (1 + 0.05) and x* (1 - 0.05) for SCREEN_STEPS
+  closed-loop steps; the rule whose runs settle soonest (fewest failed runs, then the
+  smaller of the two settling steps' maximum; a tie keeps the rank rule's choice) is kept.
+  The verdict is cached per gait and poles (keyed by the bytes of x*, u* and the poles) in
+  memory, and ``describe()`` reports it (``eigenvector_screen``: each rule's steps to settle
+  from +5 % and -5 %, or its run status). Without a map the rank rule decides:
+  ``least_effort`` when rank(B) < n, ``robust`` when the controls reach every direction
+  (rank(B) = n: the piecewise-constant gaits), where orthogonal eigenvectors cost no large
+  gain. Measured on the shipped gaits (docs/results/robustness_vs_cot.csv): least effort is
+  the better rule on the constant-torque gaits shipped before issue 18, robust on the 8 + 8
+  and 4 + 4 interval gaits (+-10 % against +-2-3 %); on gaits/running_level_table3.json
+  ``place`` settles where least effort diverges (r = 0.1-0.3 and 0.6, issue 18), which the
+  screen sees.
 
 On gaits/running_level_basin10.json both put the poles in [0, 0.2]; ``robust`` needs
 |K| = 21 201 and a first correction of up to 1624 N m from the 5 % start (K x* 0.05), and the
@@ -48,6 +58,9 @@ __all__ = ["PolePlacement", "deadbeat_gain"]
 
 EIGENVECTOR_RULES = ("auto", "least_effort", "robust")
 POLE_TOLERANCE = 1e-3          # least effort: |eig(A - B K) - pole|, matched in order
+SCREEN_PERTURBATIONS = (0.05, -0.05)
+SCREEN_STEPS = 50              # as Table 3's runs
+_SCREEN_VERDICTS: dict = {}    # (x*, u*, poles, state weight, starts) bytes -> (rule, screen)
 
 
 def deadbeat_gain(A: np.ndarray, B: np.ndarray) -> np.ndarray:
@@ -96,7 +109,7 @@ class PolePlacement(StateFeedback):
     """
 
     PARAMETERS = ("radius", "poles", "eigenvectors", "state_weight", "starts")
-    eigenvector_rule = expected_cost = closed_loop_eigenvectors = None
+    eigenvector_rule = expected_cost = closed_loop_eigenvectors = eigenvector_screen = None
 
     @property
     def eigenvector_condition(self) -> float | None:
@@ -121,6 +134,7 @@ class PolePlacement(StateFeedback):
     def design(self, A, B):
         n = A.shape[0]
         self.eigenvector_rule = self.expected_cost = self.closed_loop_eigenvectors = None
+        self.eigenvector_screen, self._screen_gains = None, {}
         poles = self._poles(n)
         rule = self.params.get("eigenvectors", "auto")
         q = self.params.get("state_weight", 0.0)
@@ -141,13 +155,42 @@ class PolePlacement(StateFeedback):
         except ValueError as exc:
             raise DesignError(f"pole placement failed: {exc}") from None
         if rule == "auto":
-            rule = "robust" if np.linalg.matrix_rank(B) == n else "least_effort"
+            rank_rule = "robust" if np.linalg.matrix_rank(B) == n else "least_effort"
+            rule = rank_rule if self.pmap is None else self._screened(A, B, poles, placed, q,
+                                                                      starts, rank_rule)
         if rule == "robust":
             self.K = placed
+            self.expected_cost = self.closed_loop_eigenvectors = None
             check_radius(self, float(np.max(np.abs(poles))), tol=1e-6)
-        else:
+        elif self.eigenvector_screen is None or "least_effort" not in self._screen_gains:
             self._least_effort(A, B, poles, placed, q, starts)
+        else:                                        # designed by the screen just now
+            self.K, self.expected_cost, self.closed_loop_eigenvectors = \
+                self._screen_gains["least_effort"]
         self.eigenvector_rule = rule
+
+    def _screened(self, A, B, poles, placed, q, starts, rank_rule) -> str:
+        """``auto`` on the full model: the rule whose runs from x* (1 +- 5 %) settle soonest
+        (module docstring), cached per gait and poles."""
+        key = (self.x_star.tobytes(), self.u_star.tobytes(), np.asarray(poles).tobytes(),
+               float(q), int(starts))
+        self._screen_gains = {}
+        if key not in _SCREEN_VERDICTS:
+            gains = {"robust": placed}
+            try:
+                self._least_effort(A, B, poles, placed, q, starts)
+                gains["least_effort"] = self.K
+                self._screen_gains["least_effort"] = (self.K, self.expected_cost,
+                                                      self.closed_loop_eigenvectors)
+            except DesignError as exc:
+                gains["least_effort"] = f"design failed: {exc}"
+            screen = {name: _screen_runs(self, gain) for name, gain in gains.items()}
+            order = [rank_rule] + [r for r in ("least_effort", "robust") if r != rank_rule]
+            best = min(order, key=lambda name: (_screen_score(screen[name]), order.index(name)))
+            _SCREEN_VERDICTS[key] = (best, screen)
+        rule, screen = _SCREEN_VERDICTS[key]
+        self.eigenvector_screen = screen
+        return rule
 
     def _poles(self, n):
         """The requested poles (checked by :meth:`check_params`), sorted."""
@@ -176,7 +219,39 @@ class PolePlacement(StateFeedback):
         out = super().describe()
         if self.eigenvector_rule is not None:
             out["eigenvectors"] = self.eigenvector_rule
+            if self.params.get("eigenvectors", "auto") == "auto":
+                out["eigenvectors_decided_by"] = ("full model" if self.eigenvector_screen
+                                                  else "rank B")
+        if self.eigenvector_screen:
+            out["eigenvector_screen"] = self.eigenvector_screen
         if self.closed_loop_eigenvectors is not None:
             out["eigenvector_condition"] = self.eigenvector_condition
             out["expected_cost"] = self.expected_cost
         return out
+
+
+def _screen_runs(controller, gain) -> dict:
+    """{"+5%": steps to settle or the run's status, "-5%": ...} of u = u* - gain dx from
+    x* (1 +- 5 %) on the full model (``controller.pmap``), or the design's failure."""
+    from hybridkit.closed_loop import run_closed_loop
+    from hybridkit.gait_file import Gait
+
+    if isinstance(gain, str):
+        return {"design": gain}
+    law = StateFeedback()
+    law.x_star, law.u_star, law.A, law.B, law.K = (controller.x_star, controller.u_star,
+                                                   controller.A, controller.B, gain)
+    gait = Gait(path=None, system=controller.pmap.system, x=controller.x_star,
+                u=controller.u_star, period=1, data={})
+    out = {}
+    for p in SCREEN_PERTURBATIONS:
+        run = run_closed_loop(gait, law, p, SCREEN_STEPS, pmap=controller.pmap)
+        out[f"{p:+.0%}"] = run.settled_at if run.settled else run.status.value
+    return out
+
+
+def _screen_score(runs: dict) -> tuple:
+    """(failed runs, slowest settling step): smaller is better."""
+    steps = [s for s in runs.values() if isinstance(s, int)]
+    failed = len(SCREEN_PERTURBATIONS) - len(steps)
+    return failed, max(steps) if steps else 0
