@@ -95,4 +95,4 @@ def test_slope_sweep_goes_through_the_executor():
                          progress=lambda m: None)
     assert ex.calls == [("_branch", 1)]              # one branch (upward from 0 deg)
     assert [p.slope_deg for p in points] == [0.0] and points[0].metrics is not None
-    assert points[0].metrics["residual"] < 1e-6
+    assert points[0].metrics.residual < 1e-6
