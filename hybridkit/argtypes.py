@@ -78,3 +78,15 @@ def mode_seconds(text: str) -> tuple[str, float]:
     except argparse.ArgumentTypeError:
         raise argparse.ArgumentTypeError(f"expected MODE=SECONDS with a positive number of "
                                          f"seconds, got {quoted(text)}") from None
+
+
+def name_value(text: str) -> tuple[str, float]:
+    """An argparse type: NAME=VALUE, a name and a finite number."""
+    name, sep, value = text.partition("=")
+    if not sep or not name:
+        raise argparse.ArgumentTypeError(f"expected NAME=VALUE, got {quoted(text)}")
+    try:
+        return name, finite_float(value)
+    except argparse.ArgumentTypeError:
+        raise argparse.ArgumentTypeError(f"expected NAME=VALUE with a finite number, got "
+                                         f"{quoted(text)}") from None

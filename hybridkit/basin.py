@@ -15,13 +15,14 @@ from __future__ import annotations
 import csv
 import sys
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from .argtypes import int_at_least, int_in, positive_float
+from .argtypes import int_at_least, int_in, name_value, positive_float
 from .errors import SpecError
+from .section import section_names, section_offset
 
 __all__ = ["DEFAULT_AXES", "BasinMap", "basin_map", "register", "write_basin"]
 
@@ -47,20 +48,16 @@ class BasinMap:
     controllers: list
     cells: dict
     seconds: float
+    start_offset: dict = field(default_factory=dict)
 
     def to_json(self) -> dict:
         return {"format": BASIN_FORMAT, "gait": self.gait, "axes": list(self.axes),
                 "coordinates": list(self.coordinates), "x_star": self.x_star,
-                "perturbation": "x(0) = x* (1 + p), p[axes[0]] = a, p[axes[1]] = b",
-                "offsets": self.offsets, "steps": self.steps, "seconds": round(self.seconds, 2),
+                "perturbation": "x(0) = x* (1 + p) + start_offset, p[axes[0]] = a, "
+                                "p[axes[1]] = b",
+                "start_offset": self.start_offset, "offsets": self.offsets, "steps": self.steps, "seconds": round(self.seconds, 2),
                 "controllers": [c | {"settled_fraction": _settled_fraction(self.cells[c["name"]]),
                                      "cells": self.cells[c["name"]]} for c in self.controllers]}
-
-
-def section_names(system) -> list[str]:
-    """Names of the section coordinates: the angles, then their rates prefixed with 'd'."""
-    coords = list(system.section.coordinates)
-    return coords + [f"d{c}" for c in coords]
 
 
 def _designed(gait_path: str, spec_path: str):
@@ -78,25 +75,27 @@ def _designed(gait_path: str, spec_path: str):
 
 
 def run_cell(task) -> dict:
-    """Worker: one grid point. ``task`` = (gait, spec, name, (i, j), (a, b), steps)."""
+    """Worker: one grid point. ``task`` = (gait, spec, name, (i, j), (a, b), steps, offset)."""
     from .closed_loop import run_closed_loop
 
-    gait_path, spec_path, name, (i, j), (a, b), steps = task
+    gait_path, spec_path, name, (i, j), (a, b), steps, offset = task
     gait, pmap, controller = _designed(gait_path, spec_path)
     p = np.zeros(len(gait.x))
     p[i], p[j] = a, b
-    run = run_closed_loop(gait, controller, p, steps, pmap=pmap)
+    run = run_closed_loop(gait, controller, p, steps, offset=np.array(offset), pmap=pmap)
     return {"controller": name, "a": a, "b": b, "status": run.status.value,
             "settled_at": run.settled_at, "steps_run": len(run.steps) - 1,
             "final_error": run.steps[-1]["error"]}
 
 
 def basin_map(gait_path, specs, *, axes=DEFAULT_AXES, span: float = 0.1, grid: int = 11,
-              steps: int = 50, executor=None, workers: int | None = None,
+              steps: int = 50, start_offset=(), executor=None, workers: int | None = None,
               progress=None) -> BasinMap:
-    """Run every controller spec of ``specs`` from each of grid x grid perturbed starts.
+    """Run every controller spec of ``specs`` from each of grid x grid perturbed starts,
+    each also offset by the (name, value) pairs of ``start_offset`` (absolute, section units).
 
-    Raises SpecError for axes outside the section, DesignError when a design is impossible.
+    Raises SpecError for axes outside the section or an unknown offset coordinate,
+    DesignError when a design is impossible.
     """
     from .closed_loop import design_controller
     from .controllers import DesignError, load_controller
@@ -107,6 +106,10 @@ def basin_map(gait_path, specs, *, axes=DEFAULT_AXES, span: float = 0.1, grid: i
     given, gait_path = gait_path, str(Path(gait_path).resolve())
     gait = load_gait(gait_path)
     names = section_names(gait.system)
+    try:
+        offset = tuple(section_offset(gait.system, start_offset).tolist())
+    except ValueError as exc:
+        raise SpecError(given, "--offset", str(exc)) from None
     i, j = (int(a) for a in axes)
     if len({i, j}) != 2 or not all(0 <= k < len(names) for k in (i, j)):
         raise SpecError(given, "--axes", f"expected two distinct section coordinates in "
@@ -122,7 +125,7 @@ def basin_map(gait_path, specs, *, axes=DEFAULT_AXES, span: float = 0.1, grid: i
                             "spec": str(Path(spec).resolve()), "class": doc["class"],
                             "params": doc.get("params") or {}, "design": controller.describe()})
     offsets = [float(v) for v in np.linspace(-span, span, grid)]
-    tasks = [(gait_path, c["spec"], c["name"], (i, j), (a, b), steps)
+    tasks = [(gait_path, c["spec"], c["name"], (i, j), (a, b), steps, offset)
              for c in controllers for b in offsets for a in offsets]
     if executor is None:
         with LocalExecutor(workers) as local:
@@ -131,7 +134,8 @@ def basin_map(gait_path, specs, *, axes=DEFAULT_AXES, span: float = 0.1, grid: i
         results = _map(executor, tasks, grid, steps, progress)
     cells = {c["name"]: [r for r in results if r["controller"] == c["name"]] for c in controllers}
     return BasinMap(gait_path, (i, j), (names[i], names[j]), [float(v) for v in gait.x],
-                    offsets, steps, controllers, cells, time.perf_counter() - started)
+                    offsets, steps, controllers, cells, time.perf_counter() - started,
+                    dict(start_offset))
 
 
 def _map(executor, tasks, grid, steps, progress):
@@ -247,7 +251,8 @@ def _cli(args) -> int:
     with make_executor(args.scheduler, args.workers) as executor:
         try:
             basin = basin_map(args.gait, args.controller, axes=args.axes, span=args.range,
-                              grid=args.grid, steps=args.steps, executor=executor,
+                              grid=args.grid, steps=args.steps, start_offset=args.offset or (),
+                              executor=executor,
                               progress=progress)
         except DesignError as exc:
             print(f"{exc}", file=sys.stderr)
@@ -282,6 +287,9 @@ def register(sub) -> None:
     p.add_argument("--grid", type=int_in(2, MAX_GRID), default=11,
                    help=f"points per axis (default 11, at most {MAX_GRID})")
     p.add_argument("--steps", type=int_at_least(1), default=50, help="steps per run (default 50)")
+    p.add_argument("--offset", type=name_value, action="append", metavar="NAME=VALUE",
+                   help="absolute offset of every start in a section coordinate (rad, rad/s, "
+                   "m or m/s; e.g. dhip_1=0.5); repeatable")
     p.add_argument("-o", "--output", default="basin", help="output folder (default basin/)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler (tcp://host:port); "
                    "default: local processes")

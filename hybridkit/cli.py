@@ -12,8 +12,8 @@ import sys
 import traceback
 from pathlib import Path
 
-from .argtypes import (finite_float, float_in, mode_seconds, non_negative_float, non_negative_int,
-                       positive_float, positive_int)
+from .argtypes import (finite_float, float_in, mode_seconds, name_value, non_negative_float,
+                       non_negative_int, positive_float, positive_int)
 from .errors import HybridkitError, SpecError, capped
 from .files import check_outputs, dumps_strict, sigterm_as_exit
 from .viz.cli import add_play_parser
@@ -394,6 +394,7 @@ def _run(args: argparse.Namespace) -> int:
     from .closed_loop import design_controller, run_closed_loop
     from .controllers import ParameterError, controller_inputs, load_controller
     from .gait_file import gait_inputs, load_gait, write_json_atomic
+    from .section import section_offset
 
     gait = load_gait(args.gait)
     controller, spec = load_controller(args.controller, n_state=len(gait.x),
@@ -408,10 +409,19 @@ def _run(args: argparse.Namespace) -> int:
     except ValueError as exc:                         # DesignError: the design is impossible
         print(f"{args.controller}: design failed: {capped(exc)}", file=sys.stderr)
         return 1
-    _progress(f"running {args.steps} steps from {args.perturb:+.1%} with {type(controller).__name__}")
-    result = run_closed_loop(gait, controller, args.perturb, args.steps, record=bool(args.html))
+    offsets = dict(args.offset or ())
+    try:
+        offset = section_offset(gait.system, args.offset or ())
+    except ValueError as exc:
+        raise SpecError(args.gait, "--offset", str(exc)) from None
+    _progress(f"running {args.steps} steps from {args.perturb:+.1%}"
+              + "".join(f", {k} {v:+g}" for k, v in offsets.items())
+              + f" with {type(controller).__name__}")
+    result = run_closed_loop(gait, controller, args.perturb, args.steps, offset=offset,
+                             record=bool(args.html))
     data = result.to_json(str(args.gait), {"class": spec["class"], "params": spec.get("params", {}),
-                                           "design": controller.describe()}, args.perturb)
+                                           "design": controller.describe()}, args.perturb,
+                          offsets)
     if args.output:
         write_json_atomic(args.output, data)
     if args.html:
@@ -561,6 +571,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("gait", help="gait file (JSON)")
     p.add_argument("--controller", required=True, help="controller spec (YAML)")
     p.add_argument("--perturb", type=finite_float, default=0.05, help="x(0) = x* (1 + p) (default 0.05)")
+    p.add_argument("--offset", type=name_value, action="append", metavar="NAME=VALUE",
+                   help="plus an absolute offset of x(0) in a section coordinate (rad, rad/s, m "
+                   "or m/s; e.g. dhip_1=0.5 or knee_1=-0.01); repeatable")
     p.add_argument("--steps", type=positive_int, default=15, help="steps to run (default 15)")
     p.add_argument("-o", "--output", help="run file to write")
     p.add_argument("--html", metavar="OUT.html", help="also write a self-contained HTML animation")

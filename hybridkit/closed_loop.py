@@ -42,10 +42,16 @@ class RunResult:
     def settled(self) -> bool:
         return self.status is RunStatus.SETTLED
 
-    def to_json(self, gait_path: str, controller: dict, perturb: float) -> dict:
-        return {"format": "hybridkit.run/1", "gait": gait_path, "controller": controller,
-                "perturb": perturb, "steps": list(self.steps), "settled_at": self.settled_at,
-                "status": self.status.value}
+    def to_json(self, gait_path: str, controller: dict, perturb: float,
+                offset: dict | None = None) -> dict:
+        """The run file (DESIGN.md section 6); ``offset`` (section coordinate: value, the
+        absolute part of x(0)) is written when given."""
+        data = {"format": "hybridkit.run/1", "gait": gait_path, "controller": controller,
+                "perturb": perturb}
+        if offset:
+            data["offset"] = offset
+        return data | {"steps": list(self.steps), "settled_at": self.settled_at,
+                       "status": self.status.value}
 
 
 def design_controller(controller, gait: Gait, pmap: PoincareMap | None = None):
@@ -67,13 +73,16 @@ def _control(controller, k: int, x: np.ndarray, entry: dict) -> np.ndarray:
     return u
 
 
-def run_closed_loop(gait: Gait, controller, perturb: float, steps: int, *,
-                    pmap: PoincareMap | None = None, record: bool = False) -> RunResult:
-    """Run ``steps`` steps from x* (1 + perturb) under ``controller`` (already designed)."""
+def run_closed_loop(gait: Gait, controller, perturb, steps: int, *,
+                    offset: np.ndarray | None = None, pmap: PoincareMap | None = None,
+                    record: bool = False) -> RunResult:
+    """Run ``steps`` steps from x(0) = x* (1 + perturb) + offset under ``controller``
+    (already designed); ``perturb`` relative (a number or one per coordinate), ``offset``
+    absolute (section units, :func:`~hybridkit.section.section_offset`)."""
     pmap = pmap or PoincareMap(gait.system)
     sim = pmap.simulator
     x_star = gait.x
-    x = x_star * (1.0 + perturb)
+    x = x_star * (1.0 + perturb) + (0.0 if offset is None else np.asarray(offset, dtype=float))
     controller.reset()
     entries, records = [], []
     status = None

@@ -15,7 +15,30 @@ from .errors import SimulationError
 from .graph import HybridSystem
 from .terrain import PLANE_AXES
 
-__all__ = ["SectionMap"]
+__all__ = ["SectionMap", "section_names", "section_offset"]
+
+
+def section_names(system) -> list[str]:
+    """Names of the section coordinates: the joints, then their rates prefixed with 'd'."""
+    coords = list(system.section.coordinates)
+    return coords + [f"d{c}" for c in coords]
+
+
+def section_offset(system, pairs) -> np.ndarray:
+    """The offset vector of (name, value) pairs in section coordinates (rad, rad/s or m,
+    m/s; unnamed ones 0). ValueError for an unknown or repeated name."""
+    names = section_names(system)
+    offset = np.zeros(len(names))
+    seen = set()
+    for name, value in pairs:
+        if name not in names:
+            raise ValueError(f"unknown section coordinate {name!r}; expected one of: "
+                             f"{', '.join(names)}")
+        if name in seen:
+            raise ValueError(f"{name} given twice")
+        seen.add(name)
+        offset[names.index(name)] = value
+    return offset
 
 
 class SectionMap:
