@@ -315,7 +315,7 @@ class StepMPC(Controller):
             transition = system.transition(record.source, record.target)
             dyn = sim.dynamics[record.source]
             y_end = np.concatenate((record.q_before, record.v_before))
-            rows = NlpRows([], [], [], [])
+            rows = NlpRows()
             if not record.at_switch:
                 torque, du = self._active_torque(record.source, u, record.time, n, m, lin)
                 transition.guard.nlp_rows(self.events, dyn, y_end, jac, torque, du, rows)

@@ -117,6 +117,9 @@ def _mode_min_durations(system, pairs) -> tuple:
 
 
 def _gait_solve(args: argparse.Namespace) -> int:
+    if args.verbose and args.json:
+        raise SpecError(args.graph, "--verbose", "IPOPT writes its output to stdout, which "
+                        "--json keeps for its one object; expected one of the two")
     import casadi
     import numpy as np
 
@@ -164,7 +167,8 @@ def _gait_solve(args: argparse.Namespace) -> int:
         fp = solve_gait(system, constraints, starts=args.starts, seed=args.seed, initial=initial,
                         progress=_progress, accept=accept, jitter=args.jitter,
                         max_iter=args.max_iter, robust_gain=gain,
-                        robust_rounds=args.robust_rounds)
+                        robust_rounds=args.robust_rounds, verbose=args.verbose,
+                        time_limit=args.time_limit)
     summary = {"success": fp.success,
                "residual": fp.residual if np.isfinite(fp.residual) else None, "message": fp.message,
                "cot": fp.cot if fp.result.ok else None, "seconds": fp.seconds}
@@ -535,6 +539,9 @@ def build_parser() -> argparse.ArgumentParser:
                    "from a start that has followed the map)")
     p.add_argument("--max-iter", type=positive_int, default=400, metavar="N",
                    help="IPOPT iterations per stage and refinement (default 400)")
+    p.add_argument("--time-limit", type=positive_float, metavar="S",
+                   help="wall-clock seconds of IPOPT per start (default: no limit)")
+    p.add_argument("--verbose", action="store_true", help="show IPOPT's own output (stdout)")
     p.add_argument("--jitter", type=non_negative_float, default=0.0, metavar="S", help="with --warm-start: "
                    "--starts - 1 more starts around it, entries scaled by 1 + S N(0, 1)")
     for mode in ("stance", "flight"):

@@ -12,7 +12,6 @@ re-simulation, which also checks the event order.
 
 from __future__ import annotations
 
-import os
 import sys
 import time
 from dataclasses import replace
@@ -47,6 +46,8 @@ SETTLE_STEPS = 40
 """Steps of the map that a cold start of a system without controls follows first."""
 FEASIBLE_VIOLATION = 1e-7
 """An IPOPT iterate this close to feasible (scaled units) counts as a gait candidate."""
+PROGRESS_SECONDS = 10.0
+"""Seconds between two progress lines inside one IPOPT run."""
 
 
 class _Jacobian(ca.Callback):
@@ -116,14 +117,18 @@ class _CasadiProblem:
         self.evaluations = 0
         self.n_out = None
         self.best_feasible: tuple[float, np.ndarray] | None = None
+        self.failure: str | None = None
 
     def _eval(self, zeta):
         self.evaluations += 1
         z = zeta * self.scale
         try:
             e = self.shooting.evaluate(z)
-        except (SimulationError, np.linalg.LinAlgError, ValueError):
+        except (SimulationError, np.linalg.LinAlgError, ValueError) as exc:
+            self.failure = str(exc)
             return None
+        if not (np.all(np.isfinite(e["g_eq"])) and np.all(np.isfinite(e["g_in"]))):
+            self.failure = worst_constraint(e)
         if (_violation_of(e) <= FEASIBLE_VIOLATION
                 and (self.best_feasible is None or e["f"] < self.best_feasible[0])):
             self.best_feasible = (float(e["f"]), z.copy())
@@ -141,6 +146,90 @@ class _CasadiProblem:
             return np.full((1 if key == "f" else self.n_out, self.nz), np.nan)
         jac = e["df"][None, :] if key == "f" else np.vstack((e["dg_eq"], e["dg_in"]))
         return jac * self.scale
+
+
+class SolveMonitor:
+    """What a solve tells its user: a progress line per IPOPT stage (and every
+    PROGRESS_SECONDS within one: iteration, constraint violation, objective, elapsed), IPOPT's
+    own output with ``verbose``, and a wall-time limit per start (``time_limit`` s, None:
+    none) that each stage's IPOPT run gets what is left of (``ipopt.max_wall_time``)."""
+
+    def __init__(self, progress, *, verbose: bool = False, time_limit: float | None = None):
+        self.progress, self.verbose, self.time_limit = progress, verbose, time_limit
+        self.started = time.perf_counter()
+
+    def start(self) -> None:
+        """A new start: its clock and time limit begin now."""
+        self.started = time.perf_counter()
+
+    @property
+    def elapsed(self) -> float:
+        return time.perf_counter() - self.started
+
+    def remaining(self) -> float | None:
+        return None if self.time_limit is None else self.time_limit - self.elapsed
+
+
+class _Iterations(ca.Callback):
+    """IPOPT's iteration callback: a progress line every PROGRESS_SECONDS."""
+
+    def __init__(self, name, nz, ng, n_eq, monitor: SolveMonitor, stage: str):
+        ca.Callback.__init__(self)
+        self.nz, self.ng, self.n_eq = nz, ng, n_eq
+        self.monitor, self.stage = monitor, stage
+        self.iteration, self.last = 0, time.perf_counter()
+        self.construct(name, {})
+
+    def get_n_in(self):
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self):
+        return 1
+
+    def get_name_in(self, i):
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i):
+        return "ret"
+
+    def get_sparsity_in(self, i):
+        name = ca.nlpsol_out(i)
+        size = {"f": 1, "x": self.nz, "lam_x": self.nz, "g": self.ng, "lam_g": self.ng}
+        return ca.Sparsity.dense(size[name], 1) if name in size else ca.Sparsity(0, 0)
+
+    def eval(self, arg):
+        self.iteration += 1
+        now = time.perf_counter()
+        if now - self.last >= PROGRESS_SECONDS:
+            self.last = now
+            g = np.array(arg[2]).ravel()
+            violation = max(np.max(np.abs(g[:self.n_eq]), initial=0.0),
+                            -min(0.0, np.min(g[self.n_eq:], initial=0.0)))
+            self.monitor.progress(f"  {self.stage}: iteration {self.iteration}, constraint "
+                                  f"violation {violation:.2e}, objective "
+                                  f"{float(np.array(arg[1]).ravel()[0]):.4g}, "
+                                  f"{self.monitor.elapsed:.0f} s")
+        return [0]
+
+
+def worst_constraint(e: dict) -> str:
+    """The most violated row of one evaluation of the shooting NLP: its label and value."""
+    eq, ineq = np.asarray(e["g_eq"]), np.asarray(e["g_in"])
+    candidates = []
+    if eq.size:
+        i = int(np.nanargmax(np.abs(eq)))
+        candidates.append((abs(eq[i]), e["eq_labels"][i], eq[i]))
+    if ineq.size and np.nanmin(ineq) < 0.0:
+        i = int(np.nanargmin(ineq))
+        candidates.append((-ineq[i], e["in_labels"][i], ineq[i]))
+    bad = [(label, value) for labels, values in ((e["eq_labels"], eq), (e["in_labels"], ineq))
+           for label, value in zip(labels, values) if not np.isfinite(value)]
+    if bad:
+        return f"{bad[0][0]} is not finite"
+    if not candidates:
+        return "none violated"
+    _, label, value = max(candidates, key=lambda c: c[0])
+    return f"{label}: {value:.3g}"
 
 
 def _jittered(pmap: PoincareMap, initial, jitter: float, rng, tries: int = 50):
@@ -190,7 +279,8 @@ def solve_gait(system: HybridSystem, constraints: GaitConstraints = GaitConstrai
                starts: int = 8, seed: int = 0, initial: tuple | None = None,
                max_iter: int = 400, tolerances: Tolerances = Tolerances(),
                progress=None, accept=None, jitter: float = 0.0,
-               robust_gain=None, robust_rounds: int = 4) -> FixedPoint:
+               robust_gain=None, robust_rounds: int = 4, verbose: bool = False,
+               time_limit: float | None = None) -> FixedPoint:
     """Minimum-COT fixed point of the active Poincare map of ``system``.
 
     With ``constraints.robust_perturb`` p > 0 each confirmed gait is re-solved with the
@@ -206,8 +296,11 @@ def solve_gait(system: HybridSystem, constraints: GaitConstraints = GaitConstrai
     confirmed gaits (e.g. those a controller cannot bring back from a perturbed start).
     With ``initial`` and ``jitter`` > 0, ``starts`` - 1 further starts are drawn around it
     (every entry scaled by 1 + jitter N(0, 1)): a local multi-start among nearby minima.
+    ``verbose`` shows IPOPT's own output; ``time_limit`` (s) bounds each start's IPOPT time.
+    A failed start's message names its most violated constraint (:func:`worst_constraint`).
     """
     progress = progress or (lambda msg: print(msg, file=sys.stderr, flush=True))
+    monitor = SolveMonitor(progress, verbose=verbose, time_limit=time_limit)
     pmap = PoincareMap(system, tolerances)
     nominal = replace(constraints, robust_perturb=0.0)
     shooting = MultipleShooting(pmap, nominal)
@@ -222,6 +315,9 @@ def solve_gait(system: HybridSystem, constraints: GaitConstraints = GaitConstrai
         candidates = [initial] + [_jittered(pmap, initial, jitter, rng)
                                   for _ in range(starts - 1 if jitter > 0 else 0)]
     for k, start in enumerate(candidates):
+        monitor.start()
+        progress(f"start {k + 1}/{len(candidates)}: "
+                 + ("random" if start is None else "warm start" if k == 0 else "jittered"))
         try:
             x0, u0 = start if start is not None else random_start(
                 pmap, rng, constraints.speed, settle=SETTLE_STEPS if pmap.n_controls == 0 else 0)
@@ -229,11 +325,11 @@ def solve_gait(system: HybridSystem, constraints: GaitConstraints = GaitConstrai
         except SimulationError as exc:
             progress(f"start {k + 1}/{len(candidates)}: {exc}")
             continue
-        fp = _solve_from(pmap, shooting, problem, z0, nominal, max_iter)
+        fp = _solve_from(pmap, shooting, problem, z0, nominal, max_iter, monitor)
         verdict = ""
         if fp.success and constraints.robust_perturb > 0 and robust_rounds > 0:
             fp, verdict = _robustify(pmap, constraints, fp, robust_gain, robust_rounds,
-                                     max_iter, accept, progress)
+                                     max_iter, accept, monitor)
         elif fp.success and accept is not None:
             accepted, verdict = accept(fp)
             if not accepted:
@@ -255,12 +351,13 @@ def solve_gait(system: HybridSystem, constraints: GaitConstraints = GaitConstrai
                       best.iterations, time.perf_counter() - t_start, len(candidates), tuple(history))
 
 
-def _robustify(pmap, constraints, fp, robust_gain, rounds, max_iter, accept, progress):
+def _robustify(pmap, constraints, fp, robust_gain, rounds, max_iter, accept, monitor):
     """Re-solve ``fp`` with the closed-loop branches of the perturbed starts: (fixed point,
     verdict of ``accept``). Each round designs the feedback gain at the current gait and adds
     it to those of the earlier rounds, whose branches stay: a frozen gain moves the gait, the
     gait moves the gain, and holding every gain met so far stops the two from cycling."""
     verdict, gains = "", []
+    progress = monitor.progress
     for round_ in range(1, rounds + 1):
         if robust_gain is not None:
             gains.append(robust_gain(fp.x, fp.u))
@@ -271,7 +368,8 @@ def _robustify(pmap, constraints, fp, robust_gain, rounds, max_iter, accept, pro
             z0 = shooting.initial_guess(fp.x, fp.u)
         except SimulationError as exc:
             return _failed(pmap, fp.x, fp.u, f"robust round {round_}: {exc}"), verdict
-        robust = _solve_from(pmap, shooting, _CasadiProblem(shooting), z0, constraints, max_iter)
+        robust = _solve_from(pmap, shooting, _CasadiProblem(shooting), z0, constraints, max_iter,
+                             monitor)
         if not robust.success:
             return FixedPoint(robust.x, robust.u, robust.residual, robust.result, False,
                               f"robust round {round_}: {robust.message}",
@@ -289,7 +387,7 @@ def _robustify(pmap, constraints, fp, robust_gain, rounds, max_iter, accept, pro
                       fp.iterations), verdict
 
 
-def _solve_from(pmap, shooting, problem, z0, constraints, max_iter) -> FixedPoint:
+def _solve_from(pmap, shooting, problem, z0, constraints, max_iter, monitor) -> FixedPoint:
     """Two stages from z0: a feasible gait (no objective), then minimum COT from there.
 
     A start that is already a confirmed gait within this solve's bounds skips the first
@@ -305,14 +403,16 @@ def _solve_from(pmap, shooting, problem, z0, constraints, max_iter) -> FixedPoin
     if feasible is None or not feasible.success:   # e.g. a constraint broken between samples
         shooting.feasibility_only = True
         z_feasible, feasible, iterations = _refined_ipopt(pmap, shooting, problem, z0,
-                                                          constraints, max_iter, 0)
+                                                          constraints, max_iter, 0, monitor,
+                                                          "feasibility stage")
     if not feasible.success or shooting.nu == 0:     # no controls: no cost of transport
         return feasible
     shooting.feasibility_only = False
     z_best, best, iterations = _refined_ipopt(pmap, shooting, problem, z_feasible, constraints,
-                                              max_iter, iterations)
+                                              max_iter, iterations, monitor, "COT stage")
     if best.success and shooting.near_switch(z_best):   # an event at a torque switch: move off
-        z_kept, status, more = _ipopt(shooting, problem, z_best, max_iter, keep_intervals=True)
+        z_kept, status, more = _ipopt(shooting, problem, z_best, max_iter, monitor,
+                                      "off a torque switch", keep_intervals=True)
         iterations += more
         kept = _confirm(pmap, shooting, z_kept, constraints, f"{status} (off a torque switch)",
                         iterations)
@@ -324,12 +424,13 @@ def _solve_from(pmap, shooting, problem, z0, constraints, max_iter) -> FixedPoin
                       f"feasible gait only (COT stage: {best.message})", iterations)
 
 
-def _refined_ipopt(pmap, shooting, problem, z0, constraints, max_iter, iterations):
+def _refined_ipopt(pmap, shooting, problem, z0, constraints, max_iter, iterations, monitor,
+                   stage: str):
     """IPOPT from z0, confirmed; re-run from z0 with refined path samples (up to REFINEMENTS
     times) while a failed result breaks a constraint between samples: (z, confirmed fixed
     point, iterations including the earlier ``iterations``)."""
     for _ in range(REFINEMENTS + 1):
-        z, status, more = _ipopt(shooting, problem, z0, max_iter)
+        z, status, more = _ipopt(shooting, problem, z0, max_iter, monitor, stage)
         iterations += more
         fp = _confirm(pmap, shooting, z, constraints, status, iterations)
         if fp.success or shooting.refine_samples(z) == 0:
@@ -360,9 +461,14 @@ def _violation_of(e: dict) -> float:
                      -min(0.0, np.min(e["g_in"], initial=0.0))))
 
 
-def _ipopt(shooting, problem, z0, max_iter, keep_intervals: bool = False):
+def _ipopt(shooting, problem, z0, max_iter, monitor: SolveMonitor, stage: str,
+           keep_intervals: bool = False):
     """One IPOPT run from z0: (z, return status, iterations); with ``keep_intervals`` each
-    phase ends inside the torque interval it ends in at z0."""
+    phase ends inside the torque interval it ends in at z0. The stage's progress goes to
+    ``monitor``; a status other than success says why (a failed evaluation: where)."""
+    remaining = monitor.remaining()
+    if remaining is not None and remaining <= 0.0:
+        return z0, f"time limit of {monitor.time_limit:g} s reached before the {stage}", 0
     lbz, ubz = shooting.bounds(z0 if keep_intervals else None)
     e0 = shooting.evaluate(z0)
     n_eq, n_in = len(e0["g_eq"]), len(e0["g_in"])
@@ -373,25 +479,34 @@ def _ipopt(shooting, problem, z0, max_iter, keep_intervals: bool = False):
     g_cb = _Function("constraints", problem, "g", n_eq + n_in)
     opts = {"ipopt.hessian_approximation": "limited-memory", "ipopt.max_iter": max_iter,
             "ipopt.tol": 1e-9, "ipopt.constr_viol_tol": 1e-10, "ipopt.acceptable_tol": 1e-6,
-            "ipopt.print_level": int(os.environ.get("HYBRIDKIT_IPOPT_PRINT", "0")),
+            "ipopt.print_level": 5 if monitor.verbose else 0,
             "ipopt.sb": "yes", "print_time": False,
-            "ipopt.mu_strategy": "adaptive", "ipopt.nlp_scaling_method": "gradient-based"}
+            "ipopt.mu_strategy": "adaptive", "ipopt.nlp_scaling_method": "gradient-based",
+            "iteration_callback": _Iterations("iterations", shooting.nz, n_eq + n_in, n_eq,
+                                              monitor, stage)}
+    if remaining is not None:
+        opts["ipopt.max_wall_time"] = remaining
     solver = ca.nlpsol("gait", "ipopt", {"x": z, "f": f_cb(z), "g": g_cb(z)}, opts)
     lbg = np.zeros(n_eq + n_in)
     ubg = np.concatenate((np.zeros(n_eq), np.full(n_in, np.inf)))
     start = np.clip(z0, lbz, ubz)
-    problem.best_feasible = None
+    problem.best_feasible, problem.failure = None, None
     try:
         sol = solver(x0=start / scale, lbx=lbz / scale, ubx=ubz / scale, lbg=lbg, ubg=ubg)
     except RuntimeError as exc:
-        return z0, f"IPOPT stopped: {exc}", 0
+        return z0, f"IPOPT stopped in the {stage}: {exc}", 0
     stats = solver.stats()
     status, z = stats.get("return_status", "?"), np.array(sol["x"]).ravel() * scale
+    iterations = stats.get("iter_count", 0)
     if status != "Solve_Succeeded" and problem.best_feasible is not None and not (
             _violation(shooting, z) <= FEASIBLE_VIOLATION
             and shooting.evaluate(z)["f"] <= problem.best_feasible[0]):
         status, z = f"{status}, best feasible iterate", problem.best_feasible[1]
-    return z, status, stats.get("iter_count", 0)
+    failed = ("" if status == "Solve_Succeeded" or problem.failure is None
+              else f"; an evaluation failed: {problem.failure}")
+    monitor.progress(f"  {stage}: {status} after {iterations} iterations, constraint violation "
+                     f"{_violation(shooting, z):.2e}, {monitor.elapsed:.0f} s{failed}")
+    return z, status, iterations
 
 
 def _confirm(pmap, shooting, z, constraints, status, iterations) -> FixedPoint:
@@ -399,7 +514,12 @@ def _confirm(pmap, shooting, z, constraints, status, iterations) -> FixedPoint:
     x, u, _, _, _ = shooting.unpack(z)
     violation = _violation(shooting, z)
     if not violation <= POLISH_VIOLATION:             # polish only what IPOPT made feasible
-        return _failed(pmap, x, u, f"{status}; constraint violation {violation:.2e}", iterations)
+        try:
+            worst = worst_constraint(shooting.evaluate(z))
+        except SimulationError as exc:
+            worst = str(exc)
+        return _failed(pmap, x, u, f"{status}; constraint violation {violation:.2e}, worst: "
+                       f"{worst}", iterations)
     x, u = polish_fixed_point(pmap, x, u, constraints.speed)
     result = pmap(x, u)
     if not result.ok:

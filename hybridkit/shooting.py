@@ -310,19 +310,20 @@ class MultipleShooting:
     def _evaluate(self, z: np.ndarray) -> dict:
         spec, nz = self.spec, self.nz
         x, u, _, _, slack = self.unpack(z)
-        rows = ([], [], [], [])                          # eq, deq, ineq, dineq
+        rows = NlpRows()
         weight = self.system.robot.total_mass * self.system.gravity
         du = np.zeros((self.nu, nz))
         du[:, self.iu] = np.eye(self.nu)
         x_of_z = np.zeros((self.n, nz))
         x_of_z[:, self.ix] = np.eye(self.n)
         variations, y_plus, dy_plus = self._step(z, rows, x, x_of_z, u, du, self.it,
-                                                 self.iy, nominal=True)
-        eq, deq, ineq, dineq = rows
+                                                 self.iy, nominal=True, context="")
+        eq, deq, ineq, dineq = rows.eq, rows.deq, rows.ineq, rows.dineq
         nq = self.sim.nq
         independent = np.concatenate((self.pmap.section_map.independent,
                                       nq + self.pmap.section_map.independent))
         y_unit = np.concatenate((np.ones(nq), np.full(nq, RATE_UNIT)))[independent]
+        rows.family = "periodicity x(1) - x(0) (rad, 10 rad/s)"
         eq.extend((y_plus[independent] - x) / y_unit)     # periodicity: back to x
         block = dy_plus[independent]
         block[:, self.ix] -= np.eye(self.n)
@@ -331,9 +332,10 @@ class MultipleShooting:
         for sign, gain, legs in self.branches:            # the perturbed starts, closed loop
             p = sign * spec.robust_perturb
             xb, dxb = x * (1.0 + p), (1.0 + p) * x_of_z
-            for it, iy in legs:                           # u(k) = u* - K (x(k) - x*)
+            for s, (it, iy) in enumerate(legs):           # u(k) = u* - K (x(k) - x*)
                 _, yb, dyb = self._step(z, rows, xb, dxb, u - gain @ (xb - x),
-                                        du - gain @ (dxb - x_of_z), it, iy, nominal=False)
+                                        du - gain @ (dxb - x_of_z), it, iy, nominal=False,
+                                        context=f"start x* (1 {p:+g}), step {s + 1}: ")
                 xb, dxb = yb[independent], dyb[independent]
             if spec.robust_contraction is not None:
                 # ||x(s) - x*||^2 <= c^2 ||x(0) - x*||^2 after the s steps, x(0) - x* = p x*
@@ -343,10 +345,13 @@ class MultipleShooting:
                 ratio = float(err @ err) / scale
                 dratio = 2.0 * err @ derr / scale
                 dratio[self.ix] -= ratio * 2.0 * x / float(x @ x)
+                rows.family = (f"start x* (1 {p:+g}): contraction after {len(legs)} step(s) "
+                               f"(c^2 - error ratio^2)")
                 ineq.append(spec.robust_contraction ** 2 - ratio)
                 dineq.append(-dratio)
         if spec.speed is not None:
             speed, dspeed = self.kinematics.com_speed_gradient(self.pmap.section_map, x)
+            rows.family = f"speed at the section (m/s minus {spec.speed:g})"
             eq.append(speed - spec.speed)
             row = np.zeros(nz)
             row[self.ix] = dspeed
@@ -361,16 +366,17 @@ class MultipleShooting:
             f, df = 0.0, np.zeros(nz)
         return {"f": f, "df": df, "g_eq": np.array(eq), "dg_eq": np.array(deq),
                 "g_in": np.array(ineq), "dg_in": np.array(dineq).reshape(len(ineq), nz),
+                "eq_labels": eq.labels, "in_labels": ineq.labels,
                 "variation": variations, "step": step}
 
-    def _step(self, z, rows, x0, dx0, u, du, it, iy, *, nominal: bool):
+    def _step(self, z, rows, x0, dx0, u, du, it, iy, *, nominal: bool, context: str):
         """Constraint rows of one step from section state x0 under controls u (phase
         durations z[it], later phase starts z[iy]); dx0 (n x nz) and du (n_u x nz) give x0's
         and u's derivatives. The nominal step also gets the work slacks, clearance margins and
         friction cone; it returns the motor variations and the state after the last reset
-        with its derivative."""
+        with its derivative. Rows are labelled ``context`` + mode + what they hold."""
         sim, system, spec = self.sim, self.system, self.spec
-        eq, deq, ineq, dineq = rows
+        eq, deq, ineq, dineq = rows.eq, rows.deq, rows.ineq, rows.dineq
         nz, ny, nq = self.nz, self.ny, sim.nq
         normal = system.terrain.normal
         weight = system.robot.total_mass * system.gravity
@@ -398,8 +404,12 @@ class MultipleShooting:
                 torques, dt, du_phase = np.zeros((1, n_motors)), None, np.zeros((n_motors, nz))
             else:
                 torques, dt, du_phase = u[sl].reshape(phase.intervals, n_motors), phase.dt, du[sl]
-            flow = phase_flow(dyn, y, torques, dt, durations[k], fractions=self.fractions,
-                              rtol=sim.tolerances.rtol, atol=sim.tolerances.atol)
+            where = f"{context}{mode} (phase {k + 1} of the step)"
+            try:
+                flow = phase_flow(dyn, y, torques, dt, durations[k], fractions=self.fractions,
+                                  rtol=sim.tolerances.rtol, atol=sim.tolerances.atol)
+            except SimulationError as exc:
+                raise SimulationError(f"{where}: {exc}") from None
 
             def chain(d, dy=dy, du_phase=du_phase, k=k):
                 out = d[:, :ny] @ dy + d[:, ny:ny + len(du_phase)] @ du_phase
@@ -408,6 +418,7 @@ class MultipleShooting:
 
             # work slacks: w >= +-u V per interval and motor
             if nominal and phase is not None:
+                rows.family = f"{where}: work slack w >= |u V| (J)"
                 var = flow.variation.ravel()
                 dvar = chain(flow.dvariation.reshape(len(var), -1))
                 variations[sl] = var
@@ -424,6 +435,8 @@ class MultipleShooting:
                         else min(spec.lift_acceleration, system.gravity))
                 acc, dacc_dy, dacc_du = self.kinematics.normal_acceleration_gradient(
                     dyn, previous_contact, y, torques[0])
+                rows.family = (f"{where}: lift-off acceleration of {previous_contact} at its "
+                               f"start (m/s^2 minus {lift:g}, in g)")
                 ineq.append((acc - lift) / system.gravity)
                 dineq.append((dacc_dy @ dy + dacc_du @ du_phase[:n_motors]) / system.gravity)
             # path samples
@@ -437,6 +450,8 @@ class MultipleShooting:
                         continue
                     margin = spec.clearance * ramp if nominal else 0.0
                     h, dh = self.kinematics.height_gradient(frame, ys[:nq])
+                    rows.family = (f"{where}: height of {frame} at {s:.1%} of the phase (m "
+                                   f"above {minimum + margin:.3g})")
                     ineq.append(h - minimum - margin)
                     dineq.append(np.concatenate((dh, np.zeros(nq))) @ dys)
                 if dyn.contact_frame is not None:
@@ -445,20 +460,25 @@ class MultipleShooting:
                         du_phase[interval * n_motors:(interval + 1) * n_motors])
                     least = spec.min_normal_force if s > 0.0 or not nominal else max(
                         spec.min_normal_force, spec.entry_force * weight)
+                    rows.family = (f"{where}: normal force of {dyn.contact_frame} at {s:.1%} "
+                                   f"of the phase (N minus {least:.3g}, body weights)")
                     ineq.append((normal @ lam - least) / weight)
                     dineq.append(normal @ dlam / weight)
                     if nominal and spec.friction is not None:
                         cone_samples.append((lam, dlam))
             if cone_samples:
+                rows.family = f"{where}: friction cone |T| <= {spec.friction:g} N (body weights)"
                 self._friction_rows(cone_samples, rows)
             y_end, dy_end = flow.y, chain(flow.dy)
             last = len(torques) - 1 if dt is None else min(
                 int(np.floor(durations[k] / dt - 1e-12)) if durations[k] > dt else 0, len(torques) - 1)
+            rows.family = f"{where} -> {transition.target}: "
             self._guard_rows(dyn, transition, y_end, dy_end, torques[last],
                              du_phase[last * n_motors:(last + 1) * n_motors], rows, nominal)
             q_plus, v_plus, r_y = reset_jacobian(sim, transition, y_end[:nq], y_end[nq:])
             y_plus, dy_plus = np.concatenate((q_plus, v_plus)), r_y @ dy_end
             if k < len(self.cycle) - 1:                    # phases join through their resets
+                rows.family = f"{where}: continuity into {transition.target} (rad, 10 rad/s)"
                 eq.extend((z[iy[k]] - y_plus) / y_unit)
                 block = -dy_plus
                 block[:, iy[k]] += np.eye(ny)
@@ -494,7 +514,7 @@ class MultipleShooting:
         N_c = FRICTION_FLOOR N_max (N_max the largest sampled N) the cone is relaxed by
         RELAX_WEIGHTS body weights ((N_c - N) / N_c)^2, smoothly (C1) to nothing at N_c.
         A take-off, where N falls to zero while T need not, keeps the gait feasible."""
-        ineq, dineq = rows[2], rows[3]
+        ineq, dineq = rows.ineq, rows.dineq
         system, mu = self.system, self.spec.friction
         normal, tangent = system.terrain.normal, system.terrain.tangent
         weight = system.robot.total_mass * system.gravity
@@ -515,15 +535,16 @@ class MultipleShooting:
         ``require_height`` frames above their heights, then each reset's rows (an impact
         only pushes and, on the nominal step, within ``impulse_friction``)."""
         nq = self.sim.nq
-        eq, deq, ineq, dineq = rows
-        nlp_rows = NlpRows(eq, deq, ineq, dineq)
-        transition.guard.nlp_rows(self, dyn, y_end, dy_end, torque, du, nlp_rows)
+        context = rows.family
+        transition.guard.nlp_rows(self, dyn, y_end, dy_end, torque, du, rows)
         for frame, minimum in transition.require_height:
             h, dh = self.kinematics.height_gradient(frame, y_end[:nq])
-            ineq.append(h - minimum - 1e-6)
-            dineq.append(np.concatenate((dh, np.zeros(nq))) @ dy_end)
+            rows.family = f"{context}height of {frame} when the guard fires (m above {minimum:g})"
+            rows.ineq.append(h - minimum - 1e-6)
+            rows.dineq.append(np.concatenate((dh, np.zeros(nq))) @ dy_end)
         for reset in transition.resets:
-            reset.nlp_rows(self, y_end, dy_end, nlp_rows, nominal=nominal)
+            rows.family = context
+            reset.nlp_rows(self, y_end, dy_end, rows, nominal=nominal)
 
     def refine_samples(self, z: np.ndarray, grid: int = 512) -> int:
         """Add sample fractions where a dense check of z breaks a path constraint.

@@ -17,19 +17,39 @@ import numpy as np
 
 from ..results import Status
 
-__all__ = ["Guard", "Reset", "Jump", "NlpRows"]
+__all__ = ["Guard", "Reset", "Jump", "NlpRows", "LabelledRows"]
 
 
-@dataclass
+class LabelledRows(list):
+    """Constraint values that remember, one label each, the family they were added under."""
+
+    def __init__(self, owner: "NlpRows"):
+        super().__init__()
+        self.owner = owner
+        self.labels: list[str] = []
+
+    def append(self, value) -> None:
+        super().append(value)
+        self.labels.append(self.owner.family)
+
+    def extend(self, values) -> None:
+        values = list(values)
+        super().extend(values)
+        self.labels.extend([self.owner.family] * len(values))
+
+
 class NlpRows:
     """Constraint rows of the gait NLP under construction: equalities ``eq`` = 0 and
     inequalities ``ineq`` >= 0 (floats), with their gradients ``deq``, ``dineq`` in the
-    NLP's unknowns z (arrays of shape (nz,))."""
+    NLP's unknowns z (arrays of shape (nz,)). Each value is labelled with ``family`` as it
+    was when added (what the row is and its units), so a failed solve can name its most
+    violated constraint."""
 
-    eq: list
-    deq: list
-    ineq: list
-    dineq: list
+    def __init__(self):
+        self.family = ""
+        self.eq, self.ineq = LabelledRows(self), LabelledRows(self)
+        self.deq: list = []
+        self.dineq: list = []
 
 
 @dataclass(frozen=True)

@@ -53,9 +53,13 @@ class ContactRelease(Guard):
         kin, normal = nlp.kinematics, nlp.kinematics.normal
         weight = nlp.system.robot.total_mass * nlp.system.gravity
         lam, dlam = kin.reaction(dyn, y_end, torque, dy_end, du)
+        context = rows.family
+        rows.family = f"{context}normal force of {self.frame} at take-off (body weights, = 0)"
         rows.eq.append(normal @ lam / weight)
         rows.deq.append(normal @ dlam / weight)
         rate, drate_dy, drate_du = kin.release_rate(dyn, y_end, torque)
+        rows.family = (f"{context}normal force of {self.frame} falling at take-off (-dN/dt - "
+                       f"{nlp.spec.min_release_rate:g} N/s, body weights)")
         rows.ineq.append((-rate - nlp.spec.min_release_rate) / weight)
         rows.dineq.append(-(drate_dy @ dy_end + drate_du @ du) / weight)
 

@@ -62,14 +62,20 @@ class PlasticImpact(Reset):
         fid = kin.frame_id(self.frame)
         _, impulse = impact(kin.model, kin.data, fid, y_end[:nq], y_end[nq:])
         _, _, di_dq, di_dv = impact_derivatives(kin.model, kin.data, fid, y_end[:nq], y_end[nq:])
+        context = rows.family
+        rows.family = (f"{context}normal impulse on {self.frame} (N s minus "
+                       f"{spec.min_impulse:g}, per kg)")
         rows.ineq.append((normal @ impulse - spec.min_impulse) / mass)
         rows.dineq.append(np.concatenate((normal @ di_dq, normal @ di_dv)) @ dy_end / mass)
         if nominal and spec.impulse_friction is not None:   # |T| <= mu N of the impulse
+            rows.family = f"{context}friction cone of the impulse on {self.frame} (per kg)"
             for sign in (1.0, -1.0):
                 cone = spec.impulse_friction * normal - sign * kin.tangent
                 rows.ineq.append(cone @ impulse / mass)
                 rows.dineq.append(np.concatenate((cone @ di_dq, cone @ di_dv)) @ dy_end / mass)
         rate, drate = kin.normal_velocity_gradient(self.frame, y_end)
+        rows.family = (f"{context}descent speed of {self.frame} at impact (m/s minus "
+                       f"{spec.min_impact_speed:g})")
         rows.ineq.append(-rate - spec.min_impact_speed)
         rows.dineq.append(-drate @ dy_end)
 

@@ -68,10 +68,14 @@ class Touchdown(Guard):
         """Height 0 at the phase's end (and, with ``ahead_of``, the crossing that counts)."""
         kin, nq = nlp.kinematics, dyn.nq
         h, dh = kin.height_gradient(self.frame, y_end[:nq])
+        context = rows.family
+        rows.family = f"{context}height of {self.frame} at touchdown (m, = 0)"
         rows.eq.append(h)
         rows.deq.append(np.concatenate((dh, np.zeros(nq))) @ dy_end)
         if self.ahead_of is not None:
             d, dd = kin.ahead_gradient(self.frame, self.ahead_of, y_end[:nq])
+            rows.family = (f"{context}{self.frame} ahead of {self.ahead_of} at touchdown "
+                           f"(m, minus {self.min_ahead:g})")
             rows.ineq.append(d - self.min_ahead)
             rows.dineq.append(np.concatenate((dd, np.zeros(nq))) @ dy_end)
 

@@ -1,0 +1,67 @@
+"""gait solve says what it does and why it failed (issue 16 item 2)."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from hybridkit import GaitConstraints, PoincareMap, load_gait, solve_gait
+from hybridkit.cli import main
+from hybridkit.gait_solve import worst_constraint
+from hybridkit.shooting import MultipleShooting
+
+ROOT = Path(__file__).resolve().parent.parent
+GAIT = ROOT / "gaits" / "running_level_basin10.json"
+
+
+def test_every_nlp_row_is_labelled_with_its_mode_and_units():
+    gait = load_gait(GAIT)
+    shooting = MultipleShooting(PoincareMap(gait.system),
+                                GaitConstraints(speed=10.0, lift_acceleration=20.0,
+                                                robust_perturb=0.05),
+                                [np.zeros((6, 8))])
+    e = shooting.evaluate(shooting.initial_guess(gait.x, gait.u))
+    assert len(e["eq_labels"]) == len(e["g_eq"]) and len(e["in_labels"]) == len(e["g_in"])
+    labels = set(e["eq_labels"]) | set(e["in_labels"])
+    assert "" not in labels
+    assert "flight (phase 2 of the step): lift-off acceleration of foot_1 at its start " \
+           "(m/s^2 minus 20, in g)" in labels
+    assert "start x* (1 -0.05), step 1: flight (phase 2 of the step) -> stance: height of " \
+           "foot_2 at touchdown (m, = 0)" in labels
+    assert {"periodicity x(1) - x(0) (rad, 10 rad/s)",
+            "speed at the section (m/s minus 10)"} <= labels
+
+
+def test_worst_constraint_names_the_most_violated_row():
+    e = {"g_eq": np.array([1e-3, -0.5]), "eq_labels": ["a (m)", "b (m)"],
+         "g_in": np.array([0.2, -0.7]), "in_labels": ["c (N)", "d (N)"]}
+    assert worst_constraint(e) == "d (N): -0.7"
+    e["g_in"] = np.array([0.2, np.nan])
+    assert worst_constraint(e) == "d (N) is not finite"
+
+
+def test_a_failed_solve_names_its_worst_constraint_and_reports_each_stage():
+    gait = load_gait(GAIT)
+    lines = []
+    fp = solve_gait(gait.system, GaitConstraints(speed=10.0, max_torque=300.0),
+                    initial=(gait.x, gait.u), max_iter=3, progress=lines.append)
+    assert not fp.success
+    worst = fp.message.split("worst: ")[1]
+    assert worst.split(": ")[0].endswith(")")      # a row's label, with its units
+    assert lines[0] == "start 1/1: warm start"
+    assert any(line.startswith("  feasibility stage: Maximum_Iterations_Exceeded after 3 "
+                               "iterations, constraint violation") for line in lines)
+
+
+def test_time_limit_stops_a_start():
+    gait = load_gait(GAIT)
+    fp = solve_gait(gait.system, GaitConstraints(speed=10.0, max_torque=300.0),
+                    initial=(gait.x, gait.u), time_limit=0.5, progress=lambda m: None)
+    assert not fp.success and "WallTime" in fp.message
+
+
+def test_verbose_and_json_exclude_each_other(capsys):
+    assert main(["gait", "solve", str(ROOT / "gaits" / "running.yaml"), "--verbose",
+                 "--json"]) == 2
+    err = capsys.readouterr().err
+    assert "--verbose" in err and len(err.strip().splitlines()) == 1
