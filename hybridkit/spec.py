@@ -221,6 +221,13 @@ class GraphReader:
         if modes[mode].contact != anchor:
             raise self.src.error(path + ("anchor",), f"expected the contact frame of mode '{mode}' "
                                  f"({modes[mode].contact}), got '{anchor}'")
+        for spring in self.robot.springs:            # a spring on the base would pull the world
+            for j, joint in enumerate(self.robot.joint_names):
+                if spring.coefficients[self.robot.coordinate(joint)] != 0 and joint not in coords:
+                    raise self.src.error(path + ("coordinates",), f"spring '{spring.name}' acts "
+                                         f"on joint '{joint}', which is not a section "
+                                         f"coordinate; expected springs on the section's "
+                                         f"joints ({', '.join(coords)})")
         return Section(mode, coords, anchor)
 
     def read_controls(self, value: Any, mode_names: list[str]):

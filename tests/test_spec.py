@@ -177,6 +177,17 @@ GRAPH_CASES = {
     "unknown-target": (
         [("        target: flight", "        target: fligth")], [],
         "modes.stance.transitions[0].target", ("unknown mode 'fligth'", "stance, flight")),
+    "touchdown-of-a-world-frame": (
+        [("{type: touchdown, frame: foot_2}", "{type: touchdown, frame: world}")], [],
+        "modes.flight.transitions[0].guard.frame",
+        ("frame 'world' is fixed to the world", "expected a frame of the robot")),
+    "spring-on-a-base-coordinate": (
+        [], [('<hybridkit:spring name="hip_spring" stiffness="200" rest="0">\n'
+              '    <hybridkit:term joint="hip_2" coefficient="1"/>',
+              '<hybridkit:spring name="hip_spring" stiffness="200" rest="0">\n'
+              '    <hybridkit:term joint="hip_z" coefficient="1"/>')],
+        "section.coordinates", ("spring 'hip_spring' acts on joint 'hip_z'",
+                                "hip_1, knee_1, hip_2, knee_2")),
     "unknown-guard-type": (
         [("{type: contact_release}", "{type: liftoff}")], [],
         "modes.stance.transitions[0].guard.type",

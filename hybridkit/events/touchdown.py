@@ -40,6 +40,11 @@ class Touchdown(Guard):
         if "frame" not in doc:
             raise reader.src.error(path, "missing key 'frame' (the frame that touches down)")
         frame = reader.frame(doc["frame"], path + ("frame",))
+        model = reader.robot.model
+        if model.frames[reader.robot.frame_id(frame)].parentJoint == 0:
+            raise reader.src.error(path + ("frame",), f"frame '{frame}' is fixed to the world, "
+                                   f"so it never moves onto the terrain; expected a frame of "
+                                   f"the robot")
         ahead_of = doc.get("ahead_of")
         if ahead_of is not None:
             ahead_of = reader.frame(ahead_of, path + ("ahead_of",))
