@@ -1,13 +1,13 @@
 #!/usr/bin/env bash
 # Regenerates the shipped gait files with the project's own command (run from the repo root):
-#   bash gaits/make_gaits.sh [default|basin10|mincot|pp|pp-slope5|var|var-chain|friction|compass|metrics|all]
+#   bash gaits/make_gaits.sh [default|basin10|mincot|pp|pp-slope5|var|var-chain|friction|table3|compass|metrics|all]
 # Each file's provenance repeats its command.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 case "${1:-all}" in
-  default|basin10|mincot|pp|pp-slope5|var|var-chain|friction|compass|metrics|all) ;;
+  default|basin10|mincot|pp|pp-slope5|var|var-chain|friction|table3|compass|metrics|all) ;;
   *) echo "make_gaits.sh: unknown target '$1'; expected default, basin10, mincot, pp, pp-slope5," \
-       "var, var-chain, friction, compass, metrics or all" >&2; exit 2 ;;
+       "var, var-chain, friction, table3, compass, metrics or all" >&2; exit 2 ;;
 esac
 # The constraints of the pole-placement gaits (pp, pp-slope5): one family, level and uphill.
 PP="--min-duration stance=0.052 --clearance 0.1 --lift-acceleration 150 --max-iter 1000"
@@ -124,6 +124,16 @@ case "${1:-all}" in
     done
     hybridkit gait solve gaits/running.yaml --friction 1.0 --warm-start $prev --max-iter 1000 \
       -o gaits/running_level_friction1.json ;;&
+  table3|all)
+    # The gait of Table 3 (issue 18; COT 2.624 < 2.672): the basin10 gait re-solved under the
+    # landing and flight margins of the issue's independent gait (landing foot >= 1 m/s,
+    # normal impulse >= 20 N s, flight >= 0.09 s), which it already meets. The issue's other
+    # margins made every solve tried infeasible or a worse gait (README, Table 3): --clearance
+    # 0.2 (0.1 with a 300 m/s^2 lift-off) from basin10, and a 200-400 m/s^2 lift-off (COT
+    # 4.47, from which no controller settles). Its Table 3 scores 18 of 60.
+    hybridkit gait solve gaits/running.yaml --warm-start gaits/running_level_basin10.json \
+      --impact-speed 1 --touchdown-impulse 20 --min-duration flight=0.09 --max-iter 400 \
+      -o gaits/running_level_table3.json ;;&
   compass|all)
     # The passive compass-gait walker at 0.0525 rad downhill: no controls, no objective.
     hybridkit gait solve gaits/compass_gait.yaml --slope -3.008 -o gaits/compass_gait.json ;;
