@@ -3,7 +3,6 @@
 from pathlib import Path
 
 import numpy as np
-import pytest
 
 from hybridkit import GaitConstraints, PoincareMap, load_gait, solve_gait
 from hybridkit.cli import main
