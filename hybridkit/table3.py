@@ -6,8 +6,10 @@ perturbed starts, 50 steps at most; "Divergent" when the run does not settle (th
 word for anything but settled). The OGY cells use the manifold of median gain among nine
 (``select: median_gain``); ``spread`` reports all nine per cell: best, median, fraction
 settled. Extra columns to the right: the OGY settled fractions and a DLQR extension
-(``DLQR_EXTENSION``), one result per perturbation, and the same for each extra controller
-spec (``controllers``, e.g. a user's ``module:Class``). Runs are independent and go to an
+(``DLQR_SPEC``), one result per perturbation, and the same for each extra controller
+spec (``controllers``, e.g. a user's ``module:Class``). The state-feedback cells record
+which eigenvector rule the pole placement took (``eigenvectors: auto`` decides it on the full
+model), in the CSV and the Markdown table. Runs are independent and go to an
 executor (hybridkit.executor): a local process pool by default, or a Dask cluster.
 """
 
@@ -21,7 +23,7 @@ import numpy as np
 
 from .files import atomic_open, write_text_atomic
 
-__all__ = ["RADII", "PAPER_TABLE3", "table3", "write_table3", "markdown_table3"]
+__all__ = ["RADII", "PAPER_TABLE3", "table3", "write_table3", "markdown_table3", "dlqr_extension"]
 
 RADII = tuple(round(0.1 * k, 1) for k in range(10))
 PERTURBATIONS = (0.05, 0.10)
@@ -29,8 +31,12 @@ CANDIDATES = 9
 COLUMNS = ("state_feedback_5", "linear_ogy_5", "nonlinear_ogy_5",
            "state_feedback_10", "linear_ogy_10", "nonlinear_ogy_10")
 D = "Divergent"
-DLQR_EXTENSION = {"Q": [1, 1, 1, 1, 0.01, 0.01, 0.01, 0.01], "R": 0.01}
-"""The DLQR extension's weights (as controllers/dlqr.yaml): one result per perturbation."""
+DLQR_SPEC = "dlqr_running.yaml"
+"""The DLQR extension's spec (in the controllers folder; weights tuned for the running gaits
+by scripts/tune_dlqr.py): one result per perturbation."""
+STATE_FEEDBACK_RULES = "state_feedback_eigenvectors"
+"""``spread`` key: {r: [eigenvector rule of the 5 % cell, of the 10 % cell]}."""
+RULE_TAGS = {"least_effort": "LE", "robust": "P", "deadbeat": "DB"}
 PAPER_TABLE3 = {
     0.0: (7, 5, 10, D, D, D), 0.1: (6, 6, 12, D, D, D), 0.2: (6, 6, D, 8, 6, D),
     0.3: (7, 6, 10, 7, 8, D), 0.4: (7, 6, 9, 8, 7, D), 0.5: (7, 6, 9, 11, 7, 15),
@@ -65,7 +71,11 @@ def _run_one(task):
     if isinstance(controller, str):
         return {"task": task, "settled_at": None, "status": f"design failed: {controller}"}
     result = run_closed_loop(gait, controller, perturb, steps, pmap=pmap)
-    return {"task": task, "settled_at": result.settled_at, "status": result.status.value}
+    out = {"task": task, "settled_at": result.settled_at, "status": result.status.value}
+    rule = controller.describe().get("eigenvectors")
+    if rule is not None:                          # pole placement: which eigenvectors
+        out["eigenvectors"] = rule
+    return out
 
 
 def _designed(gait_path, cls, params, search):
@@ -86,6 +96,14 @@ def _designed(gait_path, cls, params, search):
     if search:
         return build()
     return worker_cache(("design", gait_path, cls, json.dumps(params, sort_keys=True)), build)
+
+
+def dlqr_extension() -> dict:
+    """The DLQR extension column's parameters, read from :data:`DLQR_SPEC`."""
+    from . import controllers
+    from .controllers import load_controller
+    _, doc = load_controller(str(Path(controllers.__file__).parent / DLQR_SPEC))
+    return dict(doc.get("params") or {})
 
 
 def extension_name(spec_path) -> str:
@@ -117,7 +135,8 @@ def table3(gait_path, *, workers: int | None = None, steps: int = 50, progress=N
                 for i in range(CANDIDATES):
                     tasks.append((str(gait_path), cls, {"radius": r, "candidates": CANDIDATES,
                                                         "select": "index", "index": i}, p, steps))
-    tasks += [(str(gait_path), "DLQR", DLQR_EXTENSION, p, steps) for p in PERTURBATIONS]
+    dlqr = dlqr_extension()
+    tasks += [(str(gait_path), "DLQR", dlqr, p, steps) for p in PERTURBATIONS]
     tasks += [(gait_path, cls, params, p, steps, search) for _, cls, params, search in extensions
               for p in PERTURBATIONS]
     if executor is None:
@@ -127,11 +146,13 @@ def table3(gait_path, *, workers: int | None = None, steps: int = 50, progress=N
         done = executor.map(_run_one, tasks, progress=progress, label="table3 runs")
     results = {_key(res["task"]): res for res in done}
     rows, spread = {}, {}
+    rules_by_radius = {}
     for r in RADII:
-        cells = []
+        cells, rules = [], []
         for p in PERTURBATIONS:
             pp = results[_key((str(gait_path), "PolePlacement", {"radius": r}, p, steps))]
             cells.append(_cell(pp["settled_at"]))
+            rules.append(pp.get("eigenvectors") or ("deadbeat" if r == 0 else None))
             for cls in ("LinearOGY", "NonlinearOGY"):
                 runs = [results[_key((str(gait_path), cls, {"radius": r, "candidates": CANDIDATES,
                                                             "select": "index", "index": i}, p, steps))]
@@ -144,8 +165,10 @@ def table3(gait_path, *, workers: int | None = None, steps: int = 50, progress=N
                     "median": float(np.median(settled)) if settled else None,
                     "fraction_settled": len(settled) / CANDIDATES}
         rows[r] = [cells[0], cells[1], cells[2], cells[3], cells[4], cells[5]]
+        rules_by_radius[r] = rules
+    spread[STATE_FEEDBACK_RULES] = rules_by_radius
     for p in PERTURBATIONS:
-        res = results[_key((str(gait_path), "DLQR", DLQR_EXTENSION, p, steps))]
+        res = results[_key((str(gait_path), "DLQR", dlqr, p, steps))]
         spread[f"DLQR_{p}"] = {"settled_at": res["settled_at"], "status": res["status"]}
         for name, cls, params, _ in extensions:
             res = results[_key((gait_path, cls, params, p, steps))]
@@ -190,6 +213,7 @@ def write_table3(path, rows, spread) -> None:
         w = csv.writer(fh)
         extra = [f"{c}_{p}" for p in ("5", "10") for c in ("linear_ogy_settled_fraction",
                                                            "nonlinear_ogy_settled_fraction")]
+        extra += [f"{STATE_FEEDBACK_RULES}_{p}" for p in ("5", "10")]
         extra += ["dlqr_5", "dlqr_10"]
         names = _extensions(spread)
         extra += [f"{name}_{p}" for name in names for p in ("5", "10")]
@@ -199,7 +223,9 @@ def write_table3(path, rows, spread) -> None:
                   for cls in ("LinearOGY", "NonlinearOGY")]
             ext = [_cell(spread[f"{name}_{p}"]["settled_at"]) for name in ["DLQR", *names]
                    for p in PERTURBATIONS]
-            w.writerow([r] + list(cells) + [f"{f:.3f}" for f in fr] + ext)
+            rules = spread.get(STATE_FEEDBACK_RULES, {}).get(r, [None, None])
+            w.writerow([r] + list(cells) + [f"{f:.3f}" for f in fr]
+                       + [rule or "" for rule in rules] + ext)
     write_text_atomic(path.with_suffix(".md"), markdown_table3(rows, spread, PAPER_TABLE3) + "\n")
 
 
@@ -208,15 +234,20 @@ def markdown_table3(rows, spread, paper) -> str:
     head = ("| r | SF 5 % | lin. OGY 5 % | nonlin. OGY 5 % | SF 10 % | lin. OGY 10 % | "
             "nonlin. OGY 10 % | OGY settled (lin/nonlin, 5 % / 10 %) |")
     lines = [head, "|" + "---|" * 8]
+    rules = spread.get(STATE_FEEDBACK_RULES, {})
     for r, cells in rows.items():
         both = [f"{_short(c)} ({_short(pv)})" for c, pv in zip(cells, paper[r])]
+        for i, rule in zip((0, 3), rules.get(r, ())):
+            if rule:
+                both[i] += f" {RULE_TAGS.get(rule, rule)}"
         fr = " / ".join(f"{spread[f'LinearOGY_{r}_{p}']['fraction_settled']:.2f}-"
                         f"{spread[f'NonlinearOGY_{r}_{p}']['fraction_settled']:.2f}"
                         for p in PERTURBATIONS)
         lines.append(f"| {r:.1f} | " + " | ".join(both) + f" | {fr} |")
     lines.append("")
-    lines.append("Extension, DLQR with Q = diag(1, 1, 1, 1, 0.01, 0.01, 0.01, 0.01), R = 0.01 "
-                 "(no r): " + ", ".join(
+    q, rr = dlqr_extension()["Q"], dlqr_extension()["R"]
+    lines.append(f"Extension, DLQR ({DLQR_SPEC}: Q = diag({', '.join(f'{v:g}' for v in q)}), "
+                 f"R = {rr:g}; no r): " + ", ".join(
                      f"{int(p * 100)} %: {_short(_cell(spread[f'DLQR_{p}']['settled_at']))}"
                      for p in PERTURBATIONS))
     for name in _extensions(spread):
@@ -227,6 +258,10 @@ def markdown_table3(rows, spread, paper) -> str:
     lines.append("Cells: ours (paper). 'Div.' = Divergent (not settled within 50 steps). OGY cells "
                  "use the median-gain manifold of nine; the last column is the fraction of the "
                  "nine manifolds that settle.")
+    if rules:
+        lines.append("State-feedback cells name the eigenvectors the pole placement used "
+                     "(`eigenvectors: auto`, decided on the full model from x* (1 +- 5 %)): "
+                     "LE = least effort, P = python-control's `place`, DB = deadbeat (r = 0).")
     return "\n".join(lines)
 
 

@@ -43,7 +43,7 @@ def test_tolerance_and_divergent_rule(tmp_path):
     assert score_mod.score(score_mod.read_cells(tmp_path / "t.csv"), tolerance=3)["matched"] == 58
 
 
-@pytest.mark.parametrize("name, expected", [("table3.csv", 22), ("table3_basin10.csv", 18),
+@pytest.mark.parametrize("name, expected", [("table3_default.csv", 22), ("table3_basin10.csv", 18),
                                             ("table3_var8.csv", 24)])
 def test_shipped_tables_score_as_issue_18_counted(name, expected):
     """The counts issue 18 gives for the tables shipped before it."""

@@ -1,0 +1,81 @@
+"""The Table 3 gait (issue 18): the paper's controllers on the full nonlinear model.
+
+gaits/running_level_table3.json (``bash gaits/make_gaits.sh table3``): pole placement from
+5 % within 7 steps and linear OGY at r = 0.2 from 5 % are issue 18's targets, not reached on
+the shipped gait (strict xfail: they fail today, and pass the day a gait reaches them);
+state feedback at r = 0.3 from 10 % settles, and ``eigenvectors: auto`` decides on the
+full model.
+"""
+
+from pathlib import Path
+
+import pytest
+
+from hybridkit.closed_loop import design_controller, run_closed_loop
+from hybridkit.controllers import LinearOGY, PolePlacement, load_controller
+from hybridkit.gait_file import load_gait
+from hybridkit.poincare import PoincareMap
+
+ROOT = Path(__file__).resolve().parent.parent
+GAIT = ROOT / "gaits" / "running_level_table3.json"
+
+
+@pytest.fixture(scope="module")
+def gait_and_map():
+    gait = load_gait(GAIT)
+    return gait, PoincareMap(gait.system)
+
+
+def test_gait_is_below_the_independent_gaits_cot(gait_and_map):
+    gait, _ = gait_and_map
+    assert gait.data["metrics"]["cot"] < 2.672          # issue 18's independent gait
+    assert gait.data["provenance"]["command"].startswith("hybridkit gait solve")
+
+
+NOT_REACHED = ("issue 18's target is not reached on the shipped gait (the basin10 gait under "
+               "the landing margins; README, Table 3): ")
+
+
+@pytest.mark.xfail(strict=True, reason=NOT_REACHED + "place falls from +5 %, least effort "
+                   "settles in 11-13 steps")
+def test_pole_placement_from_5_percent_settles_within_7_steps(gait_and_map):
+    gait, pmap = gait_and_map
+    controller, _ = load_controller(ROOT / "controllers" / "pole_placement_robust.yaml")
+    design_controller(controller, gait, pmap)
+    run = run_closed_loop(gait, controller, 0.05, 15, pmap=pmap)
+    assert run.settled and run.settled_at <= 7, (run.status, run.settled_at)
+
+
+@pytest.mark.xfail(strict=True, reason=NOT_REACHED + "linear OGY diverges from 5 %")
+def test_linear_ogy_r02_from_5_percent_settles(gait_and_map):
+    gait, pmap = gait_and_map
+    controller = design_controller(LinearOGY(radius=0.2, candidates=9, select="median_gain"),
+                                   gait, pmap)
+    run = run_closed_loop(gait, controller, 0.05, 30, pmap=pmap)
+    assert run.settled, (run.status, [s["error"] for s in run.steps])
+
+
+def test_state_feedback_r03_from_10_percent_settles_and_auto_decides_on_the_model(gait_and_map):
+    gait, pmap = gait_and_map
+    controller = design_controller(PolePlacement(radius=0.3), gait, pmap)
+    d = controller.describe()
+    assert d["eigenvectors_decided_by"] == "full model"
+    screen = d["eigenvector_screen"]
+    assert set(screen) == {"least_effort", "robust"}
+    kept = screen[d["eigenvectors"]]
+    assert all(isinstance(s, int) for s in kept.values()), screen   # the kept rule settles
+    run = run_closed_loop(gait, controller, 0.10, 30, pmap=pmap)
+    assert run.settled, (run.status, [s["error"] for s in run.steps])
+    # the verdict is cached per gait and poles: a second design does not screen again
+    again = design_controller(PolePlacement(radius=0.3), gait, pmap)
+    assert again.eigenvector_rule == d["eigenvectors"]
+    assert again.describe()["eigenvector_screen"] == screen
+
+
+def test_auto_without_a_map_keeps_the_rank_rule(gait_and_map):
+    gait, pmap = gait_and_map
+    from hybridkit.linearize import linearize
+    lin = linearize(pmap, gait.x, gait.u)
+    c = PolePlacement(radius=0.3, eigenvectors="auto").attach(gait.x, gait.u, lin.A, lin.B)
+    assert c.eigenvector_rule == "least_effort"          # rank B = 6 < 8
+    assert c.describe()["eigenvectors_decided_by"] == "rank B"
