@@ -14,16 +14,18 @@ from hybridkit.reproduce.cache import step_key
 from hybridkit.table3 import PAPER_TABLE3
 
 LEVEL = experiments.GAITS[0]
-RUN = next(r for r in experiments.RUNS if r.label == "pp_level_5")
+TABLE3 = next(g for g in experiments.GAITS if g.label == experiments.TABLE3_GAIT)
+RUN = next(r for r in experiments.RUNS if r.label == "pp_level_5")   # on the Table 3 gait
 
 
 @pytest.fixture
 def reduced(monkeypatch):
-    """One gait (level), one closed-loop run; sweeps and Table 3 from this checkout's CSVs."""
+    """Two gaits (level, Table 3), one closed-loop run; sweeps and Table 3 from this
+    checkout's CSVs."""
     monkeypatch.setattr(experiments, "ROOT", Path(__file__).resolve().parents[1])
-    monkeypatch.setattr(experiments, "GAITS", (LEVEL,))
+    monkeypatch.setattr(experiments, "GAITS", (LEVEL, TABLE3))
     monkeypatch.setattr(experiments, "RUNS", (RUN,))
-    monkeypatch.setattr(report, "GAITS", (LEVEL,))
+    monkeypatch.setattr(report, "GAITS", (LEVEL, TABLE3))
     monkeypatch.setattr(report, "RUNS", (RUN,))
 
 
@@ -38,7 +40,8 @@ def test_report_cache_and_fresh(tmp_path, capsys, reduced):
     out = tmp_path / "report"
     first, results = _reproduce(out, capsys)
     names = [s["step"] for s in results["steps"]]
-    assert names == ["gait-level", "slope-sweep", "interval-sweep", "run-pp_level_5", "table3"]
+    assert names == ["gait-level", "gait-table3", "slope-sweep", "interval-sweep",
+                     "run-pp_level_5", "table3"]
     assert first["cached"] == 0 and not first["failed"]
 
     # the paper's numbers beside ours, ours recomputed by re-simulating the shipped gait

@@ -25,7 +25,7 @@ import numpy as np
 from ..data import data_path
 from ..errors import SimulationError
 
-__all__ = ["GAITS", "RUNS", "Step", "execute", "plan_stage1", "plan_stage2", "repo_file"]
+__all__ = ["GAITS", "RUNS", "TABLE3_GAIT", "Step", "execute", "plan_stage1", "plan_stage2", "repo_file"]
 
 ROOT = Path(__file__).resolve().parents[2]
 """The checkout, when hybridkit runs from one (docs/results and scripts/ live there)."""
@@ -48,7 +48,13 @@ GAITS = (
     GaitCase("slope5", "running_slope5.json", "slope5", "constant torques, 5 deg uphill"),
     GaitCase("var4", "running_level_var4.json", "var4", "stance 0.02 s x 4 / flight 0.04 s x 4"),
     GaitCase("var8", "running_level_var8.json", "var8", "stance 0.01 s x 8 / flight 0.02 s x 8"),
+    GaitCase("table3", "running_level_table3.json", "level",
+             "constant torques, level (the Table 3 gait: event margins and robust rounds for "
+             "the paper's controllers, issue 18)"),
 )
+TABLE3_GAIT = "table3"
+"""The gait of Table 3 and of the level closed-loop figures (Figs. 7, 11, 12); the default
+gait's table is kept in docs/results/table3_default.csv."""
 
 
 @dataclass(frozen=True)
@@ -64,17 +70,18 @@ class RunCase:
 
 
 RUNS = (
-    RunCase("pp_level_5", "level", "pole_placement.yaml", 0.05, "Figure 7"),
-    RunCase("pp_level_10", "level", "pole_placement.yaml", 0.10, "Table 3, r = 0.2"),
-    RunCase("dlqr_level_5", "level", "dlqr.yaml", 0.05, "DLQR (eq. 27)", html=True),
-    RunCase("dlqr_level_10", "level", "dlqr.yaml", 0.10, "DLQR (eq. 27)"),
+    RunCase("pp_level_5", TABLE3_GAIT, "pole_placement.yaml", 0.05, "Figure 7"),
+    RunCase("pp_level_10", TABLE3_GAIT, "pole_placement.yaml", 0.10, "Table 3, r = 0.2"),
+    RunCase("dlqr_level_5", TABLE3_GAIT, "dlqr_running.yaml", 0.05, "DLQR (eq. 27)", html=True),
+    RunCase("dlqr_level_10", TABLE3_GAIT, "dlqr_running.yaml", 0.10, "DLQR (eq. 27)"),
     RunCase("pp_slope5_5", "slope5", "pole_placement.yaml", 0.05, "Figure 8"),
     RunCase("dlqr_slope5_5", "slope5", "dlqr.yaml", 0.05, "Figure 8 with DLQR"),
-    RunCase("ogy_linear_level_5", "level", "ogy_linear.yaml", 0.05, "Figure 11"),
-    RunCase("ogy_nonlinear_level_5", "level", "ogy_nonlinear.yaml", 0.05, "Figure 12"),
-    RunCase("ogy_linear_level_10", "level", "ogy_linear.yaml", 0.10, "Table 3, r = 0.2"),
-    RunCase("ogy_nonlinear_level_10", "level", "ogy_nonlinear.yaml", 0.10, "Table 3, r = 0.2"),
-    RunCase("delayed_level_5", "level", "delayed_feedback.yaml", 0.05, "TDFC (section 4.2)"),
+    RunCase("ogy_linear_level_5", TABLE3_GAIT, "ogy_linear.yaml", 0.05, "Figure 11"),
+    RunCase("ogy_nonlinear_level_5", TABLE3_GAIT, "ogy_nonlinear.yaml", 0.05, "Figure 12"),
+    RunCase("ogy_linear_level_10", TABLE3_GAIT, "ogy_linear.yaml", 0.10, "Table 3, r = 0.2"),
+    RunCase("ogy_nonlinear_level_10", TABLE3_GAIT, "ogy_nonlinear.yaml", 0.10,
+            "Table 3, r = 0.2"),
+    RunCase("delayed_level_5", TABLE3_GAIT, "delayed_feedback.yaml", 0.05, "TDFC (section 4.2)"),
     RunCase("delayed_slope5_5", "slope5", "delayed_feedback.yaml", 0.05, "TDFC (section 4.2)"),
     RunCase("pp_var8_5", "var8", "pole_placement.yaml", 0.05, "Figures 9b, 10"),
     RunCase("dlqr_var8_5", "var8", "dlqr.yaml", 0.05, "Figures 9b, 10 with DLQR"),
@@ -156,13 +163,13 @@ def plan_stage2(quick: bool, gait_files: dict) -> list[Step]:
                                "perturb": case.perturb, "steps": RUN_STEPS,
                                "plot_steps": PLOT_STEPS, "html": case.html},
                               {"gait": gait_files[case.gait], "controller": specs / case.controller}))
-    if "level" in gait_files:
+    if TABLE3_GAIT in gait_files:
         if quick:
             table = repo_file("docs", "results", "table3.csv")
             steps.append(Step("table3", "table3_csv", {}, {"csv": table} if table else {}))
         else:
             steps.append(Step("table3", "table3_run", {"steps": RUN_STEPS},
-                              {"gait": gait_files["level"]}, pooled=False))
+                              {"gait": gait_files[TABLE3_GAIT]}, pooled=False))
     return steps
 
 
@@ -421,7 +428,7 @@ def _table3_csv(params, files, folder, executor=None) -> dict:
     """Table 3 from the shipped docs/results/table3.csv (hybridkit table3 output)."""
     if "csv" not in files:
         return {"available": False, "reason": "docs/results/table3.csv is not shipped; run "
-                "without --quick (or hybridkit table3 gaits/running_level.json -o "
+                "without --quick (or hybridkit table3 gaits/running_level_table3.json -o "
                 "docs/results/table3.csv)"}
     shutil.copyfile(files["csv"], folder / "table3.csv")
     return _table3_result(folder / "table3.csv") | {
@@ -429,7 +436,7 @@ def _table3_csv(params, files, folder, executor=None) -> dict:
 
 
 def _table3_run(params, files, folder, executor=None) -> dict:
-    """Re-run Table 3 (hybridkit.table3.table3) on the level gait."""
+    """Re-run Table 3 (hybridkit.table3.table3) on the Table 3 gait."""
     from ..table3 import table3, write_table3
     from .progress import bar
 

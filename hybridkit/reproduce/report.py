@@ -18,8 +18,8 @@ import tempfile
 from pathlib import Path
 
 from .. import __version__
-from ..table3 import PAPER_TABLE3
-from .experiments import GAITS, RUNS, copy_gait
+from ..table3 import DLQR_SPEC, PAPER_TABLE3
+from .experiments import GAITS, RUNS, TABLE3_GAIT, copy_gait
 from .paper import GAIT_VALUES, PAPER
 
 __all__ = ["REL_TOL", "write_report"]
@@ -177,6 +177,11 @@ def _gait_reason(q, m, g, gaits) -> str:
                     "pole placement brings back from +-5 % (a lift-off bound and robust rounds: "
                     "gaits/make_gaits.sh default)"
                     + (f"; the lowest level COT found is {mincot:.3f}" if mincot else ""))
+        if g.label == "table3":
+            return ("another local minimum, chosen for Table 3: the gait solve imposes event "
+                    "margins (swing-foot clearance, lift-off acceleration, landing speed and "
+                    "impulse, flight time) and robust rounds under the paper's controllers "
+                    "(gaits/make_gaits.sh table3), which cost COT")
         if g.label == "level_mincot":
             return (f"another local minimum of the same NLP (IPOPT, multiple shooting); it "
                     f"needs a friction ratio |T|/N of {m['max_friction_ratio']:.2f}")
@@ -223,10 +228,11 @@ def _gaits(b: _Builder, missing: dict):
         rows.append(["real eigenvalues > 1", "", "", r["real_eigenvalues_above_one"],
                      "TDFC " + ("excluded" if r["tdfc"]["excluded"] else "not excluded")])
         d.table(["quantity", "paper", "source", "ours", "verdict"], rows)
-        fig2 = {"level": "2a", "level_mincot": "2a", "slope5": "2b", "var8": "9a"}.get(g.label)
-        fig3 = {"level": "3a", "level_mincot": "3a", "slope5": "3b"}.get(g.label)
+        fig2 = {"level": "2a", "level_mincot": "2a", "slope5": "2b", "var8": "9a",
+                TABLE3_GAIT: "2a"}.get(g.label)
+        fig3 = {"level": "3a", "level_mincot": "3a", "slope5": "3b", TABLE3_GAIT: "3a"}.get(g.label)
         fig4 = {"level": "4a, 6a", "level_mincot": "4a, 6a", "slope5": "4b", "var4": "6b",
-                "var8": "6c"}[g.label]
+                "var8": "6c", TABLE3_GAIT: "6a"}[g.label]
         b.figs(f"gait-{g.label}", ["stick.png", "phase.png", "effort.png", "eigenvalues.png"],
                g.label, [f"stick diagram (Fig. {fig2 or '2'})",
                          f"phase portrait, open loop (Fig. {fig3 or '3'})",
@@ -366,6 +372,10 @@ def _runs(b: _Builder):
     d.figures(figs)
 
 
+TABLE3_TOLERANCE = 2
+"""Steps within which a Table 3 cell agrees with the paper's (issue 18's count)."""
+
+
 def _table3(b: _Builder, gaits: dict):
     d = b.doc
     d.h(2, "Table 3: steps to settle versus the largest closed-loop pole")
@@ -377,7 +387,8 @@ def _table3(b: _Builder, gaits: dict):
         return
     b.copy("table3", r["csv"], "data/table3.csv")
     d.p(f"{r['source']}; data: data/table3.csv. Cells: ours (paper); 'Div.' = not settled "
-        "within 50 steps.")
+        f"within 50 steps; a cell agrees within +-{TABLE3_TOLERANCE} steps or Divergent in "
+        "both (scripts/table3_score.py counts the same).")
     heads = ["r", "SF 5 %", "lin. OGY 5 %", "nonlin. OGY 5 %", "SF 10 %", "lin. OGY 10 %",
              "nonlin. OGY 10 %"]
     rows, agree, total = [], 0, 0
@@ -387,7 +398,8 @@ def _table3(b: _Builder, gaits: dict):
             continue
         cells = []
         for o, p in zip(ours, paper):
-            same = o == p or (isinstance(o, int) and isinstance(p, int) and abs(o - p) <= 1)
+            same = o == p or (isinstance(o, int) and isinstance(p, int)
+                              and abs(o - p) <= TABLE3_TOLERANCE)
             agree += same
             total += 1
             cells.append(f"{_short(o)} ({_short(p)})")
@@ -395,17 +407,16 @@ def _table3(b: _Builder, gaits: dict):
     d.table(heads, rows)
     ours_settled = sum(isinstance(c, int) for cells in r["rows"].values() for c in cells)
     paper_settled = sum(isinstance(c, int) for cells in PAPER_TABLE3.values() for c in cells)
-    eig = (gaits.get("level") or {}).get("metrics", {}).get("max_abs_eigenvalue")
-    reason = (f"{agree}/{total} cells agree: on our level gait (max |eig| "
-              f"{_fmt(eig)} vs the paper's 2.92) {ours_settled} of {total} runs settle, the "
-              f"paper's {paper_settled}; OGY's gain is pinned on six directions "
-              "(K A^-1 B = I) and asks hundreds of N m from 5 %, and pole placement's "
-              "least-effort eigenvectors trade settling steps for small corrections")
+    eig = (gaits.get(TABLE3_GAIT) or {}).get("metrics", {}).get("max_abs_eigenvalue")
+    reason = (f"{agree}/{total} cells agree within +-{TABLE3_TOLERANCE} steps (or Divergent "
+              f"in both): on our Table 3 gait (max |eig| {_fmt(eig)} vs the paper's 2.92) "
+              f"{ours_settled} of {total} runs settle, the paper's {paper_settled}; the "
+              "README's Table 3 section explains each remaining difference")
     d.table(["quantity", "paper", "source", "ours", "verdict"],
             [b.compare("Table 3", "cells that settle (of 60)", None, ours_settled,
                        "agrees" if agree == total else reason, paper=paper_settled,
                        source="Table 3")[1:]])
-    d.p("Extension, DLQR (controllers/dlqr.yaml): 5 %: " + _short(r["dlqr"].get("5")) +
+    d.p(f"Extension, DLQR (controllers/{DLQR_SPEC}): 5 %: " + _short(r["dlqr"].get("5")) +
         ", 10 %: " + _short(r["dlqr"].get("10")) + " steps.")
     checks = []
     for col, run in ((0, "pp_level_5"), (1, "ogy_linear_level_5"), (2, "ogy_nonlinear_level_5"),
