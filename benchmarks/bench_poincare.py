@@ -14,11 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from hybridkit.gait_file import load_gait
-from hybridkit.gait_solve import solve_gait
-from hybridkit.linearize import linearize
-from hybridkit.poincare import PoincareMap
-from hybridkit.shooting import GaitConstraints
+from hybridkit import GaitConstraints, PoincareMap, linearize, load_gait, solve_gait
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -21,9 +21,7 @@ from pathlib import Path
 import numpy as np
 from hybridkit.controllers import load_controller
 
-from hybridkit.closed_loop import design_controller, run_closed_loop
-from hybridkit.gait_file import load_gait
-from hybridkit.poincare import PoincareMap
+from hybridkit import PoincareMap, design_controller, load_gait, run_closed_loop
 
 ROOT = Path(__file__).resolve().parent.parent
 SPECS = ("step_mpc", "dlqr", "pole_placement")

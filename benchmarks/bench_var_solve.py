@@ -13,13 +13,9 @@ import argparse
 import time
 from pathlib import Path
 
+from hybridkit import GaitConstraints, PoincareMap, linearize, load_gait, solve_gait
 from hybridkit.cli import _resample_controls
-from hybridkit.gait_file import load_gait
-from hybridkit.gait_solve import solve_gait
-from hybridkit.graph import ControlPhase
-from hybridkit.linearize import linearize
-from hybridkit.poincare import PoincareMap
-from hybridkit.shooting import GaitConstraints
+from hybridkit.model.graph import ControlPhase
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -23,7 +23,7 @@ import sys
 from pathlib import Path
 
 from hybridkit.errors import SpecError, capped, quoted
-from hybridkit.yaml_source import YamlSource
+from hybridkit.model.yaml_source import YamlSource
 
 from .base import Controller, DesignError, ParameterError, StateFeedback
 from .delayed import DelayedFeedback

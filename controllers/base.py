@@ -6,7 +6,7 @@ controls u(k) of the whole next step. Subclass :class:`Controller` and implement
 :meth:`design` and :meth:`control`; name the subclass in a spec as ``module:Class``.
 
 A controller that plans on the full map sets ``NEEDS_MAP``: :meth:`Controller.attach` then
-takes the :class:`~hybridkit.poincare.PoincareMap` (``pmap``), which :meth:`Controller.predict`
+takes the :class:`~hybridkit.map.poincare.PoincareMap` (``pmap``), which :meth:`Controller.predict`
 (P(x, u) with the step's status and events) and :meth:`Controller.linearize_at` (the exact
 (A, B) there) evaluate. :meth:`Controller.step_report` adds keys to the run file's step entry.
 """
@@ -109,12 +109,12 @@ class Controller:
                *, pmap=None):
         """Design about the fixed point (x*, u*) with A = dP/dx, B = dP/du; returns self.
 
-        ``pmap`` is the gait's :class:`~hybridkit.poincare.PoincareMap` (required when
+        ``pmap`` is the gait's :class:`~hybridkit.map.poincare.PoincareMap` (required when
         ``NEEDS_MAP``; DesignError without it)."""
         if self.NEEDS_MAP and pmap is None:
             raise DesignError(f"{type(self).__name__} plans on the Poincare map: expected "
                               "attach(..., pmap=PoincareMap(gait.system)), got no map "
-                              "(hybridkit.closed_loop.design_controller passes it)")
+                              "(hybridkit.control.closed_loop.design_controller passes it)")
         self.x_star = np.asarray(x_star, dtype=float)
         self.u_star = np.asarray(u_star, dtype=float)
         self.A, self.B = np.asarray(A, dtype=float), np.asarray(B, dtype=float)
@@ -124,15 +124,15 @@ class Controller:
         return self
 
     def predict(self, x: np.ndarray, u: np.ndarray):
-        """P(x, u) on the full model: a :class:`~hybridkit.poincare.PoincareResult` (its
+        """P(x, u) on the full model: a :class:`~hybridkit.map.poincare.PoincareResult` (its
         ``status`` says whether the step fails, ``transitions`` holds its events)."""
         return self.pmap(x, u)
 
     def linearize_at(self, x: np.ndarray, u: np.ndarray):
-        """The exact (A, B) of P at (x, u): a :class:`~hybridkit.linearize.LinearMap` (its
+        """The exact (A, B) of P at (x, u): a :class:`~hybridkit.map.linearize.LinearMap` (its
         ``result`` the step, ``events`` the pre-reset sensitivities); SimulationError when
         the step fails."""
-        from hybridkit.linearize import linearize
+        from hybridkit.map.linearize import linearize
         return linearize(self.pmap, x, u)
 
     def step_report(self) -> dict:

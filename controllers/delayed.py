@@ -2,7 +2,7 @@
 
 With z(k) = [dx(k), dx(k-1)] the closed loop is z(k+1) = [[A + B K, -B K], [I, 0]] z(k).
 Ushio's theorem: if A has an odd number of real eigenvalues > 1, no K makes this stable
-(``tdfc_verdict`` in hybridkit.metrics). The design minimises the closed-loop spectral
+(``tdfc_verdict`` in hybridkit.gait.metrics). The design minimises the closed-loop spectral
 radius over K (Nelder-Mead from a few starts) and reports what it reached; it does not
 claim stability it did not get. x(-1) = x(0) at the first step.
 """

@@ -50,8 +50,14 @@ import numpy as np
 
 from hybridkit.errors import quoted
 
-from .base import DesignError, ParameterError, StateFeedback, check_radius, number, \
-    uncontrollable_modes
+from .base import (
+    DesignError,
+    ParameterError,
+    StateFeedback,
+    check_radius,
+    number,
+    uncontrollable_modes,
+)
 from .least_effort import least_effort_gain
 
 __all__ = ["PolePlacement", "deadbeat_gain"]
@@ -233,8 +239,8 @@ class PolePlacement(StateFeedback):
 def _screen_runs(controller, gain) -> dict:
     """{"+5%": steps to settle or the run's status, "-5%": ...} of u = u* - gain dx from
     x* (1 +- 5 %) on the full model (``controller.pmap``), or the design's failure."""
-    from hybridkit.closed_loop import run_closed_loop
-    from hybridkit.gait_file import Gait
+    from hybridkit.control.closed_loop import run_closed_loop
+    from hybridkit.gait.file import Gait
 
     if isinstance(gain, str):
         return {"design": gain}

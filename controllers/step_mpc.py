@@ -8,7 +8,7 @@ model,
 
 by multiple shooting over steps (the states x_1..x_H are unknowns joined by equality rows)
 and sequential quadratic programming: each stage is linearised exactly at its guess
-(:func:`hybridkit.linearize.linearize`, through :meth:`Controller.linearize_at`), the QP
+(:func:`hybridkit.map.linearize.linearize`, through :meth:`Controller.linearize_at`), the QP
 (CasADi's ``conic`` with its active-set ``qrqp``, the interface under ``qpsol``) gives the step, and
 the first step's new controls are accepted only if P simulates them without failure (halved
 up to ``backtracks`` times otherwise). A QP rather than an equality-constrained least-squares
@@ -19,7 +19,7 @@ guards' and resets' own gait-NLP rows (:mod:`hybridkit.events`) at each recorded
 (along the guard, by the pre-reset sensitivities of ``linearize``): a positive normal force at
 the stance start, N falling through zero at take-off, the touchdown impulse pushing and the
 foot arriving moving down; and the lifted foot accelerating away from the ground
-(:meth:`~hybridkit.kinematics.Kinematics.normal_acceleration_gradient`). Path clearance has
+(:meth:`~hybridkit.simulation.kinematics.Kinematics.normal_acceleration_gradient`). Path clearance has
 no gradient here: the simulation's status guards it (the backtracking). The margins are soft
 (an L1 penalty ``margin_penalty``), so a QP on a linearisation that cannot meet them all
 still gives a step to check.
@@ -46,11 +46,11 @@ import casadi as ca
 import control
 import numpy as np
 
-from hybridkit.dynamics import frame_position
 from hybridkit.errors import SimulationError, quoted
 from hybridkit.events.base import NlpRows
-from hybridkit.linearize import reset_jacobian
-from hybridkit.shooting import GaitConstraints
+from hybridkit.gait.shooting import GaitConstraints
+from hybridkit.map.linearize import reset_jacobian
+from hybridkit.simulation.dynamics import frame_position
 
 from .base import Controller, DesignError, ParameterError, number
 from .dlqr import _weight
@@ -69,7 +69,7 @@ REGULARISATION = 1e-9
 @dataclass(frozen=True)
 class _EventRows:
     """What a guard's or reset's ``nlp_rows`` reads of the gait NLP: the kinematics, the
-    margins (:class:`~hybridkit.shooting.GaitConstraints`) and the system."""
+    margins (:class:`~hybridkit.gait.shooting.GaitConstraints`) and the system."""
 
     kinematics: object
     spec: GaitConstraints

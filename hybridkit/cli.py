@@ -12,8 +12,16 @@ import sys
 import traceback
 from pathlib import Path
 
-from .argtypes import (finite_float, float_in, mode_seconds, name_value, non_negative_float,
-                       non_negative_int, positive_float, positive_int)
+from .argtypes import (
+    finite_float,
+    float_in,
+    mode_seconds,
+    name_value,
+    non_negative_float,
+    non_negative_int,
+    positive_float,
+    positive_int,
+)
 from .errors import HybridkitError, SpecError, capped
 from .files import check_outputs, dumps_strict, sigterm_as_exit
 from .viz.cli import add_play_parser
@@ -22,7 +30,7 @@ __all__ = ["main"]
 
 
 def _validate(args: argparse.Namespace) -> int:
-    from .spec import load_graph
+    from .model.spec import load_graph
 
     system = load_graph(args.graph)
     robot = system.robot
@@ -94,7 +102,7 @@ def _progress(message: str) -> None:
 
 def _phases_from_args(system, args):
     """Control phases with the command line's interval options applied."""
-    from .graph import ControlPhase
+    from .model.graph import ControlPhase
     phases = []
     for phase in system.phases:
         n = getattr(args, f"{phase.mode}_intervals", None) or phase.intervals
@@ -107,8 +115,8 @@ def _phases_from_args(system, args):
 
 
 def _mode_min_durations(system, pairs) -> tuple:
-    """--min-duration MODE=S pairs, checked (hybridkit.shooting.check_mode_min_durations)."""
-    from .shooting import check_mode_min_durations
+    """--min-duration MODE=S pairs, checked (hybridkit.gait.shooting.check_mode_min_durations)."""
+    from .gait.shooting import check_mode_min_durations
     try:
         check_mode_min_durations(system, pairs or ())
     except ValueError as exc:
@@ -123,11 +131,11 @@ def _gait_solve(args: argparse.Namespace) -> int:
     import casadi
     import numpy as np
 
-    from .gait_file import load_gait, save_gait
-    from .gait_solve import solve_gait
-    from .metrics import gait_metrics
-    from .shooting import GaitConstraints
-    from .spec import load_graph
+    from .gait.file import load_gait, save_gait
+    from .gait.metrics import gait_metrics
+    from .gait.shooting import GaitConstraints
+    from .gait.solve import solve_gait
+    from .model.spec import load_graph
 
     system = load_graph(args.graph)
     if args.slope is not None:
@@ -209,7 +217,7 @@ def _gait_solve(args: argparse.Namespace) -> int:
 def _check_solve_outputs(args, system, warm) -> None:
     """``gait solve -o``: not the graph, its URDF, the warm start (and its graph and URDF)
     or the robustness controller's spec."""
-    from .gait_file import gait_inputs, graph_inputs
+    from .gait.file import gait_inputs, graph_inputs
 
     inputs = graph_inputs(system)
     if warm is not None:
@@ -232,7 +240,7 @@ def _solve_period(system, period: int, speed, initial, seed: int):
     the map (a stable period-p gait draws it in): the warm start's, or a random one."""
     import numpy as np
 
-    from .periodic import SETTLE_STEPS, follow, periodic_start, solve_periodic
+    from .map.periodic import SETTLE_STEPS, follow, periodic_start, solve_periodic
 
     pmap = _pmap(system)
     if initial is None:
@@ -264,10 +272,10 @@ def _robustness_check(system, perturb: float, spec: str | None):
     from pathlib import Path
 
     from . import controllers
-    from .closed_loop import run_closed_loop
+    from .control.closed_loop import run_closed_loop
     from .controllers import load_controller
-    from .gait_file import Gait
-    from .linearize import linearize
+    from .gait.file import Gait
+    from .map.linearize import linearize
 
     spec = spec or str(Path(controllers.__file__).parent / "pole_placement.yaml")
     pmap = _pmap(system)
@@ -322,15 +330,15 @@ def _resample_controls(gait, system):
 
 
 def _pmap(system):
-    from .poincare import PoincareMap
+    from .map.poincare import PoincareMap
     return PoincareMap(system)
 
 
 def _gait_check(args: argparse.Namespace) -> int:
-    from .gait_file import load_gait
-    from .metrics import event_margins, gait_metrics, real_eigenvalues_above_one, tdfc_verdict
-    from .penetration import below_terrain
-    from .trajectory import gait_trajectory
+    from .gait.file import load_gait
+    from .gait.metrics import event_margins, gait_metrics, real_eigenvalues_above_one, tdfc_verdict
+    from .gait.penetration import below_terrain
+    from .simulation.trajectory import gait_trajectory
 
     gait = load_gait(args.gait)
     pmap = _pmap(gait.system)
@@ -383,7 +391,7 @@ def _update_metrics(gait, metrics: dict, command: str) -> None:
     import datetime
 
     from . import __version__
-    from .gait_file import write_json_atomic
+    from .gait.file import write_json_atomic
 
     data = dict(gait.data)
     data["metrics"] = metrics
@@ -395,10 +403,10 @@ def _update_metrics(gait, metrics: dict, command: str) -> None:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from .closed_loop import design_controller, run_closed_loop
+    from .control.closed_loop import design_controller, run_closed_loop
     from .controllers import ParameterError, controller_inputs, load_controller
-    from .gait_file import gait_inputs, load_gait, write_json_atomic
-    from .section import section_offset
+    from .gait.file import gait_inputs, load_gait, write_json_atomic
+    from .model.section import section_offset
 
     gait = load_gait(args.gait)
     controller, spec = load_controller(args.controller, n_state=len(gait.x),
@@ -448,9 +456,9 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def _table3(args: argparse.Namespace) -> int:
+    from .control.table3 import PAPER_TABLE3, table3, write_table3
     from .executor import make_executor
-    from .gait_file import gait_inputs, load_gait
-    from .table3 import PAPER_TABLE3, table3, write_table3
+    from .gait.file import gait_inputs, load_gait
 
     gait = load_gait(args.gait)
     inputs = gait_inputs(gait)
@@ -468,7 +476,7 @@ def _table3(args: argparse.Namespace) -> int:
     if args.json:
         print(dumps_strict({"rows": rows, "spread": spread}))
     else:
-        from .table3 import markdown_table3
+        from .control.table3 import markdown_table3
         print(markdown_table3(rows, spread, PAPER_TABLE3))
     return 0
 
@@ -601,7 +609,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_table3)
 
-    from .basin import register as register_basin
+    from .control.basin import register as register_basin
     register_basin(sub)
 
     from .figures.cli import add_plot_parser

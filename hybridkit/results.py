@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 if TYPE_CHECKING:
-    from .poincare import PoincareResult
+    from .map.poincare import PoincareResult
 
 __all__ = ["Status", "RunStatus", "StepOutcome", "Segment", "TransitionRecord", "HybridTrajectory",
            "FixedPoint"]
@@ -45,7 +45,7 @@ class RunStatus(str, Enum):
 
 @dataclass(frozen=True)
 class StepOutcome:
-    """Where one step of :meth:`~hybridkit.simulate.Simulator.step` ended: the full state
+    """Where one step of :meth:`~hybridkit.simulation.simulate.Simulator.step` ended: the full state
     (q, v) at time t at the next section, or where it failed (``status``, ``message``)."""
 
     status: Status

@@ -20,10 +20,15 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import brentq
 
+from hybridkit import (
+    PoincareMap,
+    follow,
+    linearize_period,
+    load_gait,
+    solve_periodic,
+    write_json_atomic,
+)
 from hybridkit.figures import save_figure
-from hybridkit.gait_file import load_gait, write_json_atomic
-from hybridkit.periodic import follow, linearize_period, solve_periodic
-from hybridkit.poincare import PoincareMap
 
 ROOT = Path(__file__).resolve().parent.parent
 KICK = 0.02

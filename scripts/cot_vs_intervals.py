@@ -19,9 +19,9 @@ import json
 import sys
 from pathlib import Path
 
+from hybridkit import atomic_open
 from hybridkit.cli import main as hybridkit
 from hybridkit.figures import cot_intervals_plot, save_figure
-from hybridkit.files import atomic_open
 
 ROOT = Path(__file__).resolve().parent.parent
 STANCE_SPAN_S = 0.08

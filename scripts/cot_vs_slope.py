@@ -14,11 +14,10 @@ import argparse
 import sys
 from pathlib import Path
 
+from hybridkit import GaitConstraints, load_gait
 from hybridkit.executor import SchedulerError, make_executor
 from hybridkit.figures import cot_slope_plot, save_figure
-from hybridkit.gait_file import load_gait
-from hybridkit.shooting import GaitConstraints
-from hybridkit.sweeps import slope_sweep, write_sweep_csv
+from hybridkit.gait.sweeps import slope_sweep, write_sweep_csv
 
 ROOT = Path(__file__).resolve().parent.parent
 

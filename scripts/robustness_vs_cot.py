@@ -15,11 +15,9 @@ import csv
 import sys
 from pathlib import Path
 
-from hybridkit.closed_loop import design_controller, run_closed_loop
 from hybridkit.controllers import load_controller
-from hybridkit.errors import SpecError
-from hybridkit.files import atomic_open
-from hybridkit.gait_file import load_gait
+
+from hybridkit import SpecError, atomic_open, design_controller, load_gait, run_closed_loop
 
 ROOT = Path(__file__).resolve().parent.parent
 CONTROLLERS = ["pole_placement.yaml", "pole_placement_robust.yaml", "dlqr.yaml"]

@@ -3,7 +3,7 @@
 Usage: python scripts/table3_score.py TABLE3.csv [...] [--tolerance 2] [--json]
 
 A cell matches when both are Divergent, or both settle and the step counts differ by at most
-``--tolerance`` (default 2). The paper's 60 cells are :data:`hybridkit.table3.PAPER_TABLE3`
+``--tolerance`` (default 2). The paper's 60 cells are :data:`hybridkit.control.table3.PAPER_TABLE3`
 (six columns, r = 0 .. 0.9). Besides the count, the issue-18 checks: state feedback from 10 %
 settles for r = 0.2-0.6, and linear OGY from 5 % settles within 8 steps for r <= 0.6.
 """
@@ -15,7 +15,7 @@ import csv
 import json
 import sys
 
-from hybridkit.table3 import COLUMNS, PAPER_TABLE3
+from hybridkit.control.table3 import COLUMNS, PAPER_TABLE3
 
 DIVERGENT = "Divergent"
 SF10_RADII = (0.2, 0.3, 0.4, 0.5, 0.6)

@@ -16,10 +16,9 @@ import csv
 import sys
 from pathlib import Path
 
-from hybridkit.closed_loop import design_controller, run_closed_loop
 from hybridkit.controllers import DLQR, DesignError
-from hybridkit.files import atomic_open
-from hybridkit.gait_file import load_gait
+
+from hybridkit import atomic_open, design_controller, load_gait, run_closed_loop
 
 ROOT = Path(__file__).resolve().parent.parent
 GAITS = ["running_level_table3.json", "running_level.json"]

@@ -17,16 +17,16 @@ from pathlib import Path
 
 import pytest
 import yaml
+from hybridkit.controllers import load_controller
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from hybridkit.cli import main
-from hybridkit.controllers import load_controller
 from hybridkit.errors import HybridkitError
 from hybridkit.files import atomic_open, read_json_object, write_json_atomic
-from hybridkit.gait_file import load_gait
-from hybridkit.spec import load_graph
-from hybridkit.trajectory import load_source
+from hybridkit.gait.file import load_gait
+from hybridkit.model.spec import load_graph
+from hybridkit.simulation.trajectory import load_source
 
 ROOT = Path(__file__).resolve().parent.parent
 GAIT = ROOT / "gaits" / "running_level.json"

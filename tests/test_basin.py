@@ -6,8 +6,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hybridkit.basin import basin_map
 from hybridkit.cli import main
+from hybridkit.control.basin import basin_map
 from hybridkit.executor import LocalExecutor
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -17,9 +17,10 @@ USER = ROOT / "examples" / "saturated_dlqr.yaml"
 
 
 def test_basin_cli_writes_map_and_matches_a_direct_run(tmp_path, capsys):
-    from hybridkit.closed_loop import design_controller, run_closed_loop
     from hybridkit.controllers import load_controller
-    from hybridkit.gait_file import load_gait
+
+    from hybridkit.control.closed_loop import design_controller, run_closed_loop
+    from hybridkit.gait.file import load_gait
 
     out = tmp_path / "basin"
     code = main(["basin", str(GAIT), "--controller", str(DLQR), "--axes", "4", "7",

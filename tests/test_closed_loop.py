@@ -5,11 +5,16 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hybridkit.controllers import load_controller
 
 from hybridkit.cli import main
-from hybridkit.closed_loop import SETTLE_TOLERANCE, _settled, design_controller, run_closed_loop
-from hybridkit.controllers import load_controller
-from hybridkit.gait_file import load_gait
+from hybridkit.control.closed_loop import (
+    SETTLE_TOLERANCE,
+    _settled,
+    design_controller,
+    run_closed_loop,
+)
+from hybridkit.gait.file import load_gait
 from hybridkit.results import RunStatus
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -17,11 +17,11 @@ from scipy.optimize import fsolve
 
 from hybridkit import load_graph
 from hybridkit.cli import main
-from hybridkit.dynamics import ModeDynamics
 from hybridkit.errors import SpecError
-from hybridkit.gait_file import load_gait
-from hybridkit.linearize import linearize
-from hybridkit.poincare import PoincareMap
+from hybridkit.gait.file import load_gait
+from hybridkit.map.linearize import linearize
+from hybridkit.map.poincare import PoincareMap
+from hybridkit.simulation.dynamics import ModeDynamics
 
 ROOT = Path(__file__).resolve().parent.parent
 GRAPH = ROOT / "gaits" / "compass_gait.yaml"
@@ -208,7 +208,7 @@ def test_period_two_gait_matches_textbook_model(period_two, capsys):
 def test_period_one_map_flips_at_this_slope(period_two):
     """At 0.085 rad the period-one gait exists but an eigenvalue is below -1."""
     pmap = PoincareMap(period_two.system)
-    from hybridkit.periodic import solve_periodic
+    from hybridkit.map.periodic import solve_periodic
     fp = solve_periodic(pmap, period_two.x, period_two.u[:0], 1)
     assert fp.success
     eig = linearize(pmap, fp.x, fp.u).eigenvalues

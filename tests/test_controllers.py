@@ -2,13 +2,21 @@
 
 import numpy as np
 import pytest
+from hybridkit.controllers import (
+    DLQR,
+    DelayedFeedback,
+    DesignError,
+    LinearOGY,
+    NonlinearOGY,
+    PolePlacement,
+    controller_from,
+    load_controller,
+)
+from hybridkit.controllers.pole_placement import POLE_TOLERANCE, deadbeat_gain
 from scipy.linalg import solve_discrete_are
 
-from hybridkit.controllers import (DLQR, DelayedFeedback, DesignError, LinearOGY, NonlinearOGY,
-                                   PolePlacement, controller_from, load_controller)
-from hybridkit.controllers.pole_placement import POLE_TOLERANCE, deadbeat_gain
 from hybridkit.errors import SpecError
-from hybridkit.metrics import real_eigenvalues_above_one, tdfc_verdict
+from hybridkit.gait.metrics import real_eigenvalues_above_one, tdfc_verdict
 
 ROOT = __import__("pathlib").Path(__file__).resolve().parent.parent
 

@@ -16,9 +16,9 @@ from scipy.optimize import brentq
 
 from hybridkit import SpecError, load_graph
 from hybridkit.events import Guard, register_guard, unregister_guard
-from hybridkit.linearize import linearize
-from hybridkit.poincare import PoincareMap
-from hybridkit.simulate import Simulator, StepRecord
+from hybridkit.map.linearize import linearize
+from hybridkit.map.poincare import PoincareMap
+from hybridkit.simulation.simulate import Simulator, StepRecord
 
 from .test_event_location import Dip
 

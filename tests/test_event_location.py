@@ -22,8 +22,8 @@ import pytest
 from scipy.optimize import brentq
 
 from hybridkit import Simulator, load_graph
-from hybridkit.integrator import LeanDOP853
-from hybridkit.simulate import StepRecord
+from hybridkit.simulation.integrator import LeanDOP853
+from hybridkit.simulation.simulate import StepRecord
 
 DATA = Path(__file__).parent / "data"
 M_BODY, M_FOOT, K_LEG, L0, G = 20.0, 1.0, 1.0e4, 0.5, 9.81

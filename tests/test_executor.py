@@ -83,9 +83,9 @@ class _Recording(LocalExecutor):
 
 
 def test_slope_sweep_goes_through_the_executor():
-    from hybridkit.gait_file import load_gait
-    from hybridkit.shooting import GaitConstraints
-    from hybridkit.sweeps import slope_sweep
+    from hybridkit.gait.file import load_gait
+    from hybridkit.gait.shooting import GaitConstraints
+    from hybridkit.gait.sweeps import slope_sweep
 
     gait = load_gait(ROOT / "gaits" / "running_level.json")
     system = gait.system

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from hybridkit import Simulator, Status
-from hybridkit.graph import ControlPhase
-from hybridkit.simulate import StepRecord
+from hybridkit.model.graph import ControlPhase
+from hybridkit.simulation.simulate import StepRecord
 
 from .test_physics import U_STEP, X_STEP
 

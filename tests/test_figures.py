@@ -14,11 +14,12 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pinocchio as pin
 import pytest
+from hybridkit.controllers import load_controller
 
 from hybridkit import Robot, load_graph
 from hybridkit.cli import main
-from hybridkit.closed_loop import design_controller, run_closed_loop
-from hybridkit.controllers import load_controller
+from hybridkit.control.closed_loop import design_controller, run_closed_loop
+from hybridkit.errors import UrdfError
 from hybridkit.figures import (
     cot_intervals_plot,
     cot_slope_plot,
@@ -32,13 +33,12 @@ from hybridkit.figures import (
     stick_diagram,
     trajectory_of,
 )
-from hybridkit.gait_file import Gait, load_gait, write_json_atomic
-from hybridkit.graph import ControlPhase
-from hybridkit.errors import UrdfError
-from hybridkit.linearize import linearize
-from hybridkit.poincare import PoincareMap
-from hybridkit.robot import link_segments
-from hybridkit.trajectory import ReplayWarning, states_at
+from hybridkit.gait.file import Gait, load_gait, write_json_atomic
+from hybridkit.map.linearize import linearize
+from hybridkit.map.poincare import PoincareMap
+from hybridkit.model.graph import ControlPhase
+from hybridkit.model.robot import link_segments
+from hybridkit.simulation.trajectory import ReplayWarning, states_at
 
 from .conftest import DATA, ROOT
 

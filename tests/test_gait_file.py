@@ -7,7 +7,7 @@ import pytest
 
 from hybridkit.cli import main
 from hybridkit.errors import SpecError
-from hybridkit.gait_file import load_gait, write_json_atomic
+from hybridkit.gait.file import load_gait, write_json_atomic
 
 ROOT = Path(__file__).resolve().parent.parent
 GOOD = {"format": "hybridkit.gait/1", "graph": str(ROOT / "gaits" / "running.yaml"),

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from hybridkit.cli import main
-from hybridkit.gait_file import load_gait
-from hybridkit.linearize import linearize
-from hybridkit.poincare import PoincareMap
+from hybridkit.gait.file import load_gait
+from hybridkit.map.linearize import linearize
+from hybridkit.map.poincare import PoincareMap
 
 ROOT = Path(__file__).resolve().parent.parent
 GAITS = sorted((ROOT / "gaits").glob("*.json"))
@@ -66,8 +66,8 @@ def test_friction_ratio_is_the_supremum_above_the_floor():
     """max_friction_ratio is max |T|/N over the stance while N >= 5 % of its peak (DESIGN 2):
     against 20000 uniform samples of the same stance, it is never below them and it reaches
     the steep end at take-off, where N crosses the floor (sampling alone missed it)."""
-    from hybridkit.dynamics import FRICTION_FLOOR
-    from hybridkit.metrics import contact_force_pieces, friction_ratios
+    from hybridkit.gait.metrics import contact_force_pieces, friction_ratios
+    from hybridkit.simulation.dynamics import FRICTION_FLOOR
 
     gait = load_gait(ROOT / "gaits" / "running_slope5.json")
     pmap = PoincareMap(gait.system)
@@ -114,7 +114,7 @@ def test_event_margins_are_the_events_own_kinematics():
     leaves at 198 m/s^2; at the default gait's 20 m/s^2 the jerk term is 3 % at 4e-5 s.)"""
     from scipy.integrate import solve_ivp
 
-    from hybridkit.metrics import event_margins
+    from hybridkit.gait.metrics import event_margins
 
     gait = load_gait(ROOT / "gaits" / "running_level_basin10.json")
     pmap = PoincareMap(gait.system)

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 from scipy.integrate import DOP853
 
-from hybridkit.dynamics import ModeDynamics, frame_position
-from hybridkit.integrator import LeanDOP853
-from hybridkit.section import SectionMap
+from hybridkit.model.section import SectionMap
+from hybridkit.simulation.dynamics import ModeDynamics, frame_position
+from hybridkit.simulation.integrator import LeanDOP853
 
 from .test_physics import flight_state
 

@@ -3,15 +3,19 @@
 import control
 import numpy as np
 import pytest
+from hybridkit.controllers import DesignError, PolePlacement
+from hybridkit.controllers.least_effort import (
+    _eigenvector_bases,
+    _gain,
+    _log_cost_and_gradient,
+    expected_cost,
+    least_effort_gain,
+    lyapunov_sum,
+)
 from scipy.linalg import solve_discrete_lyapunov
 
-from hybridkit.closed_loop import design_controller
-from hybridkit.gait_file import load_gait
-
-from hybridkit.controllers import DesignError, PolePlacement
-from hybridkit.controllers.least_effort import (_eigenvector_bases, _gain,
-                                                _log_cost_and_gradient, expected_cost,
-                                                least_effort_gain, lyapunov_sum)
+from hybridkit.control.closed_loop import design_controller
+from hybridkit.gait.file import load_gait
 
 ROOT = __import__("pathlib").Path(__file__).resolve().parent.parent
 

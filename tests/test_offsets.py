@@ -8,7 +8,7 @@ import pytest
 
 from hybridkit import load_gait
 from hybridkit.cli import main
-from hybridkit.section import section_names, section_offset
+from hybridkit.model.section import section_names, section_offset
 
 ROOT = Path(__file__).resolve().parent.parent
 GAIT = ROOT / "gaits" / "running_level_basin10.json"

@@ -3,8 +3,9 @@ and no module reaches into another's private names."""
 
 import ast
 import re
-import tomllib
 from pathlib import Path
+
+import tomllib
 
 import hybridkit
 

@@ -8,9 +8,9 @@ import pytest
 
 from hybridkit import Simulator, load_gait, load_graph
 from hybridkit.cli import main
-from hybridkit.penetration import below_terrain
-from hybridkit.simulate import StepRecord
-from hybridkit.trajectory import StepTrajectory, Trajectory, gait_trajectory, states_at
+from hybridkit.gait.penetration import below_terrain
+from hybridkit.simulation.simulate import StepRecord
+from hybridkit.simulation.trajectory import StepTrajectory, Trajectory, gait_trajectory, states_at
 
 from .test_event_location import DATA, Dip
 

@@ -5,8 +5,8 @@ import pinocchio as pin
 import pytest
 from scipy.integrate import DOP853
 
-from hybridkit.dynamics import ModeDynamics, frame_velocity, impact
-from hybridkit.simulate import Simulator, StepRecord
+from hybridkit.simulation.dynamics import ModeDynamics, frame_velocity, impact
+from hybridkit.simulation.simulate import Simulator, StepRecord
 
 from .test_reference import paper_to_pin
 

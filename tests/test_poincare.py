@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from hybridkit.poincare import PoincareMap
+from hybridkit.map.poincare import PoincareMap
 
 from .test_physics import U_STEP, X_STEP
 
@@ -30,8 +30,9 @@ def test_step_metrics(running, pmap):
 def test_work_against_quadrature(running, pmap):
     """W (eq. 14), integrated with the flow, equals sum_i |u_i| integral |theta_dot_i| dt
     evaluated by the trapezoid rule on a fine re-integration of each phase."""
-    from hybridkit.dynamics import ModeDynamics
-    from hybridkit.simulate import Simulator
+    from hybridkit.simulation.dynamics import ModeDynamics
+    from hybridkit.simulation.simulate import Simulator
+
     from .test_physics import flow
     run = Simulator(running).run(X_STEP, U_STEP, record=True)
     rows = running.motor_matrix().T
@@ -80,8 +81,8 @@ def test_section_tangent_matches_finite_differences(pmap):
 @pytest.mark.parametrize("phases", ["constant", "piecewise"])
 def test_exact_jacobian_matches_finite_differences(running, phases):
     """Sensitivity equations + saltation vs central differences (issue 3: 1e-6 in norm)."""
-    from hybridkit.graph import ControlPhase
-    from hybridkit.linearize import linearize
+    from hybridkit.map.linearize import linearize
+    from hybridkit.model.graph import ControlPhase
     system, u = running, U_STEP
     if phases == "piecewise":
         system = running.with_phases((ControlPhase("stance", 3, 0.02), ControlPhase("flight", 2, 0.04)))

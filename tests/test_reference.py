@@ -7,8 +7,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from hybridkit.dynamics import ModeDynamics, impact
-from hybridkit.simulate import Simulator, StepRecord
+from hybridkit.simulation.dynamics import ModeDynamics, impact
+from hybridkit.simulation.simulate import Simulator, StepRecord
 
 from .conftest import rel_err
 
@@ -28,7 +28,7 @@ def pin_order(robot, with_base=True):
 
 
 def full_stance_state(system, x):
-    from hybridkit.section import SectionMap
+    from hybridkit.model.section import SectionMap
     return SectionMap(system).to_full(x)
 
 
@@ -46,7 +46,7 @@ def test_mass_matrix_stance(running, reference):
     """D_s = T^T D_f T with T the Jacobian of the flight coordinates wrt the stance angles."""
     robot = running.robot
     data = robot.model.createData()
-    from hybridkit.section import SectionMap
+    from hybridkit.model.section import SectionMap
     section = SectionMap(running)
     for case in reference["mass_matrix_stance"]:
         q, _ = section.to_full(np.r_[case["q"], np.zeros(4)])
@@ -102,8 +102,8 @@ def test_impact_with_relabelling(running, reference, index):
     q = paper_to_pin(robot, case["x_flight_before"][:6])
     v = paper_to_pin(robot, case["x_flight_before"][6:])
     transition = running.modes["flight"].transitions[0]
-    from hybridkit.simulate import _Outcome
     from hybridkit.results import Status
+    from hybridkit.simulation.simulate import _Outcome
     status, _, q_after, v_after = sim.apply_transition(
         "flight", _Outcome(Status.OK, "", q, v, 0.0, transition), StepRecord())
     assert status.ok

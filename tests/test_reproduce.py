@@ -8,10 +8,10 @@ from pathlib import Path
 import pytest
 
 from hybridkit.cli import main
-from hybridkit.gait_file import load_gait
+from hybridkit.control.table3 import PAPER_TABLE3
+from hybridkit.gait.file import load_gait
 from hybridkit.reproduce import experiments, report
 from hybridkit.reproduce.cache import step_key
-from hybridkit.table3 import PAPER_TABLE3
 
 LEVEL = experiments.GAITS[0]
 TABLE3 = next(g for g in experiments.GAITS if g.label == experiments.TABLE3_GAIT)

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from hybridkit.poincare import PoincareMap
-from hybridkit.shooting import GaitConstraints, MultipleShooting
+from hybridkit.gait.shooting import GaitConstraints, MultipleShooting
+from hybridkit.map.poincare import PoincareMap
 
 from .test_physics import U_STEP, X_STEP
 
@@ -54,8 +54,8 @@ def test_solver_keeps_its_best_feasible_iterate():
     the CasADi adapter records the feasible evaluation with the least COT."""
     from pathlib import Path
 
-    from hybridkit.gait_file import load_gait
-    from hybridkit.gait_solve import FEASIBLE_VIOLATION, _CasadiProblem, _violation_of
+    from hybridkit.gait.file import load_gait
+    from hybridkit.gait.solve import FEASIBLE_VIOLATION, _CasadiProblem, _violation_of
 
     gait = load_gait(Path(__file__).resolve().parent.parent / "gaits" / "running_level.json")
     shooting = MultipleShooting(PoincareMap(gait.system), GaitConstraints(speed=10.0))
@@ -75,7 +75,7 @@ def test_robust_branches_jacobians_match_finite_differences():
     their rows (guards, junctions, heights, forces, lift-off) against central differences."""
     from pathlib import Path
 
-    from hybridkit.gait_file import load_gait
+    from hybridkit.gait.file import load_gait
 
     gait = load_gait(Path(__file__).resolve().parent.parent / "gaits" / "running_level.json")
     gain = np.random.default_rng(3).normal(scale=20.0, size=(gait.u.size, gait.x.size))
@@ -109,7 +109,7 @@ def test_phase_end_stays_inside_its_torque_interval(running):
     """With piecewise-constant torques a take-off at a switch makes P non-smooth: such a gait
     is detected, and its re-solve keeps the stance duration inside its interval,
     switch_margin from the switches."""
-    from hybridkit.graph import ControlPhase
+    from hybridkit.model.graph import ControlPhase
 
     system = running.with_phases((ControlPhase("stance", 4, 0.02), ControlPhase("flight", 1, None)))
     shooting = MultipleShooting(PoincareMap(system), GaitConstraints(speed=10.0))
@@ -169,8 +169,8 @@ def test_robust_selection_screens_starts_without_branches():
     and no closed-loop branch is solved (the gait comes back unchanged from its warm start)."""
     from pathlib import Path
 
-    from hybridkit.gait_file import load_gait
-    from hybridkit.gait_solve import solve_gait
+    from hybridkit.gait.file import load_gait
+    from hybridkit.gait.solve import solve_gait
 
     gait = load_gait(Path(__file__).resolve().parent.parent / "gaits" / "running_level_basin10.json")
     constraints = GaitConstraints(speed=10.0, robust_perturb=0.05)
@@ -194,8 +194,8 @@ def test_warm_start_outside_the_bounds_is_not_returned_as_feasible():
     reported as a solved gait, because its bounded COT optimum costs more than it does."""
     from pathlib import Path
 
-    from hybridkit.gait_file import load_gait
-    from hybridkit.gait_solve import solve_gait
+    from hybridkit.gait.file import load_gait
+    from hybridkit.gait.solve import solve_gait
 
     gait = load_gait(Path(__file__).resolve().parent.parent / "gaits" / "running_level_basin10.json")
     assert np.max(np.abs(gait.u)) == pytest.approx(500.0)
@@ -209,13 +209,13 @@ def test_warm_start_outside_the_bounds_is_not_returned_as_feasible():
 def test_friction_bound_holds_between_samples():
     """--friction MU on the widest-basin gait (ratio 1.20): the solve samples the cone where N
     falls through the 5 % floor too, so the confirmed gait's ratio (measured by
-    hybridkit.metrics on the re-simulated stance, not at the NLP's samples) is within the
+    hybridkit.gait.metrics on the re-simulated stance, not at the NLP's samples) is within the
     bound; the same gait under the old, sampled-only cone read 1.20 against a bound of 1.15."""
     from pathlib import Path
 
-    from hybridkit.gait_file import load_gait
-    from hybridkit.gait_solve import FRICTION_TOLERANCE, solve_gait
-    from hybridkit.metrics import friction_ratios
+    from hybridkit.gait.file import load_gait
+    from hybridkit.gait.metrics import friction_ratios
+    from hybridkit.gait.solve import FRICTION_TOLERANCE, solve_gait
 
     gait = load_gait(Path(__file__).resolve().parent.parent / "gaits" / "running_level_basin10.json")
     pmap = PoincareMap(gait.system)

@@ -6,8 +6,8 @@ import numpy as np
 
 from hybridkit import GaitConstraints, PoincareMap, load_gait, solve_gait
 from hybridkit.cli import main
-from hybridkit.gait_solve import worst_constraint
-from hybridkit.shooting import MultipleShooting
+from hybridkit.gait.shooting import MultipleShooting
+from hybridkit.gait.solve import worst_constraint
 
 ROOT = Path(__file__).resolve().parent.parent
 GAIT = ROOT / "gaits" / "running_level_basin10.json"

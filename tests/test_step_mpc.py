@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 from hybridkit.controllers import DesignError, ParameterError, StepMPC, load_controller
 
-from hybridkit.closed_loop import design_controller, run_closed_loop
+from hybridkit.control.closed_loop import design_controller, run_closed_loop
 from hybridkit.files import dumps_strict
-from hybridkit.gait_file import load_gait
-from hybridkit.linearize import linearize
-from hybridkit.poincare import PoincareMap
+from hybridkit.gait.file import load_gait
+from hybridkit.map.linearize import linearize
+from hybridkit.map.poincare import PoincareMap
 
 ROOT = Path(__file__).resolve().parent.parent
 SPEC = ROOT / "controllers" / "step_mpc.yaml"

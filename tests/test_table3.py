@@ -5,7 +5,7 @@ from pathlib import Path
 
 import pytest
 
-import hybridkit.table3 as t3
+import hybridkit.control.table3 as t3
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -48,7 +48,7 @@ def test_full_table3(tmp_path):
 def test_table3_on_more_controls_than_states(monkeypatch, tmp_path):
     """A 48-control gait: generalised OGY cannot be designed (m > n), so its cells are
     Divergent with the reason in the runs, while pole placement still runs."""
-    import hybridkit.table3 as t3
+    import hybridkit.control.table3 as t3
     from hybridkit.executor import LocalExecutor
 
     monkeypatch.setattr(t3, "RADII", (0.2,))

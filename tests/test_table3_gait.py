@@ -10,11 +10,11 @@ full model.
 from pathlib import Path
 
 import pytest
-
-from hybridkit.closed_loop import design_controller, run_closed_loop
 from hybridkit.controllers import LinearOGY, PolePlacement, load_controller
-from hybridkit.gait_file import load_gait
-from hybridkit.poincare import PoincareMap
+
+from hybridkit.control.closed_loop import design_controller, run_closed_loop
+from hybridkit.gait.file import load_gait
+from hybridkit.map.poincare import PoincareMap
 
 ROOT = Path(__file__).resolve().parent.parent
 GAIT = ROOT / "gaits" / "running_level_table3.json"
@@ -74,7 +74,7 @@ def test_state_feedback_r03_from_10_percent_settles_and_auto_decides_on_the_mode
 
 def test_auto_without_a_map_keeps_the_rank_rule(gait_and_map):
     gait, pmap = gait_and_map
-    from hybridkit.linearize import linearize
+    from hybridkit.map.linearize import linearize
     lin = linearize(pmap, gait.x, gait.u)
     c = PolePlacement(radius=0.3, eigenvectors="auto").attach(gait.x, gait.u, lin.A, lin.B)
     assert c.eigenvector_rule == "least_effort"          # rank B = 6 < 8

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from hybridkit.table3 import COLUMNS, PAPER_TABLE3
+from hybridkit.control.table3 import COLUMNS, PAPER_TABLE3
 
 ROOT = Path(__file__).resolve().parent.parent
 _spec = importlib.util.spec_from_file_location("table3_score", ROOT / "scripts" / "table3_score.py")

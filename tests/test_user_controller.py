@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import hybridkit.table3 as t3
+import hybridkit.control.table3 as t3
 from hybridkit.cli import main
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -49,9 +49,10 @@ def test_run_with_user_controller(user_spec, tmp_path, capsys):
 
 
 def test_user_controller_matches_clipped_law(user_spec):
-    from hybridkit.closed_loop import design_controller
     from hybridkit.controllers import load_controller
-    from hybridkit.gait_file import load_gait
+
+    from hybridkit.control.closed_loop import design_controller
+    from hybridkit.gait.file import load_gait
 
     gait = load_gait(GAIT)
     controller, _ = load_controller(user_spec)
@@ -70,9 +71,10 @@ def test_table3_process_pool_with_user_controller(user_spec, tmp_path, monkeypat
                  "--workers", "2", "-o", str(out), "--json"])
     assert code == 0
     spread = json.loads(capsys.readouterr().out)["spread"]
-    from hybridkit.closed_loop import design_controller, run_closed_loop
     from hybridkit.controllers import load_controller
-    from hybridkit.gait_file import load_gait
+
+    from hybridkit.control.closed_loop import design_controller, run_closed_loop
+    from hybridkit.gait.file import load_gait
 
     gait = load_gait(GAIT)
     for p in t3.PERTURBATIONS:                       # the pool's runs are the direct runs

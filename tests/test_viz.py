@@ -18,10 +18,10 @@ import pytest
 
 from hybridkit import load_graph
 from hybridkit.cli import main
-from hybridkit.gait_file import Gait, load_gait
-from hybridkit.poincare import PoincareMap
-from hybridkit.terrain import to_plane
-from hybridkit.trajectory import ReplayWarning, trajectory_of
+from hybridkit.gait.file import Gait, load_gait
+from hybridkit.map.poincare import PoincareMap
+from hybridkit.model.terrain import to_plane
+from hybridkit.simulation.trajectory import ReplayWarning, trajectory_of
 from hybridkit.viz import (
     LoopbackServer,
     MeshcatPlayer,

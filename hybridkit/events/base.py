@@ -79,7 +79,7 @@ class Guard:
     @classmethod
     def from_spec(cls, reader, doc: dict, path: tuple, contact: str | None) -> "Guard":
         """The guard from its YAML mapping ``doc`` at key ``path`` of a mode whose contact
-        frame is ``contact`` (None in flight); ``reader`` (:class:`hybridkit.spec.GraphReader`)
+        frame is ``contact`` (None in flight); ``reader`` (:class:`hybridkit.model.spec.GraphReader`)
         checks values and raises errors naming the file, line and key."""
         raise NotImplementedError
 
@@ -92,8 +92,8 @@ class Guard:
     def value(self, kin, dyn, q: np.ndarray, v: np.ndarray, tau: np.ndarray | None, *,
               after_step: bool = False) -> float:
         """g at (q, v) under the generalised motor force ``tau`` in the mode ``dyn``
-        (:class:`~hybridkit.dynamics.ModeDynamics`); ``kin`` is the system's
-        :class:`~hybridkit.kinematics.Kinematics`. With ``after_step`` the state is the one
+        (:class:`~hybridkit.simulation.dynamics.ModeDynamics`); ``kin`` is the system's
+        :class:`~hybridkit.simulation.kinematics.Kinematics`. With ``after_step`` the state is the one
         an integrator step just reached (``dyn``'s workspace holds its last evaluation)."""
         raise NotImplementedError
 
@@ -117,7 +117,7 @@ class Guard:
     def nlp_rows(self, nlp, dyn, y_end, dy_end, torque, du, rows: NlpRows) -> None:
         """Rows of the gait NLP that end a phase on this guard, crossing it the right way:
         y_end and its derivative dy_end in the NLP's unknowns, the active torque and its
-        derivative du; ``nlp`` is the :class:`~hybridkit.shooting.MultipleShooting`
+        derivative du; ``nlp`` is the :class:`~hybridkit.gait.shooting.MultipleShooting`
         (its ``kinematics`` and ``spec``, the GaitConstraints)."""
         raise NotImplementedError(f"guard kind '{self.kind}' has no gait-NLP rows: gait solve "
                                   f"cannot use it (simulation and linearisation can)")
@@ -131,7 +131,7 @@ class Guard:
     def margins(self, sim, record, u: np.ndarray, out: dict) -> None:
         """Add to ``out`` (``gait check``'s ``event_margins``) how far this guard's event in
         the recorded switch ``record`` (a :class:`~hybridkit.results.TransitionRecord` of
-        the :class:`~hybridkit.simulate.Simulator` ``sim``, step controls u) is from failing."""
+        the :class:`~hybridkit.simulation.simulate.Simulator` ``sim``, step controls u) is from failing."""
 
     def describe(self) -> str:
         """A short text for ``hybridkit validate`` (the kind and what it watches)."""

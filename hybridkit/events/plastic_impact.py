@@ -13,8 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..dynamics import impact, impact_derivatives
 from ..results import Status
+from ..simulation.dynamics import impact, impact_derivatives
 from .base import Jump, NlpRows, Reset
 
 __all__ = ["PlasticImpact"]

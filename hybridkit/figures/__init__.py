@@ -1,7 +1,7 @@
 """Figures like the paper's, from gait files and run files (matplotlib, no pyplot).
 
 Each figure has a data function (re-simulating what it needs) and a drawing function that
-takes a path, a :class:`~hybridkit.gait_file.Gait`, a :class:`Source`, a
+takes a path, a :class:`~hybridkit.gait.file.Gait`, a :class:`Source`, a
 :class:`Trajectory` or the data record, and an optional ``ax``; it returns the axes.
 :func:`save_figure` writes ``STEM.png`` and ``STEM.svg`` atomically.
 
@@ -26,7 +26,7 @@ _EXPORTS = {
     ".output": ("save_figure",),
     ".phase": ("PhaseData", "phase_data", "phase_portrait"),
     ".stick": ("StickData", "stick_data", "stick_diagram"),
-    "..trajectory": ("Source", "Trajectory", "load_source", "trajectory_of"),
+    "..simulation.trajectory": ("Source", "Trajectory", "load_source", "trajectory_of"),
 }
 __all__ = [name for names in _EXPORTS.values() for name in names]
 _MODULE = {name: module for module, names in _EXPORTS.items() for name in names}

@@ -19,7 +19,7 @@ KINDS = ("stick", "phase", "effort", "cot-slope", "cot-intervals", "eigenvalues"
 
 
 def _stick(args):
-    from ..trajectory import load_source
+    from ..simulation.trajectory import load_source
     from .stick import stick_data, stick_diagram
 
     src = load_source(args.input)
@@ -83,8 +83,8 @@ def _inputs(args) -> dict:
     """{path: what} of the figure's inputs: the CSV, or the gait or run file with its graph
     and URDF, and the controller spec (checked against the gait's sizes)."""
     from ..controllers import controller_inputs, load_controller
-    from ..gait_file import gait_inputs
-    from ..trajectory import load_source
+    from ..gait.file import gait_inputs
+    from ..simulation.trajectory import load_source
 
     if args.kind in CSV_KINDS:
         return {Path(args.input): "the input CSV"}
@@ -103,7 +103,7 @@ HANDLERS = {"stick": _stick, "phase": _phase, "effort": _effort, "cot-slope": _c
 
 def _plot(args: argparse.Namespace) -> int:
     from ..controllers import DesignError, ParameterError
-    from ..trajectory import replay_warnings_to
+    from ..simulation.trajectory import replay_warnings_to
     from .output import FORMATS, output_stem, save_figure
 
     if args.controller and args.kind != "eigenvalues":

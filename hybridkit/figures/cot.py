@@ -3,7 +3,7 @@
 Both read CSV files with a header row; an empty ``cot`` marks a point that was not solved
 (it is listed in the figure, not plotted).
 
-- COT versus slope (``scripts/cot_vs_slope.py``, ``hybridkit.sweeps.write_sweep_csv``):
+- COT versus slope (``scripts/cot_vs_slope.py``, ``hybridkit.gait.sweeps.write_sweep_csv``):
   columns ``slope_deg`` (signed degrees) and ``cot``; others (speed, times, ...) are ignored.
 - COT versus interval size, one row per gait:
 

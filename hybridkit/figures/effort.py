@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import SimulationError, SpecError
-from ..trajectory import Trajectory, as_source, trajectory_of
+from ..simulation.trajectory import Trajectory, as_source, trajectory_of
 from .output import new_axes
 
 __all__ = ["EffortData", "effort_data", "effort_plot"]

@@ -1,7 +1,7 @@
 """Eigenvalues of the linearised Poincare map, and of the closed loop, against the unit circle.
 
 A = dP/dx at the gait's fixed point (paper eq. 24): the gait file's ``metrics.eigenvalues``
-when present, else recomputed by :func:`hybridkit.linearize.linearize`. Given a controller
+when present, else recomputed by :func:`hybridkit.map.linearize.linearize`. Given a controller
 (a spec file, or the controller recorded in a run file) it is designed on the exact (A, B)
 and the closed loop's eigenvalues are drawn too: those of A - B K for state feedback (the
 augmented matrix for delayed feedback, the linear part for the nonlinear OGY).
@@ -16,9 +16,9 @@ import numpy as np
 
 from ..controllers import Controller, controller_from, load_controller
 from ..errors import SpecError
-from ..linearize import linearize
-from ..poincare import PoincareMap
-from ..trajectory import as_source
+from ..map.linearize import linearize
+from ..map.poincare import PoincareMap
+from ..simulation.trajectory import as_source
 from .output import new_axes
 
 __all__ = ["EigenData", "NoClosedLoop", "eigen_data", "eigenvalue_plot"]

@@ -16,7 +16,7 @@ from math import lcm
 
 import numpy as np
 
-from ..trajectory import (
+from ..simulation.trajectory import (
     Trajectory,
     as_source,
     dense_samples,

@@ -1,6 +1,6 @@
 """Stick diagram of one running step (paper Figures 2 and 9a).
 
-Snapshots of the robot's links (:func:`~hybridkit.robot.link_segments`) every 10 ms from the
+Snapshots of the robot's links (:func:`~hybridkit.model.robot.link_segments`) every 10 ms from the
 section (just after touchdown) to the next touchdown, the stance leg (the chain from the
 section's anchor to the root) in black, the centre-of-mass path (red in flight) and the
 terrain line at the gait's slope.
@@ -14,9 +14,9 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import SimulationError
-from ..robot import link_segments, segments_on_chain
-from ..terrain import to_plane
-from ..trajectory import Trajectory, dense_samples, states_at, trajectory_of
+from ..model.robot import link_segments, segments_on_chain
+from ..model.terrain import to_plane
+from ..simulation.trajectory import Trajectory, dense_samples, states_at, trajectory_of
 from .output import new_axes
 
 __all__ = ["StickData", "stick_data", "stick_diagram"]

@@ -185,7 +185,7 @@ def execute(item, executor=None) -> dict:
 def copy_gait(source: Path, target: Path, folder: Path | None = None) -> None:
     """Copy a gait file, its ``graph`` re-pointed from ``folder`` (default ``target``'s: the
     folder the copy will finally live in, when it is written to a staging place first)."""
-    from ..gait_file import write_json_atomic
+    from ..gait.file import write_json_atomic
 
     data = json.loads(Path(source).read_text())
     graph = (Path(source).parent / data["graph"]).resolve()
@@ -210,11 +210,11 @@ def _gait_solve(params, files, folder, executor=None) -> dict:
     The shipped file's constraints are reused; a gait shipped with a robustness check
     (``provenance.robust``) keeps the re-solved one only if that controller still settles
     from x* (1 +- p), else the shipped gait is used."""
-    from ..gait_file import load_gait, save_gait
-    from ..gait_solve import solve_gait
-    from ..metrics import gait_metrics
-    from ..poincare import PoincareMap
-    from ..shooting import GaitConstraints
+    from ..gait.file import load_gait, save_gait
+    from ..gait.metrics import gait_metrics
+    from ..gait.shooting import GaitConstraints
+    from ..gait.solve import solve_gait
+    from ..map.poincare import PoincareMap
 
     shipped = load_gait(files["gait"])
     if shipped.period != 1:
@@ -250,9 +250,9 @@ def _robust(system, fp, robust: dict | None) -> str | None:
     if not robust:
         return None
     from .. import controllers
-    from ..closed_loop import design_controller, run_closed_loop
+    from ..control.closed_loop import design_controller, run_closed_loop
     from ..controllers import DesignError, load_controller
-    from ..gait_file import Gait
+    from ..gait.file import Gait
 
     spec = Path(controllers.__file__).parent / Path(robust.get("controller")
                                                     or "pole_placement.yaml").name
@@ -277,9 +277,9 @@ def _gait_report(path: Path, folder: Path) -> dict:
         save_figure,
         stick_diagram,
     )
-    from ..gait_file import load_gait
-    from ..metrics import gait_metrics, real_eigenvalues_above_one, tdfc_verdict
-    from ..poincare import PoincareMap
+    from ..gait.file import load_gait
+    from ..gait.metrics import gait_metrics, real_eigenvalues_above_one, tdfc_verdict
+    from ..map.poincare import PoincareMap
 
     gait = load_gait(path)
     metrics = gait_metrics(PoincareMap(gait.system), gait.x, gait.u, gait.period)
@@ -331,11 +331,11 @@ def _sweep_csv(params, files, folder, executor=None) -> dict:
 
 
 def _slope_sweep(params, files, folder, executor=None) -> dict:
-    """Re-run the COT-versus-slope continuation (hybridkit.sweeps.slope_sweep)."""
+    """Re-run the COT-versus-slope continuation (hybridkit.gait.sweeps.slope_sweep)."""
     from ..figures import cot_slope_plot, save_figure
-    from ..gait_file import load_gait
-    from ..shooting import GaitConstraints
-    from ..sweeps import SweepPoint, slope_sweep, write_sweep_csv
+    from ..gait.file import load_gait
+    from ..gait.shooting import GaitConstraints
+    from ..gait.sweeps import SweepPoint, slope_sweep, write_sweep_csv
     from .progress import bar
 
     gait = load_gait(files["gait"])
@@ -352,7 +352,7 @@ def _slope_sweep(params, files, folder, executor=None) -> dict:
         rows = list(csv.DictReader(fh))
     skipped = ", ".join(f"{s:g}" for s in params["skipped"])
     return {"available": True, "source": "re-solved by continuation from gaits/"
-            f"{files['gait'].name} (hybridkit.sweeps.slope_sweep)"
+            f"{files['gait'].name} (hybridkit.gait.sweeps.slope_sweep)"
             + (f"; {skipped} deg not re-attempted (unsolved in the shipped sweep)"
                if skipped else ""), "rows": rows,
             "figure": "sweep.png", "csv": "sweep.csv"}
@@ -379,11 +379,11 @@ def _interval_sweep(params, files, folder, executor=None) -> dict:
 
 def _closed_loop(params, files, folder, executor=None) -> dict:
     """A closed-loop run: run file, phase portrait and control effort, optional animation."""
-    from ..closed_loop import design_controller, run_closed_loop
+    from ..control.closed_loop import design_controller, run_closed_loop
     from ..controllers import DesignError, load_controller
     from ..figures import effort_plot, phase_portrait, save_figure
-    from ..gait_file import load_gait, write_json_atomic
-    from ..trajectory import Source
+    from ..gait.file import load_gait, write_json_atomic
+    from ..simulation.trajectory import Source
     from ..viz.cli import write_run_html
     from ..viz.playback import playback_from_records
 
@@ -436,21 +436,21 @@ def _table3_csv(params, files, folder, executor=None) -> dict:
 
 
 def _table3_run(params, files, folder, executor=None) -> dict:
-    """Re-run Table 3 (hybridkit.table3.table3) on the Table 3 gait."""
-    from ..table3 import table3, write_table3
+    """Re-run Table 3 (hybridkit.control.table3.table3) on the Table 3 gait."""
+    from ..control.table3 import table3, write_table3
     from .progress import bar
 
     rows, spread = table3(files["gait"], steps=params["steps"], executor=executor,
                           progress=bar("table3"))
     write_table3(folder / "table3.csv", rows, spread)
     return _table3_result(folder / "table3.csv") | {
-        "source": f"re-run on gaits/{files['gait'].name} (hybridkit.table3.table3)",
+        "source": f"re-run on gaits/{files['gait'].name} (hybridkit.control.table3.table3)",
         "spread": {k: v for k, v in spread.items()}}
 
 
 def _table3_result(path: Path) -> dict:
     """Rows {r: six cells} and the DLQR extension read back from a table3 CSV."""
-    from ..table3 import COLUMNS
+    from ..control.table3 import COLUMNS
 
     rows, dlqr = {}, {}
     with path.open() as fh:

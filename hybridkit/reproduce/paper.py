@@ -1,7 +1,7 @@
 """The paper's numbers that ``hybridkit reproduce`` sets beside ours, each with its source.
 
 Only values printed in the paper (``/work/shared/paper.md``) are here; Table 3 lives in
-:data:`hybridkit.table3.PAPER_TABLE3`. Figures the paper shows without numbers are
+:data:`hybridkit.control.table3.PAPER_TABLE3`. Figures the paper shows without numbers are
 described qualitatively (``claim``).
 """
 

@@ -1,6 +1,6 @@
 """The report: ``index.html`` and ``README.md`` (same content), ``results.json``, figures.
 
-Every paper number (hybridkit.reproduce.paper, hybridkit.table3.PAPER_TABLE3) is set beside
+Every paper number (hybridkit.reproduce.paper, hybridkit.control.table3.PAPER_TABLE3) is set beside
 ours with a verdict: ``agrees`` (within :data:`REL_TOL`, or one step for step counts) or a
 one-line reason built from this run's numbers. The report is assembled in a staging folder
 beside the old one and moved into place only when complete.
@@ -18,7 +18,7 @@ import tempfile
 from pathlib import Path
 
 from .. import __version__
-from ..table3 import DLQR_SPEC, PAPER_TABLE3
+from ..control.table3 import DLQR_SPEC, PAPER_TABLE3
 from .experiments import GAITS, RUNS, TABLE3_GAIT, copy_gait
 from .paper import GAIT_VALUES, PAPER
 
@@ -443,7 +443,7 @@ def _tdfc(b: _Builder, gaits: dict):
     d.h(2, "Time-delayed feedback (Ushio's limitation)")
     rows = [[label, r["real_eigenvalues_above_one"], r["tdfc"]["reason"]]
             for label, r in gaits.items()]
-    d.table(["gait", "real eigenvalues > 1", "verdict (hybridkit.metrics.tdfc_verdict)"], rows)
+    d.table(["gait", "real eigenvalues > 1", "verdict (hybridkit.gait.metrics.tdfc_verdict)"], rows)
     parities = {r["real_eigenvalues_above_one"] % 2 for r in gaits.values()}
     ours = ("even and odd" if parities == {0, 1} else "all even" if parities == {0} else
             "all odd" if parities else None)

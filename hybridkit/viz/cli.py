@@ -52,8 +52,8 @@ def _progress(message: str) -> None:
 
 
 def _play(args: argparse.Namespace) -> int:
-    from ..gait_file import gait_inputs
-    from ..trajectory import load_source, replay_warnings_to
+    from ..gait.file import gait_inputs
+    from ..simulation.trajectory import load_source, replay_warnings_to
     from .playback import load_playback
     from .scene import build_scene
 

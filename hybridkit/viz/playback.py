@@ -1,6 +1,6 @@
 """Playback of re-simulated trajectories: run files and gait files -> frames at a fixed rate.
 
-The re-simulation is :mod:`hybridkit.trajectory`'s: a run file (DESIGN.md section 6) is replayed
+The re-simulation is :mod:`hybridkit.simulation.trajectory`'s: a run file (DESIGN.md section 6) is replayed
 from its x(0) with its recorded controls, and :attr:`Playback.deviation` says how far the
 replayed x(k) are from the stored ones; a gait file is played for a few periods of its own
 controls.
@@ -16,9 +16,9 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import SimulationError, SpecError
-from ..graph import HybridSystem
+from ..model.graph import HybridSystem
 from ..results import Segment, TransitionRecord
-from ..trajectory import Trajectory, load_source, trajectory_of
+from ..simulation.trajectory import Trajectory, load_source, trajectory_of
 from .cli import DEFAULT_GAIT_STEPS
 
 __all__ = [
@@ -149,7 +149,7 @@ def load_playback(path: str | Path, *, steps: int | None = None) -> Playback:
 
 
 def from_trajectory(source: Path, traj: Trajectory) -> Playback:
-    """The playback of a re-simulated :class:`~hybridkit.trajectory.Trajectory`."""
+    """The playback of a re-simulated :class:`~hybridkit.simulation.trajectory.Trajectory`."""
     return Playback(Path(source), traj.system, traj.segments, traj.transitions, traj.completed,
                     traj.status.value, traj.message, traj.deviation)
 

@@ -1,7 +1,7 @@
 """The meshcat scene of a played trajectory: geometry as data, independent of any viewer.
 
 Links are capsules (a cylinder and two spheres) between the frames of
-:func:`~hybridkit.robot.link_segments`, at their current length in every frame (a prismatic
+:func:`~hybridkit.model.robot.link_segments`, at their current length in every frame (a prismatic
 link stretches); point masses (bodies without rotational inertia) are spheres at their centre
 of mass, motors are dark discs and springs violet rings at the joint they act on first. Links
 on the chain from a mode's contact frame to the root are drawn in the stance colour during
@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from ..robot import link_segments, segments_on_chain
+from ..model.robot import link_segments, segments_on_chain
 from .playback import Frames, Playback
 
 __all__ = ["COLORS", "ROOT", "Scene", "build_scene"]

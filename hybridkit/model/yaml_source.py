@@ -7,7 +7,7 @@ from typing import Any
 
 import yaml
 
-from .errors import SpecError, quoted
+from ..errors import SpecError, quoted
 
 __all__ = ["YamlSource", "key_path"]
 

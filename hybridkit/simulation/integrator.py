@@ -136,7 +136,7 @@ class LeanDOP853:
         t, y = self.t, self.y
         into, k, stages, stage_y = self._into, self.K, self._stages, self._stage_y
         weights, e5, e3 = self.B, self.E5, self.E3
-        direction, t_bound, rtol, atol = self._sign, self.t_bound, self.rtol, self.atol
+        direction, t_bound, atol = self._sign, self.t_bound, self.atol
         exponent = self.error_exponent
         dot, multiply, add, absolute, maximum = np.dot, np.multiply, np.add, np.abs, np.maximum
         h_array, rtol_array = self._h_array, self._rtol_array   # 0-d: cheaper ufunc operands

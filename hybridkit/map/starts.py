@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .errors import SimulationError
-from .graph import HybridSystem
+from ..errors import SimulationError
+from ..model.graph import HybridSystem
 from .poincare import PoincareMap
 
 __all__ = ["SETTLED", "random_start"]

@@ -13,8 +13,8 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from ..model.terrain import PLANE_AXES, to_plane, to_world
 from .dynamics import frame_acceleration, frame_heights, frame_velocity
-from .terrain import PLANE_AXES, to_plane, to_world
 
 __all__ = ["Kinematics", "central_gradient"]
 
@@ -33,10 +33,10 @@ def central_gradient(fn, point: np.ndarray):
 
 
 class Kinematics:
-    """The kinematics of one :class:`~hybridkit.graph.HybridSystem` on its terrain.
+    """The kinematics of one :class:`~hybridkit.model.graph.HybridSystem` on its terrain.
 
     Holds a Pinocchio ``data`` workspace (``model``, ``data``); frames are named. The mode
-    dynamics ``dyn`` (:class:`~hybridkit.dynamics.ModeDynamics`) that some quantities need
+    dynamics ``dyn`` (:class:`~hybridkit.simulation.dynamics.ModeDynamics`) that some quantities need
     are passed in.
     """
 

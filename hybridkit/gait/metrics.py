@@ -9,10 +9,10 @@ import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
-from .dynamics import FRICTION_FLOOR
-from .errors import SimulationError
-from .periodic import linearize_period
-from .poincare import PoincareMap
+from ..errors import SimulationError
+from ..map.periodic import linearize_period
+from ..map.poincare import PoincareMap
+from ..simulation.dynamics import FRICTION_FLOOR
 
 __all__ = ["GaitMetrics", "gait_metrics", "friction_ratios", "contact_force_pieces", "event_margins",
            "real_eigenvalues_above_one", "tdfc_verdict"]

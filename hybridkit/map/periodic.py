@@ -15,11 +15,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import SimulationError
+from ..errors import SimulationError
+from ..results import FixedPoint
 from .linearize import linearize
 from .newton import damped_newton
 from .poincare import PoincareMap, PoincareResult
-from .results import FixedPoint
 from .starts import random_start
 
 __all__ = [
@@ -89,7 +89,7 @@ def follow(pmap: PoincareMap, x: np.ndarray, u: np.ndarray, steps: int) -> np.nd
 
 def periodic_start(pmap: PoincareMap, rng: np.random.Generator, period: int,
                    speed: float | None, candidates: int = 20):
-    """A random start (:func:`~hybridkit.starts.random_start`) that has followed the map
+    """A random start (:func:`~hybridkit.map.starts.random_start`) that has followed the map
     for ``SETTLE_STEPS`` steps without failing, with its controls repeated ``period`` times."""
     for _ in range(candidates):
         x, u = random_start(pmap, rng, speed, pool=1)

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from .errors import SimulationError
+from ..errors import SimulationError
 from .graph import HybridSystem
 from .terrain import PLANE_AXES
 

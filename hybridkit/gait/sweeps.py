@@ -15,14 +15,14 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import SimulationError
-from .files import atomic_open
-from .gait_solve import solve_gait
-from .results import FixedPoint
-from .graph import HybridSystem
+from ..errors import SimulationError
+from ..files import atomic_open
+from ..map.poincare import PoincareMap
+from ..model.graph import HybridSystem
+from ..results import FixedPoint
 from .metrics import GaitMetrics, gait_metrics
-from .poincare import PoincareMap
 from .shooting import GaitConstraints
+from .solve import solve_gait
 
 __all__ = ["SweepPoint", "slope_sweep", "write_sweep_csv"]
 

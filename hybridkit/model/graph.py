@@ -1,7 +1,7 @@
 """The hybrid system: modes, their guards and resets, the Poincare section and the controls.
 
 A :class:`HybridSystem` is immutable data built from a robot (URDF) and a mode graph (YAML, see
-:mod:`hybridkit.spec`). It knows nothing about a particular robot: names come from the files.
+:mod:`hybridkit.model.spec`). It knows nothing about a particular robot: names come from the files.
 """
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .events.base import Guard, Reset
+from ..events.base import Guard, Reset
 from .robot import Robot
 from .terrain import Terrain
 

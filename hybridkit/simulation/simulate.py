@@ -20,12 +20,12 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import brentq
 
+from ..model.graph import HybridSystem, Transition
+from ..model.section import SectionMap
+from ..results import HybridTrajectory, Segment, Status, StepOutcome, TransitionRecord
 from .dynamics import ModeDynamics, frame_heights, frame_heights_and_rates, frame_position
-from .graph import HybridSystem, Transition
 from .integrator import LeanDOP853
 from .kinematics import Kinematics
-from .results import HybridTrajectory, Segment, Status, StepOutcome, TransitionRecord
-from .section import SectionMap
 
 __all__ = ["Tolerances", "StepRecord", "Simulator", "simulate"]
 

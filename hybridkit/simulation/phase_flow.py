@@ -20,8 +20,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq
 
+from ..errors import SimulationError
 from .dynamics import ModeDynamics
-from .errors import SimulationError
 from .integrator import LeanDOP853
 
 __all__ = ["PhaseFlow", "phase_flow"]

@@ -18,13 +18,13 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from .dynamics import FRICTION_FLOOR
-from .errors import SimulationError
-from .events.base import NlpRows
-from .linearize import reset_jacobian
-from .phase_flow import phase_flow
-from .poincare import PoincareMap
-from .terrain import PLANE_AXES, to_plane
+from ..errors import SimulationError
+from ..events.base import NlpRows
+from ..map.linearize import reset_jacobian
+from ..map.poincare import PoincareMap
+from ..model.terrain import PLANE_AXES, to_plane
+from ..simulation.dynamics import FRICTION_FLOOR
+from ..simulation.phase_flow import phase_flow
 
 __all__ = ["GaitConstraints", "MultipleShooting"]
 

@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from .errors import UrdfError
+from ..errors import UrdfError
 
 __all__ = ["URDF_NAMESPACE", "Spring", "Motor", "Robot", "link_segments", "segments_on_chain"]
 

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .files import atomic_open, write_text_atomic
+from ..files import atomic_open, write_text_atomic
 
 __all__ = ["RADII", "PAPER_TABLE3", "table3", "write_table3", "markdown_table3", "dlqr_extension"]
 
@@ -47,10 +47,10 @@ PAPER_TABLE3 = {
 def gait_and_map(gait_path: str):
     """The gait, its Poincare map and the exact linearisation at its fixed point, built once
     per worker (hybridkit.executor.worker_cache)."""
-    from .executor import worker_cache
-    from .gait_file import load_gait
-    from .linearize import linearize
-    from .poincare import PoincareMap
+    from ..executor import worker_cache
+    from ..gait.file import load_gait
+    from ..map.linearize import linearize
+    from ..map.poincare import PoincareMap
 
     def build():
         gait = load_gait(gait_path)
@@ -83,8 +83,8 @@ def _designed(gait_path, cls, params, search):
     designs (built-in classes, no module search folders) are kept per worker: the 5 % and
     10 % runs share one (a least-effort pole placement takes 1-2 s) and ``reset`` clears a
     built-in's run state. Extension specs are designed per run."""
-    from .controllers import DesignError, controller_from
-    from .executor import worker_cache
+    from ..controllers import DesignError, controller_from
+    from ..executor import worker_cache
 
     def build():
         gait, pmap, lin = gait_and_map(gait_path)
@@ -100,8 +100,8 @@ def _designed(gait_path, cls, params, search):
 
 def dlqr_extension() -> dict:
     """The DLQR extension column's parameters, read from :data:`DLQR_SPEC`."""
-    from . import controllers
-    from .controllers import load_controller
+    from .. import controllers
+    from ..controllers import load_controller
     _, doc = load_controller(str(Path(controllers.__file__).parent / DLQR_SPEC))
     return dict(doc.get("params") or {})
 
@@ -118,8 +118,8 @@ def table3(gait_path, *, workers: int | None = None, steps: int = 50, progress=N
     ``executor`` (hybridkit.executor; default a LocalExecutor of ``workers`` processes) runs
     the tasks; ``controllers`` are extra spec paths, each run once per perturbation and
     reported as ``spread["<spec stem>_<p>"]`` like the DLQR extension."""
-    from .controllers import controller_search, load_controller
-    from .executor import LocalExecutor
+    from ..controllers import controller_search, load_controller
+    from ..executor import LocalExecutor
 
     gait_path = str(Path(gait_path).resolve())
     extensions = []
@@ -184,7 +184,7 @@ def _median_gain_index(gait_path, cls, r):
     manifold can be designed (e.g. more controls than states: every run reports the reason)."""
     key = (str(gait_path), r, CANDIDATES)
     if key not in _GAIN_CACHE:
-        from .controllers import DesignError, LinearOGY
+        from ..controllers import DesignError, LinearOGY
         gait, _, lin = gait_and_map(str(gait_path))
         c = LinearOGY(radius=r, candidates=CANDIDATES, select="median_gain")
         try:

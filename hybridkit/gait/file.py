@@ -15,10 +15,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import SpecError, quoted
-from .files import read_json_object, write_json_atomic
-from .graph import ControlPhase, HybridSystem
-from .spec import load_graph
+from ..errors import SpecError, quoted
+from ..files import read_json_object, write_json_atomic
+from ..model.graph import ControlPhase, HybridSystem
+from ..model.spec import load_graph
 
 __all__ = ["GAIT_FORMAT", "Gait", "load_gait", "save_gait", "control_block", "gait_inputs",
            "graph_inputs", "write_json_atomic"]
@@ -126,7 +126,7 @@ def _vector(path: Path, key: str, value, length: int) -> np.ndarray:
 def save_gait(path: str | Path, system: HybridSystem, x, u, metrics: dict, provenance: dict,
               period: int = 1) -> dict:
     """Write a gait file (all keys); ``graph`` is stored relative to the file's folder."""
-    from . import __version__
+    from .. import __version__
     path = Path(path).resolve()
     graph = Path(os.path.relpath(system.path.resolve(), path.parent))
     data = {

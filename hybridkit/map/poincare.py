@@ -13,9 +13,9 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
-from .graph import HybridSystem
-from .results import Status
-from .simulate import Simulator, StepRecord, Tolerances
+from ..model.graph import HybridSystem
+from ..results import Status
+from ..simulation.simulate import Simulator, StepRecord, Tolerances
 
 __all__ = ["PoincareResult", "PoincareMap"]
 

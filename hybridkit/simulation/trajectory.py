@@ -24,13 +24,13 @@ from pathlib import Path
 import numpy as np
 from scipy.integrate import DOP853
 
-from .data import data_path
+from ..data import data_path
+from ..errors import SimulationError, SpecError
+from ..files import read_json_object
+from ..gait.file import GAIT_FORMAT, Gait, load_gait
+from ..model.graph import HybridSystem
+from ..results import Segment, Status, TransitionRecord
 from .dynamics import ModeDynamics, frame_position
-from .errors import SimulationError, SpecError
-from .files import read_json_object
-from .gait_file import GAIT_FORMAT, Gait, load_gait
-from .graph import HybridSystem
-from .results import Segment, Status, TransitionRecord
 from .simulate import Simulator, StepRecord, Tolerances
 
 __all__ = [
@@ -201,7 +201,7 @@ def _check_vector(path: Path, key: str, value, length: int) -> None:
 
 
 def as_source(obj) -> Source:
-    """A :class:`Source` from a path, a :class:`~hybridkit.gait_file.Gait` or a Source."""
+    """A :class:`Source` from a path, a :class:`~hybridkit.gait.file.Gait` or a Source."""
     if isinstance(obj, Source):
         return obj
     if isinstance(obj, Gait):

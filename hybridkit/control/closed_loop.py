@@ -12,12 +12,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import SimulationError
-from .gait_file import Gait
-from .linearize import linearize
-from .poincare import PoincareMap
-from .results import RunStatus, Status
-from .simulate import StepRecord
+from ..errors import SimulationError
+from ..gait.file import Gait
+from ..map.linearize import linearize
+from ..map.poincare import PoincareMap
+from ..results import RunStatus, Status
+from ..simulation.simulate import StepRecord
 
 __all__ = ["SETTLE_TOLERANCE", "RunResult", "run_closed_loop", "design_controller"]
 
@@ -78,7 +78,7 @@ def run_closed_loop(gait: Gait, controller, perturb, steps: int, *,
                     record: bool = False) -> RunResult:
     """Run ``steps`` steps from x(0) = x* (1 + perturb) + offset under ``controller``
     (already designed); ``perturb`` relative (a number or one per coordinate), ``offset``
-    absolute (section units, :func:`~hybridkit.section.section_offset`)."""
+    absolute (section units, :func:`~hybridkit.model.section.section_offset`)."""
     pmap = pmap or PoincareMap(gait.system)
     sim = pmap.simulator
     x_star = gait.x

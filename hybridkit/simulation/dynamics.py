@@ -18,10 +18,10 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
-from .terrain import PLANE_AXES, to_plane
+from ..model.terrain import PLANE_AXES, to_plane
 
 if TYPE_CHECKING:
-    from .graph import HybridSystem
+    from ..model.graph import HybridSystem
 
 __all__ = ["ModeDynamics", "impact", "frame_acceleration", "frame_position", "frame_velocity",
            "frame_heights", "frame_heights_and_rates"]
@@ -132,7 +132,7 @@ class ModeDynamics:
         """A lean ``f(t, y) -> dy/dt`` for constant motor torque (the integrator's hot path).
 
         With ``in_place``, ``f(t, y, out)`` writes dy/dt into ``out`` (shape (2 nq,)) instead
-        (:class:`~hybridkit.integrator.LeanDOP853` with ``in_place=True``). In a contact mode
+        (:class:`~hybridkit.simulation.integrator.LeanDOP853` with ``in_place=True``). In a contact mode
         either leaves the contact force at y in ``self.data`` (:meth:`last_normal_force`).
         """
         nq, model, data = self.nq, self.model, self.data
@@ -282,7 +282,7 @@ def frame_heights(model: pin.Model, data: pin.Data, q: np.ndarray, frame_ids,
                   direction: np.ndarray, *, jacobian: bool = False):
     """Components of frame origins along ``direction``, optionally with their gradients in q.
 
-    ``direction`` is a unit 3-vector of the URDF world frame (:func:`~hybridkit.terrain.to_world`
+    ``direction`` is a unit 3-vector of the URDF world frame (:func:`~hybridkit.model.terrain.to_world`
     of a paper one): with the terrain normal these are the frames' heights above the terrain
     line (which passes through the origin), with its tangent their positions along it.
     Returns ``h`` (len(frame_ids),) and, with ``jacobian``, ``(h, dh_dq)``, ``dh_dq`` of

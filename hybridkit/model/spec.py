@@ -13,11 +13,10 @@ from typing import Any
 
 import numpy as np
 
-from .errors import UrdfError
-from .events.base import Guard, Reset
-from .events.registry import GUARD_KINDS, RESET_KINDS
-from .graph import (ControlPhase, GaitDefaults, HybridSystem, Mode,
-                    Section, Transition)
+from ..errors import UrdfError
+from ..events.base import Guard, Reset
+from ..events.registry import GUARD_KINDS, RESET_KINDS
+from .graph import ControlPhase, GaitDefaults, HybridSystem, Mode, Section, Transition
 from .robot import Robot
 from .terrain import Terrain
 from .yaml_source import YamlSource

@@ -7,7 +7,7 @@ deeper than :data:`REPORT_DEPTH`: its frame, mode, depth and time of deepest poi
 points are the robot's link ends (the frames figures draw); the pinned contact of a contact
 mode is at the terrain by construction and left out.
 
-Excursions are found like the simulator's events (:mod:`hybridkit.simulate`): at the
+Excursions are found like the simulator's events (:mod:`hybridkit.simulation.simulate`): at the
 recorded samples (the integrator's accepted steps) and, between two samples where a frame's
 height rate turns from negative to positive close to the terrain, at the minimum located by
 Brent's method on states integrated from the sample.
@@ -21,17 +21,17 @@ import numpy as np
 import pinocchio as pin
 from scipy.optimize import minimize_scalar
 
-from .dynamics import frame_heights_and_rates
-from .robot import link_segments
-from .terrain import to_world
-from .trajectory import Trajectory, states_at
+from ..model.robot import link_segments
+from ..model.terrain import to_world
+from ..simulation.dynamics import frame_heights_and_rates
+from ..simulation.trajectory import Trajectory, states_at
 
 __all__ = ["REPORT_DEPTH", "Excursion", "below_terrain"]
 
 REPORT_DEPTH = 1e-9
 """Depths (m) below this are rounding of a frame at the terrain, not an excursion."""
 REACH = 2.0
-"""As :data:`hybridkit.simulate.DIP_REACH`: a sample pair is searched for a minimum only if
+"""As :data:`hybridkit.simulation.simulate.DIP_REACH`: a sample pair is searched for a minimum only if
 the frame could reach the terrain between them at twice its end speeds plus their change."""
 
 

@@ -1,6 +1,6 @@
 """Gait optimisation: minimum-COT fixed points (x*, u*) with CasADi's IPOPT (paper 3.2).
 
-The NLP is :class:`~hybridkit.shooting.MultipleShooting`; CasADi sees it through two
+The NLP is :class:`~hybridkit.gait.shooting.MultipleShooting`; CasADi sees it through two
 ``casadi.Callback`` objects (constraints and objective) whose Jacobians are the exact ones of
 the shooting formulation (no CasADi finite differences); the Hessian is IPOPT's limited-memory
 quasi-Newton approximation. A cold start draws random touchdown states and torques until the
@@ -19,23 +19,23 @@ from dataclasses import replace
 import casadi as ca
 import numpy as np
 
-from .errors import SimulationError
-from .graph import HybridSystem
-from .linearize import linearize
+from ..errors import SimulationError
+from ..map.linearize import linearize
+from ..map.newton import damped_newton
+from ..map.poincare import PoincareMap
+from ..map.starts import random_start
+from ..model.graph import HybridSystem
+from ..results import FixedPoint
+from ..simulation.simulate import Tolerances
 from .metrics import friction_ratios
-from .newton import damped_newton
-from .poincare import PoincareMap
-from .results import FixedPoint
 from .shooting import GaitConstraints, MultipleShooting
-from .simulate import Tolerances
-from .starts import random_start
 
 __all__ = ["solve_gait", "polish_fixed_point"]
 
 POLISH_VIOLATION = 1e-4
 """Largest constraint violation (scaled units) of an IPOPT point that Newton polishing may fix."""
 FRICTION_TOLERANCE = 1e-3
-"""A confirmed gait's friction ratio (hybridkit.metrics) may exceed the bound by this much:
+"""A confirmed gait's friction ratio (hybridkit.gait.metrics) may exceed the bound by this much:
 the NLP holds the cone at samples, the metric between them."""
 REFINEMENTS = 3
 """Times the path samples are refined (and the COT stage re-run) when a dense check finds a

@@ -19,9 +19,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .dynamics import ModeDynamics, frame_position
-from .errors import SimulationError
-from .integrator import LeanDOP853
+from ..errors import SimulationError
+from ..simulation.dynamics import ModeDynamics, frame_position
+from ..simulation.integrator import LeanDOP853
 from .poincare import PoincareMap, PoincareResult
 
 __all__ = ["LinearMap", "linearize", "reset_jacobian"]

@@ -5,7 +5,7 @@ does: x(0) = x* (1 + p) element by element with p_i = a, p_j = b and the other e
 a and b on an evenly spaced grid over [-range, range] (a coordinate with x*_i = 0 is therefore
 not moved). Default axes: 4 and 7, the two largest section rates of the shipped running gaits
 (dhip_1, dknee_2). Each cell is a run of ``steps`` steps on the full nonlinear model
-(hybridkit.closed_loop.run_closed_loop), reported by steps to settle or its failure (``fell``,
+(hybridkit.control.closed_loop.run_closed_loop), reported by steps to settle or its failure (``fell``,
 ``diverged``, ``not_settled``). Cells are independent tasks for an executor
 (hybridkit.executor); a worker rebuilds and caches the gait and the designed controller.
 """
@@ -20,9 +20,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .argtypes import int_at_least, int_in, name_value, positive_float
-from .errors import SpecError
-from .section import section_names, section_offset
+from ..argtypes import int_at_least, int_in, name_value, positive_float
+from ..errors import SpecError
+from ..model.section import section_names, section_offset
 
 __all__ = ["DEFAULT_AXES", "BasinMap", "basin_map", "register", "write_basin"]
 
@@ -62,8 +62,8 @@ class BasinMap:
 
 def _designed(gait_path: str, spec_path: str):
     """(gait, Poincare map, designed controller), cached per worker."""
-    from .controllers import load_controller
-    from .executor import worker_cache
+    from ..controllers import load_controller
+    from ..executor import worker_cache
     from .table3 import gait_and_map
 
     def build():
@@ -97,10 +97,10 @@ def basin_map(gait_path, specs, *, axes=DEFAULT_AXES, span: float = 0.1, grid: i
     Raises SpecError for axes outside the section or an unknown offset coordinate,
     DesignError when a design is impossible.
     """
+    from ..controllers import DesignError, load_controller
+    from ..executor import LocalExecutor
+    from ..gait.file import load_gait
     from .closed_loop import design_controller
-    from .controllers import DesignError, load_controller
-    from .executor import LocalExecutor
-    from .gait_file import load_gait
 
     started = time.perf_counter()
     given, gait_path = gait_path, str(Path(gait_path).resolve())
@@ -169,7 +169,7 @@ def _settled_fraction(cells) -> float:
 
 def write_basin(outdir, basin: BasinMap) -> list[Path]:
     """basin.json, basin.csv and basin_<controller>.png/.svg in ``outdir`` (atomically)."""
-    from .files import atomic_open, write_json_atomic
+    from ..files import atomic_open, write_json_atomic
 
     outdir = Path(outdir)
     written = [outdir / "basin.json", outdir / "basin.csv"]
@@ -196,7 +196,7 @@ def _plot(outdir: Path, basin: BasinMap, controller: dict) -> list[Path]:
     from matplotlib.figure import Figure
     from matplotlib.patches import Patch
 
-    from .figures.output import save_figure
+    from ..figures.output import save_figure
 
     n = len(basin.offsets)
     cells = basin.cells[controller["name"]]
@@ -227,9 +227,9 @@ def _plot(outdir: Path, basin: BasinMap, controller: dict) -> list[Path]:
 def _check_cli_files(args) -> None:
     """The gait, its graph and URDF, the specs (checked against the gait's sizes) and their
     modules are inputs, which the output folder's files must not be."""
-    from .controllers import controller_inputs, load_controller
-    from .files import check_outputs
-    from .gait_file import gait_inputs, load_gait
+    from ..controllers import controller_inputs, load_controller
+    from ..files import check_outputs
+    from ..gait.file import gait_inputs, load_gait
 
     gait = load_gait(args.gait)
     inputs = gait_inputs(gait)
@@ -240,9 +240,9 @@ def _check_cli_files(args) -> None:
 
 
 def _cli(args) -> int:
-    from .controllers import DesignError
-    from .executor import make_executor
-    from .files import dumps_strict
+    from ..controllers import DesignError
+    from ..executor import make_executor
+    from ..files import dumps_strict
 
     def progress(message):
         print(message, file=sys.stderr, flush=True)

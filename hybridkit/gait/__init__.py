@@ -1,0 +1,1 @@
+"""Gaits: the multiple-shooting NLP, its solve, gait files and their metrics."""

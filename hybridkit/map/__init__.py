@@ -1,0 +1,1 @@
+"""The active Poincare map, its exact linearisation and periodic orbits."""

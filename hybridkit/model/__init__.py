@@ -1,0 +1,1 @@
+"""The robot and its mode graph: URDF + annotations, YAML schema, terrain, section."""

@@ -1,0 +1,1 @@
+"""Continuous dynamics and the event-driven simulation of a hybrid system."""
