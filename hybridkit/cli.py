@@ -609,7 +609,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_table3)
 
-    from .control.basin import register as register_basin
+    from .control.basin_cli import register as register_basin
     register_basin(sub)
 
     from .figures.cli import add_plot_parser

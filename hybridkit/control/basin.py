@@ -13,21 +13,17 @@ not moved). Default axes: 4 and 7, the two largest section rates of the shipped 
 from __future__ import annotations
 
 import csv
-import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from ..argtypes import int_at_least, int_in, name_value, positive_float
 from ..errors import SpecError
 from ..model.section import section_names, section_offset
+from .basin_cli import DEFAULT_AXES
 
-__all__ = ["DEFAULT_AXES", "BasinMap", "basin_map", "register", "write_basin"]
-
-DEFAULT_AXES = (4, 7)
-MAX_GRID = 101
+__all__ = ["BasinMap", "basin_map", "settled_fraction", "write_basin"]
 """Most grid points per axis (101^2 runs per controller: hours on a few cores)."""
 BASIN_FORMAT = "hybridkit.basin/1"
 FAILURE_COLOURS = {"not_settled": (0.78, 0.78, 0.78), "diverged": (0.85, 0.33, 0.1),
@@ -56,7 +52,7 @@ class BasinMap:
                 "perturbation": "x(0) = x* (1 + p) + start_offset, p[axes[0]] = a, "
                                 "p[axes[1]] = b",
                 "start_offset": self.start_offset, "offsets": self.offsets, "steps": self.steps, "seconds": round(self.seconds, 2),
-                "controllers": [c | {"settled_fraction": _settled_fraction(self.cells[c["name"]]),
+                "controllers": [c | {"settled_fraction": settled_fraction(self.cells[c["name"]]),
                                      "cells": self.cells[c["name"]]} for c in self.controllers]}
 
 
@@ -163,7 +159,7 @@ def output_names(specs) -> list[str]:
                                           for fmt in ("png", "svg")]
 
 
-def _settled_fraction(cells) -> float:
+def settled_fraction(cells) -> float:
     return sum(c["status"] == "settled" for c in cells) / len(cells)
 
 
@@ -215,84 +211,10 @@ def _plot(outdir: Path, basin: BasinMap, controller: dict) -> list[Path]:
     ax.set_xlabel(f"{basin.coordinates[0]}: relative perturbation (%)")
     ax.set_ylabel(f"{basin.coordinates[1]}: relative perturbation (%)")
     ax.set_title(f"{controller['name']} ({controller['class']}): "
-                 f"{_settled_fraction(cells):.0%} settle within {basin.steps} steps", fontsize=9)
+                 f"{settled_fraction(cells):.0%} settle within {basin.steps} steps", fontsize=9)
     fig.colorbar(ScalarMappable(norm=Normalize(0, basin.steps), cmap=cmap), ax=ax,
                  label="steps to settle")
     ax.legend(handles=[Patch(color=c, label=s.replace("_", " ")) for s, c in FAILURE_COLOURS.items()],
               loc="upper left", bbox_to_anchor=(0.0, -0.14), ncol=3, fontsize=8, frameon=False)
     fig.tight_layout()
     return save_figure(fig, outdir / f"basin_{controller['name']}")
-
-
-def _check_cli_files(args) -> None:
-    """The gait, its graph and URDF, the specs (checked against the gait's sizes) and their
-    modules are inputs, which the output folder's files must not be."""
-    from ..controllers import controller_inputs, load_controller
-    from ..files import check_outputs
-    from ..gait.file import gait_inputs, load_gait
-
-    gait = load_gait(args.gait)
-    inputs = gait_inputs(gait)
-    for spec in args.controller:
-        controller, _ = load_controller(spec, n_state=len(gait.x), n_controls=len(gait.u))
-        inputs |= controller_inputs(spec, controller)
-    check_outputs(inputs, folders=[("-o", args.output, output_names(args.controller))])
-
-
-def _cli(args) -> int:
-    from ..controllers import DesignError
-    from ..executor import make_executor
-    from ..files import dumps_strict
-
-    def progress(message):
-        print(message, file=sys.stderr, flush=True)
-
-    _check_cli_files(args)
-    with make_executor(args.scheduler, args.workers) as executor:
-        try:
-            basin = basin_map(args.gait, args.controller, axes=args.axes, span=args.range,
-                              grid=args.grid, steps=args.steps, start_offset=args.offset or (),
-                              executor=executor,
-                              progress=progress)
-        except DesignError as exc:
-            print(f"{exc}", file=sys.stderr)
-            return 1
-    written = write_basin(args.output, basin)
-    summary = {"output": str(args.output), "seconds": round(basin.seconds, 2),
-               "coordinates": list(basin.coordinates),
-               "settled_fraction": {c["name"]: _settled_fraction(basin.cells[c["name"]])
-                                    for c in basin.controllers}}
-    if args.json:
-        print(dumps_strict(summary))
-    else:
-        for name, frac in summary["settled_fraction"].items():
-            print(f"{name}: {frac:.0%} of {args.grid}x{args.grid} starts settle within "
-                  f"{args.steps} steps ({basin.coordinates[0]} x {basin.coordinates[1]}, "
-                  f"+-{args.range:.0%})")
-        print(f"wrote {', '.join(p.name for p in written)} to {args.output} in "
-              f"{basin.seconds:.1f} s")
-    return 0
-
-
-def register(sub) -> None:
-    """Add the ``basin`` verb to the CLI's subparsers."""
-    p = sub.add_parser("basin", help="basin of attraction: closed-loop runs from a grid of starts")
-    p.add_argument("gait", help="gait file (JSON)")
-    p.add_argument("--controller", action="append", required=True,
-                   help="controller spec (YAML); repeat for more maps")
-    p.add_argument("--axes", type=int, nargs=2, default=list(DEFAULT_AXES), metavar=("I", "J"),
-                   help="section coordinates perturbed (default 4 7: dhip_1, dknee_2)")
-    p.add_argument("--range", type=positive_float, default=0.1,
-                   help="relative perturbations in [-range, range] (default 0.1)")
-    p.add_argument("--grid", type=int_in(2, MAX_GRID), default=11,
-                   help=f"points per axis (default 11, at most {MAX_GRID})")
-    p.add_argument("--steps", type=int_at_least(1), default=50, help="steps per run (default 50)")
-    p.add_argument("--offset", type=name_value, action="append", metavar="NAME=VALUE",
-                   help="absolute offset of every start in a section coordinate (rad, rad/s, "
-                   "m or m/s; e.g. dhip_1=0.5); repeatable")
-    p.add_argument("-o", "--output", default="basin", help="output folder (default basin/)")
-    p.add_argument("--scheduler", metavar="ADDRESS", help="Dask scheduler (tcp://host:port); "
-                   "default: local processes")
-    p.add_argument("--workers", type=int_at_least(1), help="local processes (default: all cores)")
-    p.add_argument("--json", action="store_true", help="print one JSON object")
-    p.set_defaults(func=_cli)
