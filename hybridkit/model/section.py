@@ -68,8 +68,11 @@ class SectionMap:
         return np.concatenate((q[self.independent], v[self.independent]))
 
     def to_full(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(q, v) with q_c, v_c from x, the anchor at the origin and at rest."""
+        """(q, v) with q_c, v_c from x, the anchor at the origin and at rest (all NaN for a
+        non-finite x, which the simulator then reports as a failed step)."""
         x = np.asarray(x, dtype=float)
+        if not np.isfinite(x).all():
+            return np.full(self.model.nq, np.nan), np.full(self.model.nv, np.nan)
         k = len(self.independent)
         q = np.zeros(self.model.nq)
         q[self.independent] = x[:k]
