@@ -9,7 +9,7 @@ Names are imported on first use (PEP 562), so ``import hybridkit`` and the comma
 fast: SciPy, CasADi and matplotlib load only when a name that needs them is used.
 """
 
-from importlib import import_module
+from .lazy import lazy_exports
 
 __version__ = "0.1.0"
 
@@ -35,17 +35,4 @@ _EXPORTS = {
     "hybridkit.control.closed_loop": ("RunResult", "design_controller", "run_closed_loop"),
     "hybridkit.files": ("atomic_open", "write_json_atomic"),
 }
-__all__ = [name for names in _EXPORTS.values() for name in names]
-_MODULE = {name: module for module, names in _EXPORTS.items() for name in names}
-
-
-def __getattr__(name: str):
-    if name not in _MODULE:
-        raise AttributeError(f"module 'hybridkit' has no attribute '{name}'")
-    value = getattr(import_module(_MODULE[name]), name)
-    globals()[name] = value
-    return value
-
-
-def __dir__():
-    return sorted(set(globals()) | set(__all__))
+__all__, __getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)

@@ -68,25 +68,23 @@ positive_float = float_in(0.0, low_open=True, expected="a positive number")
 non_negative_float = float_in(0.0, expected="a non-negative number")
 
 
+def _pair(text: str, what: str, number, unit: str) -> tuple[str, float]:
+    """``what`` = NAME=VALUE split, VALUE read by the argparse type ``number``."""
+    name, sep, value = text.partition("=")
+    if not sep or not name:
+        raise argparse.ArgumentTypeError(f"expected {what}, got {quoted(text)}")
+    try:
+        return name, number(value)
+    except argparse.ArgumentTypeError:
+        raise argparse.ArgumentTypeError(f"expected {what} with {unit}, got "
+                                         f"{quoted(text)}") from None
+
+
 def mode_seconds(text: str) -> tuple[str, float]:
     """An argparse type: MODE=S, a mode name and a positive duration in seconds."""
-    mode, sep, value = text.partition("=")
-    if not sep or not mode:
-        raise argparse.ArgumentTypeError(f"expected MODE=SECONDS, got {quoted(text)}")
-    try:
-        return mode, positive_float(value)
-    except argparse.ArgumentTypeError:
-        raise argparse.ArgumentTypeError(f"expected MODE=SECONDS with a positive number of "
-                                         f"seconds, got {quoted(text)}") from None
+    return _pair(text, "MODE=SECONDS", positive_float, "a positive number of seconds")
 
 
 def name_value(text: str) -> tuple[str, float]:
     """An argparse type: NAME=VALUE, a name and a finite number."""
-    name, sep, value = text.partition("=")
-    if not sep or not name:
-        raise argparse.ArgumentTypeError(f"expected NAME=VALUE, got {quoted(text)}")
-    try:
-        return name, finite_float(value)
-    except argparse.ArgumentTypeError:
-        raise argparse.ArgumentTypeError(f"expected NAME=VALUE with a finite number, got "
-                                         f"{quoted(text)}") from None
+    return _pair(text, "NAME=VALUE", finite_float, "a finite number")

@@ -17,7 +17,7 @@ function                      figure                                      paper
 ============================  ==========================================  =================
 """
 
-from importlib import import_module
+from ..lazy import lazy_exports
 
 _EXPORTS = {
     ".cot": ("INTERVAL_COLUMNS", "cot_intervals_plot", "cot_slope_plot"),
@@ -28,16 +28,4 @@ _EXPORTS = {
     ".stick": ("StickData", "stick_data", "stick_diagram"),
     "..simulation.trajectory": ("Source", "Trajectory", "load_source", "trajectory_of"),
 }
-__all__ = [name for names in _EXPORTS.values() for name in names]
-_MODULE = {name: module for module, names in _EXPORTS.items() for name in names}
-
-
-def __getattr__(name: str):
-    """Import on first use, so that ``hybridkit`` commands other than ``plot`` stay quick."""
-    if name not in _MODULE:
-        raise AttributeError(f"module 'hybridkit.figures' has no attribute '{name}'")
-    return getattr(import_module(_MODULE[name], __name__), name)
-
-
-def __dir__():
-    return sorted(__all__)
+__all__, __getattr__, __dir__ = lazy_exports(__name__, _EXPORTS)

@@ -2,14 +2,9 @@
 
 :func:`reproduce` runs the steps of :mod:`.experiments` through the content-hashed cache of
 :mod:`.cache` and writes the report of :mod:`.report`; :mod:`.paper` holds the paper's numbers.
-It loads on first use (PEP 562): the command line's parser imports only :mod:`.cli`.
+It loads on first use: the command line's parser imports only :mod:`.cli`.
 """
 
-__all__ = ["reproduce"]
+from ..lazy import lazy_exports
 
-
-def __getattr__(name: str):
-    if name != "reproduce":
-        raise AttributeError(f"module 'hybridkit.reproduce' has no attribute '{name}'")
-    from .pipeline import reproduce
-    return reproduce
+__all__, __getattr__, __dir__ = lazy_exports(__name__, {".pipeline": ("reproduce",)})
