@@ -49,7 +49,7 @@ def _validate(args: argparse.Namespace) -> int:
                                           "resets": [r.kind for r in t.resets], "target": t.target}
                                          for t in m.transitions]}
                   for name, m in system.modes.items()},
-        "springs": [{"name": s.name, "rest": s.rest,
+        "springs": [{"name": s.name, "rest": s.rest, "unit": robot.spring_unit(s),
                      "acts_on": _combination(robot, s.coefficients)} for s in robot.springs],
         "motors": [{"name": m.name, "acts_on": _combination(robot, m.coefficients)}
                    for m in robot.motors],
@@ -74,7 +74,8 @@ def _validate(args: argparse.Namespace) -> int:
         print(f"  mode       {name}: contact {mode['contact']}, {exits}")
     for s in summary["springs"]:
         ks = ", ".join(f"{m} {summary['modes'][m]['stiffness'][s['name']]:g}" for m in system.modes)
-        print(f"  spring     {s['name']} on {s['acts_on']}, rest {s['rest']:.4g}, K ({ks}) N m/rad")
+        print(f"  spring     {s['name']} on {s['acts_on']}, rest {s['rest']:.4g}, K ({ks}) "
+              f"{s['unit']}")
     for m in summary["motors"]:
         print(f"  motor      {m['name']} on {m['acts_on']}")
     print(f"  section    entry of '{system.section.mode}', anchor {system.section.anchor} at the "

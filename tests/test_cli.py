@@ -136,3 +136,9 @@ def test_gait_solve_min_duration_names_the_mode(capsys, monkeypatch, values, mes
     assert main(["gait", "solve", "gaits/running.yaml", *args]) == 2
     _, err = capsys.readouterr()
     assert err == f"gaits/running.yaml: {message}\n"
+
+
+def test_validate_gives_a_linear_spring_in_n_per_m(capsys):
+    assert main(["validate", str(ROOT / "tests" / "data" / "spring_foot.yaml")]) == 0
+    assert "spring     leg_spring on leg, rest 0, K (stance 10000, flight 10000) N/m" in \
+        capsys.readouterr().out

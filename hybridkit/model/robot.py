@@ -143,6 +143,15 @@ class Robot:
             raise KeyError(joint)
         return self.model.joints[self.model.getJointId(joint)].idx_q
 
+    def is_prismatic(self, joint: str) -> bool:
+        """Whether a joint's coordinate is a length (m) rather than an angle (rad)."""
+        return self.model.joints[self.model.getJointId(joint)].shortname() in _PRISMATIC
+
+    def spring_unit(self, spring: Spring) -> str:
+        """The stiffness unit of a spring: N/m on prismatic joints only, else N m/rad."""
+        joints = [j for j in self.joint_names if spring.coefficients[self.coordinate(j)] != 0]
+        return "N/m" if joints and all(self.is_prismatic(j) for j in joints) else "N m/rad"
+
     def frame_id(self, frame: str) -> int:
         if not self.model.existFrame(frame):
             raise KeyError(frame)
