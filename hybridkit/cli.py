@@ -115,6 +115,23 @@ def _phases_from_args(system, args):
     return tuple(phases)
 
 
+def _frame_clearances(system, pairs) -> tuple:
+    """--clearance-of MODE:FRAME=M pairs as (mode, frame, m), checked
+    (hybridkit.gait.shooting.check_frame_clearances)."""
+    from .gait.shooting import check_frame_clearances
+    triples = []
+    for key, metres in pairs or ():
+        mode, sep, frame = key.partition(":")
+        if not sep:
+            raise SpecError(system.path, "--clearance-of", f"expected MODE:FRAME=M, got {key!r}")
+        triples.append((mode, frame, metres))
+    try:
+        check_frame_clearances(system, triples)
+    except ValueError as exc:
+        raise SpecError(system.path, "--clearance-of", str(exc)) from None
+    return tuple(triples)
+
+
 def _mode_min_durations(system, pairs) -> tuple:
     """--min-duration MODE=S pairs, checked (hybridkit.gait.shooting.check_mode_min_durations)."""
     from .gait.shooting import check_mode_min_durations
@@ -160,7 +177,8 @@ def _gait_solve(args: argparse.Namespace) -> int:
         impulse_friction=args.impulse_friction,
         min_impulse=(GaitConstraints.min_impulse if args.touchdown_impulse is None
                      else args.touchdown_impulse),
-        mode_min_durations=_mode_min_durations(system, args.min_duration))
+        mode_min_durations=_mode_min_durations(system, args.min_duration),
+        frame_clearances=_frame_clearances(system, args.clearance_of))
     initial = None if warm is None else (warm.x, _resample_controls(warm, system))
     if args.period > 1 and args.robust:
         raise SpecError(system.path, "--period", "the robustness check is for period-one gaits; "
@@ -522,6 +540,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--speed", type=finite_float, help="speed at the section, m/s (graph default)")
     p.add_argument("--slope", type=SLOPE, help="terrain slope, signed degrees (graph default)")
     p.add_argument("--clearance", type=non_negative_float, help="foot clearance margin, m (graph default)")
+    p.add_argument("--clearance-of", type=name_value, action="append", metavar="MODE:FRAME=M",
+                   help="one frame's clearance margin in one mode (e.g. stance:foot_2=0.2, the "
+                   "swing foot in stance only); repeatable")
     p.add_argument("--friction", type=positive_float, help="bound on |T|/N at the stance foot")
     p.add_argument("--entry-force", type=non_negative_float, default=0.0, metavar="W",
                    help="least normal force at touchdown, in body weights (default 0)")

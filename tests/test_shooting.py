@@ -1,12 +1,17 @@
 """The multiple-shooting NLP of gait optimisation: exact Jacobians against central differences."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
+from hybridkit import load_gait
 from hybridkit.gait.shooting import GaitConstraints, MultipleShooting
 from hybridkit.map.poincare import PoincareMap
 
 from .test_physics import U_STEP, X_STEP
+
+ROOT = Path(__file__).resolve().parent.parent
 
 
 def test_nlp_jacobians_match_finite_differences(running):
@@ -224,3 +229,30 @@ def test_friction_bound_holds_between_samples():
                     initial=(gait.x, gait.u), progress=lambda m: None)
     assert fp.success and fp.residual <= 1e-8
     assert friction_ratios(pmap, fp.x, fp.u)[0] <= 1.15 + FRICTION_TOLERANCE
+
+
+def test_a_frame_clearance_of_one_mode_moves_only_its_rows():
+    """--clearance-of stance:foot_2=0.2: the swing foot's height rows in stance ask for 0.2 m
+    (ramped only where the foot lifts or lands), every other row keeps the clearance."""
+    from hybridkit.gait.shooting import check_frame_clearances
+
+    gait = load_gait(ROOT / "gaits" / "running_level_basin10.json")
+    pmap = PoincareMap(gait.system)
+    labels = {}
+    for spec in (GaitConstraints(speed=10.0),
+                 GaitConstraints(speed=10.0, frame_clearances=(("stance", "foot_2", 0.2),))):
+        shooting = MultipleShooting(pmap, spec)
+        e = shooting.evaluate(shooting.initial_guess(gait.x, gait.u))
+        labels[spec.frame_clearances] = e
+    plain, moved = labels[()], labels[(("stance", "foot_2", 0.2),)]
+    changed = {lab for lab, a, b in zip(plain["in_labels"], plain["g_in"], moved["g_in"]) if a != b}
+    assert changed and all(lab.startswith("stance") and "height of foot_2" in lab for lab in changed)
+    assert any(lab.endswith("(m above 0.2)") for lab in moved["in_labels"])
+    record = GaitConstraints(frame_clearances=(("stance", "foot_2", 0.2),)).to_record()
+    assert record["clearances"] == {"stance:foot_2": 0.2}
+    assert GaitConstraints.from_record(record).frame_clearances == (("stance", "foot_2", 0.2),)
+    with pytest.raises(ValueError, match="flight:knee_1: expected a frame whose height flight "
+                                         "holds"):
+        check_frame_clearances(gait.system, [("flight", "knee_1", 0.1)])
+    with pytest.raises(ValueError, match="given twice"):
+        check_frame_clearances(gait.system, [("stance", "foot_2", 0.1), ("stance", "foot_2", 0.2)])

@@ -62,6 +62,7 @@ class GaitConstraints:
     start); with ``robust_contraction`` c they must also contract, ||x(s) - x*|| <= c
     ||x(0) - x*|| after the s steps (the nonlinear map under the
     feedback, where the linear model's prediction can be far off).
+    ``frame_clearances`` ((mode, frame, m), ...) sets a frame's margin in one mode apart.
     ``max_torque`` (N m) tightens the motors' effort limits of the URDF. At an impact the normal
     impulse is at least ``min_impulse`` (N s) and the foot arrives moving down at least at
     ``min_impact_speed`` (m/s), and with ``impulse_friction`` mu its tangential part is at most
@@ -98,6 +99,13 @@ class GaitConstraints:
     mode_min_durations: tuple[tuple[str, float], ...] = ()
     lift_acceleration: float | None = None
     switch_margin: float | None = 0.001
+    frame_clearances: tuple[tuple[str, str, float], ...] = ()
+
+    def clearance_of(self, mode: str, frame: str) -> float:
+        """The clearance margin (m) of ``frame`` in ``mode``: its ``frame_clearances`` entry
+        (mode, frame, m), e.g. the swing foot 0.2 m up in stance only, else ``clearance``."""
+        return next((m for mo, fr, m in self.frame_clearances if (mo, fr) == (mode, frame)),
+                    self.clearance)
 
     def to_record(self) -> dict:
         """``provenance.constraints`` of a gait file: the settings ``gait solve`` exposes, under
@@ -105,6 +113,8 @@ class GaitConstraints:
         names = {field: RECORD_NAMES.get(field, field) for field in RECORDED_FIELDS}
         record = {name: getattr(self, field) for field, name in names.items()}
         record["min_durations"] = dict(self.mode_min_durations)
+        if self.frame_clearances:                      # recorded when used (older files: none)
+            record["clearances"] = {f"{mode}:{frame}": m for mode, frame, m in self.frame_clearances}
         return record
 
     @classmethod
@@ -115,6 +125,9 @@ class GaitConstraints:
         values = {fields.get(k, k): v for k, v in record.items()}
         if isinstance(values.get("mode_min_durations"), dict):
             values["mode_min_durations"] = tuple(values["mode_min_durations"].items())
+        if isinstance(values.get("clearances"), dict):
+            values["frame_clearances"] = tuple((*key.split(":", 1), m)
+                                               for key, m in values.pop("clearances").items())
         return cls(**{k: v for k, v in values.items() if k in cls.__dataclass_fields__})
 
 
@@ -125,6 +138,27 @@ RECORDED_FIELDS = ("speed", "clearance", "friction", "entry_force", "robust_pert
 RECORD_NAMES = {"min_impact_speed": "impact_speed", "min_impulse": "touchdown_impulse",
                 "mode_min_durations": "min_durations"}
 """Recorded under their command-line names (``--impact-speed``, ...), not the field names."""
+
+
+def check_frame_clearances(system, triples) -> None:
+    """Each (mode, frame, metres) names a mode of the step's cycle and a frame whose height
+    the NLP holds there (the mode's ``min_height`` or its landing frame), once, with a
+    non-negative margin; ValueError otherwise."""
+    cycle = system.step_cycle()
+    seen = set()
+    for mode, frame, metres in triples:
+        if mode not in cycle:
+            raise ValueError(f"unknown mode {mode!r}; expected one of {', '.join(cycle)}")
+        spec_mode = system.modes[mode]
+        held = MultipleShooting.held_frames(spec_mode, spec_mode.transitions[0])
+        if frame not in held:
+            raise ValueError(f"{mode}:{frame}: expected a frame whose height {mode} holds "
+                             f"({', '.join(held) or 'none'})")
+        if (mode, frame) in seen:
+            raise ValueError(f"{mode}:{frame} given twice")
+        seen.add((mode, frame))
+        if not metres >= 0.0:
+            raise ValueError(f"{mode}:{frame}={metres:g}: expected a margin >= 0 m")
 
 
 def check_mode_min_durations(system, pairs) -> None:
@@ -160,6 +194,10 @@ class MultipleShooting:
             check_mode_min_durations(self.system, constraints.mode_min_durations)
         except ValueError as exc:
             raise ValueError(f"GaitConstraints.mode_min_durations: {exc}") from None
+        try:
+            check_frame_clearances(self.system, constraints.frame_clearances)
+        except ValueError as exc:
+            raise ValueError(f"GaitConstraints.frame_clearances: {exc}") from None
         for k, mode in enumerate(self.cycle):
             if k > 0 and self.system.modes[mode].contact is not None:
                 raise SimulationError(f"mode '{mode}': multiple shooting supports contact modes "
@@ -448,7 +486,7 @@ class MultipleShooting:
                     ramp = self._ramp(frame, s, transition, previous_contact)
                     if ramp <= 0.0:
                         continue
-                    margin = spec.clearance * ramp if nominal else 0.0
+                    margin = spec.clearance_of(mode, frame) * ramp if nominal else 0.0
                     h, dh = self.kinematics.height_gradient(frame, ys[:nq])
                     rows.family = (f"{where}: height of {frame} at {s:.1%} of the phase (m "
                                    f"above {minimum + margin:.3g})")
@@ -575,7 +613,8 @@ class MultipleShooting:
             for frame, minimum in self._limited_frames(spec_mode, transition):
                 worst = None
                 for s, (ys, _) in zip(dense, flow.samples):
-                    margin = self.spec.clearance * self._ramp(frame, s, transition, previous_contact)
+                    margin = (self.spec.clearance_of(mode, frame)
+                              * self._ramp(frame, s, transition, previous_contact))
                     slack = self.kinematics.height(frame, ys[:self.sim.nq]) - minimum - margin
                     if slack < 0 and (worst is None or slack < worst[0]):
                         worst = (slack, s)
@@ -588,6 +627,11 @@ class MultipleShooting:
         return len(new)
 
     # -- pieces -----------------------------------------------------------------------
+    @staticmethod
+    def held_frames(spec_mode, transition) -> tuple[str, ...]:
+        """Names of the frames whose heights the NLP holds at a mode's path samples."""
+        return tuple(f for f, _ in MultipleShooting._limited_frames(spec_mode, transition))
+
     @staticmethod
     def _limited_frames(spec_mode, transition) -> tuple:
         """(frame, least height) pairs held at the path samples: the mode's ``min_height``
