@@ -627,10 +627,10 @@ class MultipleShooting:
         return len(new)
 
     # -- pieces -----------------------------------------------------------------------
-    @staticmethod
-    def held_frames(spec_mode, transition) -> tuple[str, ...]:
+    @classmethod
+    def held_frames(cls, spec_mode, transition) -> tuple[str, ...]:
         """Names of the frames whose heights the NLP holds at a mode's path samples."""
-        return tuple(f for f, _ in MultipleShooting._limited_frames(spec_mode, transition))
+        return tuple(f for f, _ in cls._limited_frames(spec_mode, transition))
 
     @staticmethod
     def _limited_frames(spec_mode, transition) -> tuple:
