@@ -24,15 +24,13 @@ from scipy.optimize import minimize_scalar
 from ..model.robot import link_segments
 from ..model.terrain import to_world
 from ..simulation.dynamics import frame_heights_and_rates
+from ..simulation.simulate import may_dip
 from ..simulation.trajectory import Trajectory, states_at
 
 __all__ = ["REPORT_DEPTH", "Excursion", "below_terrain"]
 
 REPORT_DEPTH = 1e-9
 """Depths (m) below this are rounding of a frame at the terrain, not an excursion."""
-REACH = 2.0
-"""As :data:`hybridkit.simulation.simulate.DIP_REACH`: a sample pair is searched for a minimum only if
-the frame could reach the terrain between them at twice its end speeds plus their change."""
 
 
 @dataclass(frozen=True)
@@ -111,10 +109,7 @@ def _minima(system, seg, h, r, fid, data, normal):
         yield float(seg.t[i]), float(h[i])
     for j in range(len(h) - 1):
         dt = seg.t[j + 1] - seg.t[j]
-        if not r[j] < 0.0 < r[j + 1] or dt <= 0.0:
-            continue
-        speed = max(-r[j], r[j + 1]) + r[j + 1] - r[j]
-        if max(h[j], h[j + 1]) > REACH * speed * dt:
+        if dt <= 0.0 or not may_dip(h[j], h[j + 1], r[j], r[j + 1], dt):
             continue
 
         def height(t, j=j):

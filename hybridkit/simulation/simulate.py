@@ -27,7 +27,7 @@ from .dynamics import ModeDynamics, frame_heights, frame_heights_and_rates, fram
 from .integrator import LeanDOP853
 from .kinematics import Kinematics
 
-__all__ = ["Tolerances", "StepRecord", "Simulator", "simulate"]
+__all__ = ["Tolerances", "StepRecord", "Simulator", "simulate", "may_dip"]
 
 EVENT_TIME_TOLERANCE = 1e-14
 """Absolute tolerance (s) of the root finder locating guard crossings on the dense output."""
@@ -37,6 +37,16 @@ its rate stays within max(|r_old|, |r_new|) + |r_new - r_old| over the step (its
 plus its change, so one turn of the rate inside the step is allowed), a minimum below zero
 needs both end values below that speed times dt; this factor doubles the allowance. A foot
 released at rest and first pushed into the ground (r_old ~ 0) is still looked at."""
+
+
+def may_dip(g_old: float, g_new: float, r_old: float, r_new: float, dt: float) -> bool:
+    """Whether a value positive at both ends of an interval dt long, with rates r_old, r_new
+    there, may have a minimum below zero inside it: its rate turns from negative to positive
+    and it is close enough to zero to reach it (:data:`DIP_REACH`)."""
+    if not r_old < 0.0 < r_new:
+        return False
+    speed = max(-r_old, r_new) + r_new - r_old
+    return max(g_old, g_new) <= DIP_REACH * speed * dt
 
 
 @dataclass(frozen=True)
@@ -255,11 +265,9 @@ class Simulator:
                     continue
                 t_cross = t_new
                 if g_new[j] > 0.0:                   # no crossing at the step's ends: a dip?
-                    if j not in r_new or not r_old[j] < 0.0 < r_new[j]:
+                    if j not in r_new or not may_dip(g_old[j], g_new[j], r_old[j], r_new[j],
+                                                     t_new - t_old):
                         continue
-                    speed = max(-r_old[j], r_new[j]) + r_new[j] - r_old[j]
-                    if max(g_old[j], g_new[j]) > DIP_REACH * speed * (t_new - t_old):
-                        continue                     # too far up to reach zero in this step
                     if dense is None:
                         dense = solver.dense_output()
                     t_cross = events.interior_crossing(j, dense, t_old, t_new, tau)
