@@ -37,6 +37,8 @@ def test_worst_constraint_names_the_most_violated_row():
     assert worst_constraint(e) == "d (N): -0.7"
     e["g_in"] = np.array([0.2, np.nan])
     assert worst_constraint(e) == "d (N) is not finite"
+    e["g_eq"] = np.array([np.nan, np.nan])            # no finite row at all
+    assert worst_constraint(e) == "a (m) is not finite"
 
 
 def test_a_failed_solve_names_its_worst_constraint_and_reports_each_stage():

@@ -213,23 +213,19 @@ class _Iterations(ca.Callback):
 
 
 def worst_constraint(e: dict) -> str:
-    """The most violated row of one evaluation of the shooting NLP: its label and value."""
-    eq, ineq = np.asarray(e["g_eq"]), np.asarray(e["g_in"])
-    candidates = []
-    if eq.size:
-        i = int(np.nanargmax(np.abs(eq)))
-        candidates.append((abs(eq[i]), e["eq_labels"][i], eq[i]))
-    if ineq.size and np.nanmin(ineq) < 0.0:
-        i = int(np.nanargmin(ineq))
-        candidates.append((-ineq[i], e["in_labels"][i], ineq[i]))
-    bad = [(label, value) for labels, values in ((e["eq_labels"], eq), (e["in_labels"], ineq))
-           for label, value in zip(labels, values) if not np.isfinite(value)]
-    if bad:
-        return f"{bad[0][0]} is not finite"
-    if not candidates:
+    """The most violated row of one evaluation of the shooting NLP: its label and value (the
+    first non-finite row, if any, is named as such)."""
+    values = np.concatenate((e["g_eq"], e["g_in"]))
+    labels = list(e["eq_labels"]) + list(e["in_labels"])
+    bad = np.flatnonzero(~np.isfinite(values))
+    if bad.size:
+        return f"{labels[bad[0]]} is not finite"
+    n_eq = len(e["g_eq"])
+    violation = np.concatenate((np.abs(values[:n_eq]), np.maximum(0.0, -values[n_eq:])))
+    if not np.any(violation > 0.0):
         return "none violated"
-    _, label, value = max(candidates, key=lambda c: c[0])
-    return f"{label}: {value:.3g}"
+    i = int(np.argmax(violation))
+    return f"{labels[i]}: {values[i]:.3g}"
 
 
 def _jittered(pmap: PoincareMap, initial, jitter: float, rng, tries: int = 50):
