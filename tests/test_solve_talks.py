@@ -27,9 +27,10 @@ def test_every_nlp_row_is_labelled_with_its_mode_and_units():
            "(m/s^2 minus 20, in g)" in labels
     assert "start x* (1 -0.05), step 1: flight (phase 2 of the step) -> stance: height of " \
            "foot_2 at touchdown (m, = 0)" in labels
-    assert {"periodicity of hip_1, x(1) - x(0) (rad, 10 rad/s)",
-            "periodicity of dknee_2, x(1) - x(0) (rad, 10 rad/s)",
-            "stance (phase 1 of the step): continuity of dhip_z into flight (rad, 10 rad/s)",
+    assert {"periodicity of hip_1, x(1) - x(0) (rad)",
+            "periodicity of dknee_2, x(1) - x(0) (10 rad/s)",
+            "stance (phase 1 of the step): continuity of dhip_z into flight (10 m/s)",
+            "stance (phase 1 of the step): continuity of hip_x into flight (m)",
             "speed at the section (m/s minus 10)"} <= labels
 
 

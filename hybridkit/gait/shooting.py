@@ -22,7 +22,6 @@ from ..errors import SimulationError
 from ..events.base import NlpRows
 from ..map.linearize import contact_continues, reset_jacobian
 from ..map.poincare import PoincareMap
-from ..model.section import section_names
 from ..model.terrain import PLANE_AXES, to_plane
 from ..simulation.dynamics import FRICTION_FLOOR
 from ..simulation.phase_flow import phase_flow
@@ -204,8 +203,11 @@ class MultipleShooting:
                     self.system, previous, self.system.modes[previous].transitions[0]):
                 raise SimulationError(f"mode '{mode}': multiple shooting supports contact modes "
                                       "at the section and those its contact continues into")
-        joints = self.system.robot.joint_names
+        robot = self.system.robot
+        joints = robot.joint_names
         self._state_names = list(joints) + [f"d{j}" for j in joints]     # y = [q, v]
+        units = ["m" if robot.is_prismatic(j) else "rad" for j in joints]
+        self._state_units = units + [f"{RATE_UNIT:g} {unit}/s" for unit in units]
         self.n = self.system.n_state
         self.nu = self.system.n_controls
         self.ny = 2 * self.sim.nq
@@ -361,8 +363,9 @@ class MultipleShooting:
         independent = np.concatenate((self.pmap.section_map.independent,
                                       nq + self.pmap.section_map.independent))
         y_unit = np.concatenate((np.ones(nq), np.full(nq, RATE_UNIT)))[independent]
-        for name, gap in zip(section_names(self.system), (y_plus[independent] - x) / y_unit):
-            rows.family = f"periodicity of {name}, x(1) - x(0) (rad, 10 rad/s)"
+        for i, gap in zip(independent, (y_plus[independent] - x) / y_unit):
+            rows.family = (f"periodicity of {self._state_names[i]}, x(1) - x(0) "
+                           f"({self._state_units[i]})")
             eq.append(gap)                                # periodicity: back to x
         block = dy_plus[independent]
         block[:, self.ix] -= np.eye(self.n)
@@ -517,9 +520,9 @@ class MultipleShooting:
             q_plus, v_plus, r_y = reset_jacobian(sim, transition, y_end[:nq], y_end[nq:])
             y_plus, dy_plus = np.concatenate((q_plus, v_plus)), r_y @ dy_end
             if k < len(self.cycle) - 1:                    # phases join through their resets
-                for name, gap in zip(self._state_names, (z[iy[k]] - y_plus) / y_unit):
-                    rows.family = (f"{where}: continuity of {name} into {transition.target} "
-                                   f"(rad, 10 rad/s)")
+                for name, unit, gap in zip(self._state_names, self._state_units,
+                                           (z[iy[k]] - y_plus) / y_unit):
+                    rows.family = f"{where}: continuity of {name} into {transition.target} ({unit})"
                     eq.append(gap)
                 block = -dy_plus
                 block[:, iy[k]] += np.eye(ny)
