@@ -42,13 +42,26 @@ def test_settles_from_minus_10_percent_and_reports_each_step(gait_map):
     json.loads(dumps_strict(run.to_json("g", {}, -0.1)))      # strict JSON
 
 
-@pytest.mark.xfail(strict=True, reason="issue 19 target not met: from x* (1.1) every first step "
-                   "StepMPC finds (and the DLQR fallback's) fails on the full model "
-                   "(benchmarks/one_step_viability.py)")
+@pytest.mark.xfail(strict=True, reason="issue 19 target not met on the default gait: from x* (1.1) "
+                   "no first-step control within the efforts brings the state closer than error "
+                   "2.39 (from 1.82), and StepMPC falls on the next step from each of the 25 best "
+                   "(benchmarks/one_step_viability.py --then, docs/controllers.md)")
 def test_settles_from_plus_10_percent(gait_map):
     gait, pmap = gait_map
     run = run_closed_loop(gait, designed(gait_map), 0.10, 50, pmap=pmap)
     assert run.settled
+
+
+def test_settles_from_plus_10_percent_within_the_efforts_on_the_gait_solved_for_it():
+    """running_level_basin10.json was solved to survive 10 % starts; StepMPC brings it back
+    from x* (1.1) on the full model with every applied torque within the URDF efforts (its u*
+    sits on three of the six limits)."""
+    gait = load_gait(ROOT / "gaits" / "running_level_basin10.json")
+    pmap = PoincareMap(gait.system)
+    controller, _ = load_controller(SPEC)
+    run = run_closed_loop(gait, design_controller(controller, gait, pmap), 0.10, 50, pmap=pmap)
+    assert run.settled
+    assert not any(s.get("beyond_effort") for s in run.steps)
 
 
 def test_terminal_weight_is_full_within_the_radius_and_tapers_beyond(gait_map):
