@@ -29,7 +29,7 @@ def gait():
 @pytest.mark.parametrize("spec", ["pole_placement", "deadbeat", "ogy_linear"])
 def test_controller_settles_on_the_nonlinear_model(gait, spec):
     """From 0.1 % off the fixed point the designed controller brings the hybrid model back
-    (deadbeat and OGY ask corrections that are large beyond that: README's Table 3 notes);
+    (deadbeat and OGY ask corrections that are large beyond that: docs/controllers.md, Table 3 notes);
     the error must fall below 1e-2 and stay."""
     controller, _ = load_controller(ROOT / "controllers" / f"{spec}.yaml")
     design_controller(controller, gait)
@@ -102,7 +102,7 @@ def test_pole_placement_brings_the_gaits_back_from_5_percent(name, perturb, with
     """The shipped pole placement spec (poles in [0, 0.2], the paper's section 4.1) on the
     full model brings the default level and 5 deg gaits (least-effort eigenvectors) back from
     the paper's +-5 % start, the widest-basin gaits from 10 %, and the 8 + 8 interval gait
-    (python-control's eigenvectors) from +-5 %; README's robustness table has the rest."""
+    (python-control's eigenvectors) from +-5 %; docs/gaits.md's robustness table has the rest."""
     gait = load_gait(ROOT / "gaits" / name)
     controller, _ = load_controller(ROOT / "controllers" / "pole_placement.yaml")
     design_controller(controller, gait)
