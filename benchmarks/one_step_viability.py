@@ -25,10 +25,10 @@ from pathlib import Path
 
 import numpy as np
 from hybridkit.controllers import load_controller
-from hybridkit.model.section import section_names
 from scipy.optimize import differential_evolution
 
 from hybridkit import PoincareMap, design_controller, load_gait, run_closed_loop
+from hybridkit.model.section import section_names
 
 ROOT = Path(__file__).resolve().parent.parent
 
