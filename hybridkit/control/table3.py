@@ -62,14 +62,24 @@ def gait_and_map(gait_path: str):
 
 
 def _run_one(task):
-    """Worker: design one controller on the gait and run it; returns settled_at or None.
+    """Worker: design one controller on the gait and run it from each perturbation (one
+    design for both, so a task is a controller, not a run); a list of results, one per
+    perturbation, each under its own single-perturbation ``task`` (:func:`_key`).
 
-    ``task`` = (gait path, class, params, perturbation, steps[, module search folders])."""
+    ``task`` = (gait path, class, params, perturbations, steps[, module search folders])."""
+    gait_path, cls, params, perturbations, steps = task[:5]
+    search = tuple(task[5]) if len(task) > 5 else ()
+    return [_run(gait_path, cls, params, p, steps, search) for p in perturbations]
+
+
+def _run(gait_path, cls, params, perturb, steps, search):
+    """One run from x* (1 + perturb): settled_at, status, the largest |u| / effort and, for
+    pole placement, the eigenvector rule."""
     from .closed_loop import run_closed_loop
 
-    gait_path, cls, params, perturb, steps = task[:5]
+    task = (gait_path, cls, params, perturb, steps) + ((search,) if search else ())
     gait, pmap, lin = gait_and_map(gait_path)
-    controller = _designed(gait_path, cls, params, tuple(task[5]) if len(task) > 5 else ())
+    controller = _designed(gait_path, cls, params, search)
     if isinstance(controller, str):
         return {"task": task, "settled_at": None, "status": f"design failed: {controller}"}
     result = run_closed_loop(gait, controller, perturb, steps, pmap=pmap)
@@ -132,23 +142,23 @@ def table3(gait_path, *, workers: int | None = None, steps: int = 50, progress=N
         _, doc = load_controller(spec)                # validates the spec, imports its class
         extensions.append((extension_name(spec), doc["class"], doc.get("params") or {},
                            controller_search(spec)))
-    tasks = []
-    for r in RADII:
-        for p in PERTURBATIONS:
-            tasks.append((str(gait_path), "PolePlacement", {"radius": r}, p, steps))
-            for cls in ("LinearOGY", "NonlinearOGY"):
-                for i in range(CANDIDATES):
-                    tasks.append((str(gait_path), cls, {"radius": r, "candidates": CANDIDATES,
-                                                        "select": "index", "index": i}, p, steps))
     dlqr = dlqr_extension()
-    tasks += [(str(gait_path), "DLQR", dlqr, p, steps) for p in PERTURBATIONS]
-    tasks += [(gait_path, cls, params, p, steps, search) for _, cls, params, search in extensions
-              for p in PERTURBATIONS]
+    tasks = []                                  # one per controller, run from both starts
+    for r in RADII:
+        tasks.append((gait_path, "PolePlacement", {"radius": r}, PERTURBATIONS, steps))
+        for cls in ("LinearOGY", "NonlinearOGY"):
+            for i in range(CANDIDATES):
+                tasks.append((gait_path, cls, {"radius": r, "candidates": CANDIDATES,
+                                               "select": "index", "index": i}, PERTURBATIONS, steps))
+    tasks.append((gait_path, "DLQR", dlqr, PERTURBATIONS, steps))
+    tasks += [(gait_path, cls, params, PERTURBATIONS, steps, search)
+              for _, cls, params, search in extensions]
     if executor is None:
         with LocalExecutor(workers) as local:
-            done = local.map(_run_one, tasks, progress=progress, label="table3 runs")
+            done = local.map(_run_one, tasks, progress=progress, label="table3 controllers")
     else:
-        done = executor.map(_run_one, tasks, progress=progress, label="table3 runs")
+        done = executor.map(_run_one, tasks, progress=progress, label="table3 controllers")
+    done = [res for runs in done for res in runs]
     results = {_key(res["task"]): res for res in done}
     rows, spread = {}, {}
     rules_by_radius, beyond = {}, {}
@@ -178,7 +188,7 @@ def table3(gait_path, *, workers: int | None = None, steps: int = 50, progress=N
     spread[STATE_FEEDBACK_RULES] = rules_by_radius
     spread[BEYOND_EFFORT] = beyond
     for p in PERTURBATIONS:
-        res = results[_key((str(gait_path), "DLQR", dlqr, p, steps))]
+        res = results[_key((gait_path, "DLQR", dlqr, p, steps))]
         spread[f"DLQR_{p}"] = {"settled_at": res["settled_at"], "status": res["status"]}
         for name, cls, params, _ in extensions:
             res = results[_key((gait_path, cls, params, p, steps))]
