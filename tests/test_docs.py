@@ -81,3 +81,21 @@ def test_run_blocks_succeed(tmp_path, page, line, language, marker, text):
             argv[0] = sys.executable
         done = subprocess.run(argv, cwd=tmp_path, capture_output=True, text=True, timeout=300)
         assert done.returncode == 0, f"{page}:{line}: {' '.join(argv)}\n{done.stderr[-2000:]}"
+
+
+LINK = re.compile(r'(?:<img [^>]*src="|\]\()(?P<target>[^")#\s]+)')
+
+
+def test_relative_links_and_pictures_resolve():
+    """Every relative link and picture of the README and docs/ names a file of the
+    repository, relative to its page (a picture under docs/ written as docs/results/... is
+    broken on GitHub)."""
+    broken = []
+    for page in [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]:
+        for match in LINK.finditer(page.read_text()):
+            target = match["target"]
+            if "://" in target or target.startswith("mailto:"):
+                continue
+            if not (page.parent / target).exists():
+                broken.append(f"{page.relative_to(ROOT)}: {target}")
+    assert not broken, broken
