@@ -6,7 +6,10 @@ For each gait, on the full model: `place` pole placement (controllers/pole_place
 from +5 % and -5 % (15 steps), linear OGY at r = 0.2 (median-gain manifold of nine) from
 +5 % (30 steps), the table's state feedback (``PolePlacement(radius=0.3)``, eigenvectors
 decided on the full model) from +10 % (30 steps), and the gait's COT, times and max |eig A|.
-Each run reports the step it settled at, or its status. About 10-30 s per gait.
+Each run reports the step it settled at, or its status. Before the runs, `place`'s first
+correction from +-5 %, max |K x* 0.05| (N m), and its largest |u* +- K x* 0.05| / effort: on
+the gaits searched for issue 18 a correction beyond the motors foretold the fall
+(docs/results/table3_search.md). About 10-30 s per gait.
 """
 
 from __future__ import annotations
@@ -16,7 +19,17 @@ import json
 import sys
 from pathlib import Path
 
+import numpy as np
+
 ROOT = Path(__file__).resolve().parent.parent
+
+
+def first_correction(gait, controller, perturb: float) -> tuple[float, float]:
+    """(max |u - u*| (N m), max |u| / effort) of a state feedback's first step from
+    x* (1 +- perturb): u = u* -+ K x* perturb (eq. 26), the worse sign per motor."""
+    correction = np.abs(controller.K @ (perturb * gait.x))
+    asked = np.abs(gait.u) + correction
+    return float(correction.max()), float(np.max(asked / gait.system.control_efforts()))
 
 
 def screen(path) -> dict:
@@ -39,6 +52,7 @@ def screen(path) -> dict:
 
     place, _ = load_controller(ROOT / "controllers" / "pole_placement_robust.yaml")
     design_controller(place, gait, pmap)
+    out["place_du_5%_N_m"], out["place_u_5%_over_effort"] = first_correction(gait, place, 0.05)
     for p in (0.05, -0.05):
         out[f"place_{p:+.0%}"] = outcome(run_closed_loop(gait, place, p, 15, pmap=pmap))
     ogy = design_controller(LinearOGY(radius=0.2, candidates=9, select="median_gain"),

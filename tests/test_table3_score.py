@@ -64,3 +64,27 @@ def test_bad_cell_is_a_clear_error(tmp_path):
     with pytest.raises(ValueError, match=r"r = 0.3, nonlinear_ogy_5: expected an integer"):
         score_mod.read_cells(_write(tmp_path / "t.csv", cells))
     assert score_mod.main([str(tmp_path / "t.csv")]) == 2
+
+
+def test_screen_first_correction_is_what_the_run_asks():
+    """scripts/table3_screen.py's first correction of `place` from +5 % is the full-model run's
+    first control: on the shipped Table 3 gait it asks beyond the 500 N m motors, and the run
+    says so (beyond_effort)."""
+    import numpy as np
+
+    from hybridkit.control.closed_loop import design_controller, run_closed_loop
+    from hybridkit.controllers import load_controller
+    from hybridkit.gait.file import load_gait
+    spec = importlib.util.spec_from_file_location("table3_screen",
+                                                  ROOT / "scripts" / "table3_screen.py")
+    screen_mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(screen_mod)
+    gait = load_gait(ROOT / "gaits" / "running_level_table3.json")
+    place, _ = load_controller(ROOT / "controllers" / "pole_placement_robust.yaml")
+    design_controller(place, gait)
+    du, over = screen_mod.first_correction(gait, place, 0.05)
+    run = run_closed_loop(gait, place, 0.05, 1)
+    first = np.asarray(run.steps[0]["u"])
+    assert np.max(np.abs(first - gait.u)) == pytest.approx(du, rel=1e-12)
+    assert over > 1.0 and run.steps[0]["beyond_effort"]
+    assert np.max(np.abs(first) / gait.system.control_efforts()) <= over + 1e-12
