@@ -171,6 +171,7 @@ def _gait_solve(args: argparse.Namespace) -> int:
         friction=system.gait.friction if args.friction is None else args.friction,
         entry_force=args.entry_force, robust_perturb=args.robust or 0.0,
         robust_contraction=args.robust_contraction, robust_steps=args.robust_steps,
+        robust_within_effort=args.robust_within_effort,
         lift_acceleration=args.lift_acceleration, max_torque=args.max_torque,
         min_impact_speed=(GaitConstraints.min_impact_speed if args.impact_speed is None
                           else args.impact_speed),
@@ -597,6 +598,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--robust-steps", type=positive_int, default=1, metavar="S",
                    help="with --robust: closed-loop steps per branch (default 1; the "
                    "contraction is then asked after S steps)")
+    p.add_argument("--robust-within-effort", action="store_true",
+                   help="with --robust: the controller's torques in the closed-loop branches "
+                   "must stay within the motors' efforts (URDF, or --max-torque)")
     p.add_argument("--robust-controller", metavar="SPEC.yaml", help="controller of --robust "
                    "(default controllers/pole_placement.yaml)")
     p.add_argument("--robust-rounds", type=non_negative_int, default=4, metavar="N",

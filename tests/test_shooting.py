@@ -87,10 +87,12 @@ def test_robust_branches_jacobians_match_finite_differences():
     shooting = MultipleShooting(PoincareMap(gait.system),
                                 GaitConstraints(speed=10.0, robust_perturb=0.01,
                                                 robust_contraction=1.0, lift_acceleration=5.0,
-                                                robust_steps=2),
+                                                robust_steps=2, robust_within_effort=True),
                                 [gain])
     z = shooting.initial_guess(gait.x, gait.u)
     e = shooting.evaluate(z)
+    assert "start x* (1 -0.01), step 2: feedback torque of knee_2_motor (flight interval 1) " \
+           "within its effort (fraction of 500 N m)" in e["in_labels"]
     # the columns the branches depend on: x and u (through x0 and the feedback), their own
     branch_cols = np.concatenate([np.concatenate([it, *iy]) for b in shooting.branches
                                   for it, iy in b[2]])
@@ -256,3 +258,30 @@ def test_a_frame_clearance_of_one_mode_moves_only_its_rows():
         check_frame_clearances(gait.system, [("flight", "knee_1", 0.1)])
     with pytest.raises(ValueError, match="given twice"):
         check_frame_clearances(gait.system, [("stance", "foot_2", 0.1), ("stance", "foot_2", 0.2)])
+
+
+def test_robust_within_effort_rows_are_the_runs_first_controls():
+    """--robust-within-effort: the rows of the +5 % branch's first step are 1 - |u_i| / effort_i
+    for the controls u = u* - K (0.05 x*) that a closed-loop run from x* (1.05) applies first
+    (on the Table 3 gait under `place`, beyond the 500 N m motors, so the row is negative)."""
+    from pathlib import Path
+
+    from hybridkit.control.closed_loop import design_controller, run_closed_loop
+    from hybridkit.controllers import load_controller
+    from hybridkit.gait.file import load_gait
+
+    root = Path(__file__).resolve().parent.parent
+    gait = load_gait(root / "gaits" / "running_level_table3.json")
+    pmap = PoincareMap(gait.system)
+    place, _ = load_controller(root / "controllers" / "pole_placement_robust.yaml")
+    design_controller(place, gait, pmap)
+    first = np.asarray(run_closed_loop(gait, place, 0.05, 1, pmap=pmap).steps[0]["u"])
+    shooting = MultipleShooting(pmap, GaitConstraints(speed=10.0, robust_perturb=0.05,
+                                                      robust_within_effort=True), [place.K])
+    e = shooting.evaluate(shooting.initial_guess(gait.x, gait.u))
+    rows = [g for g, label in zip(e["g_in"], e["in_labels"])
+            if label.startswith("start x* (1 +0.05), step 1: feedback torque")]
+    ratio = np.abs(first) / gait.system.control_efforts()
+    assert len(rows) == 2 * first.size
+    assert min(rows) == pytest.approx(1.0 - ratio.max(), abs=1e-9) and min(rows) < 0.0
+    assert GaitConstraints.from_record(shooting.spec.to_record()).robust_within_effort

@@ -61,7 +61,10 @@ class GaitConstraints:
     Each branch runs ``robust_steps`` closed-loop steps (the feedback acting on each step's
     start); with ``robust_contraction`` c they must also contract, ||x(s) - x*|| <= c
     ||x(0) - x*|| after the s steps (the nonlinear map under the
-    feedback, where the linear model's prediction can be far off).
+    feedback, where the linear model's prediction can be far off); with
+    ``robust_within_effort`` the feedback's torques u* - K (x - x*) of every branch step must
+    stay within the motors' efforts (those of :meth:`MultipleShooting.bounds`): the
+    correction the gait relies on is one its motors can give.
     ``frame_clearances`` ((mode, frame, m), ...) sets a frame's margin in one mode apart.
     ``max_torque`` (N m) tightens the motors' effort limits of the URDF. At an impact the normal
     impulse is at least ``min_impulse`` (N s) and the foot arrives moving down at least at
@@ -90,6 +93,7 @@ class GaitConstraints:
     robust_perturb: float = 0.0
     robust_contraction: float | None = None
     robust_steps: int = 1
+    robust_within_effort: bool = False
     max_torque: float | None = None
     min_impulse: float = 1.0
     min_impact_speed: float = 0.05
@@ -115,6 +119,8 @@ class GaitConstraints:
         record["min_durations"] = dict(self.mode_min_durations)
         if self.frame_clearances:                      # recorded when used (older files: none)
             record["clearances"] = {f"{mode}:{frame}": m for mode, frame, m in self.frame_clearances}
+        if self.robust_within_effort:                  # likewise
+            record["robust_within_effort"] = True
         return record
 
     @classmethod
@@ -208,6 +214,9 @@ class MultipleShooting:
         self._state_names = list(joints) + [f"d{j}" for j in joints]     # y = [q, v]
         units = ["m" if robot.is_prismatic(j) else "rad" for j in joints]
         self._state_units = units + [f"{RATE_UNIT:g} {unit}/s" for unit in units]
+        self._control_names = [f"{motor} ({phase.mode} interval {k + 1})"
+                               for phase in self.system.phases for k in range(phase.intervals)
+                               for motor in self.system.motors]     # in the order of u
         self.n = self.system.n_state
         self.nu = self.system.n_controls
         self.ny = 2 * self.sim.nq
@@ -300,9 +309,7 @@ class MultipleShooting:
         k = self.n // 2
         lb[self.ix[:k]], ub[self.ix[:k]] = -np.pi, np.pi
         lb[self.ix[k:]], ub[self.ix[k:]] = -60.0, 60.0
-        effort = self.system.control_efforts()
-        if self.spec.max_torque is not None:
-            effort = np.minimum(effort, self.spec.max_torque)
+        effort = self._efforts()
         lb[self.iu], ub[self.iu] = -effort, effort
         for it in [self.it] + [leg[0] for b in self.branches for leg in b[2]]:
             for j, mode in enumerate(self.cycle):
@@ -375,9 +382,12 @@ class MultipleShooting:
             p = sign * spec.robust_perturb
             xb, dxb = x * (1.0 + p), (1.0 + p) * x_of_z
             for s, (it, iy) in enumerate(legs):           # u(k) = u* - K (x(k) - x*)
-                _, yb, dyb = self._step(z, rows, xb, dxb, u - gain @ (xb - x),
-                                        du - gain @ (dxb - x_of_z), it, iy, nominal=False,
-                                        context=f"start x* (1 {p:+g}), step {s + 1}: ")
+                context = f"start x* (1 {p:+g}), step {s + 1}: "
+                ub, dub = u - gain @ (xb - x), du - gain @ (dxb - x_of_z)
+                if spec.robust_within_effort:
+                    self._effort_rows(ub, dub, rows, context)
+                _, yb, dyb = self._step(z, rows, xb, dxb, ub, dub, it, iy, nominal=False,
+                                        context=context)
                 xb, dxb = yb[independent], dyb[independent]
             if spec.robust_contraction is not None:
                 # ||x(s) - x*||^2 <= c^2 ||x(0) - x*||^2 after the s steps, x(0) - x* = p x*
@@ -410,6 +420,23 @@ class MultipleShooting:
                 "g_in": np.array(ineq), "dg_in": np.array(dineq).reshape(len(ineq), nz),
                 "eq_labels": eq.labels, "in_labels": ineq.labels,
                 "variation": variations, "step": step}
+
+    def _efforts(self) -> np.ndarray:
+        """Per control: its motor's URDF effort (N m), at most ``max_torque``."""
+        effort = self.system.control_efforts()
+        return effort if self.spec.max_torque is None else np.minimum(effort, self.spec.max_torque)
+
+    def _effort_rows(self, u, du, rows, context: str) -> None:
+        """|u_i| <= effort_i as two rows per control, in fractions of the effort."""
+        effort = self._efforts()
+        for i, name in enumerate(self._control_names):
+            if not np.isfinite(effort[i]):
+                continue
+            rows.family = (f"{context}feedback torque of {name} within its effort "
+                           f"(fraction of {effort[i]:g} N m)")
+            for sign in (1.0, -1.0):
+                rows.ineq.append(1.0 - sign * u[i] / effort[i])
+                rows.dineq.append(-sign * du[i] / effort[i])
 
     def _step(self, z, rows, x0, dx0, u, du, it, iy, *, nominal: bool, context: str):
         """Constraint rows of one step from section state x0 under controls u (phase
