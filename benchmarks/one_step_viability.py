@@ -50,8 +50,7 @@ def main(argv):
     args = parser.parse_args(argv)
     gait = load_gait(args.gait)
     pmap = PoincareMap(gait.system)
-    phases = sum(p.intervals for p in gait.system.phases)
-    effort = np.array([gait.system.robot.motor(m).effort for m in gait.system.motors] * phases)
+    effort = gait.system.control_efforts()
     if args.coordinate:
         relative = np.zeros(gait.x.size)
         names = section_names(gait.system)

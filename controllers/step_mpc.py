@@ -153,7 +153,7 @@ class StepMPC(Controller):
                 self.terminal = np.asarray(control.dlqr(A, B, self.Q, self.R)[1])
             except (ValueError, np.linalg.LinAlgError) as exc:
                 raise DesignError(f"StepMPC: terminal cost (DARE) failed: {exc}") from None
-        self.effort = self._effort(p.get("max_torque"))
+        self.effort = self.pmap.system.control_efforts(p.get("max_torque"))   # N m per control
         self.fallback_name, self.fallback = self._fallback()
         system = self.pmap.system
         self.events = _EventRows(self.pmap.simulator.kinematics, GaitConstraints(), system)
@@ -164,11 +164,6 @@ class StepMPC(Controller):
             raise DesignError("StepMPC: the gait's own step fails at (x*, u*)")
         self._solvers = {}
         self.reset()
-
-    def _effort(self, max_torque) -> np.ndarray:
-        """Per control: its motor's URDF effort limit (N m), at most ``max_torque``."""
-        effort = self.pmap.system.control_efforts()
-        return effort if max_torque is None else np.minimum(effort, float(max_torque))
 
     def _fallback(self):
         """(name, designed controller) of the fallback spec."""

@@ -217,6 +217,7 @@ class MultipleShooting:
         self._control_names = [f"{motor} ({phase.mode} interval {k + 1})"
                                for phase in self.system.phases for k in range(phase.intervals)
                                for motor in self.system.motors]     # in the order of u
+        self.effort = self.system.control_efforts(constraints.max_torque)   # N m per control
         self.n = self.system.n_state
         self.nu = self.system.n_controls
         self.ny = 2 * self.sim.nq
@@ -309,8 +310,7 @@ class MultipleShooting:
         k = self.n // 2
         lb[self.ix[:k]], ub[self.ix[:k]] = -np.pi, np.pi
         lb[self.ix[k:]], ub[self.ix[k:]] = -60.0, 60.0
-        effort = self._efforts()
-        lb[self.iu], ub[self.iu] = -effort, effort
+        lb[self.iu], ub[self.iu] = -self.effort, self.effort
         for it in [self.it] + [leg[0] for b in self.branches for leg in b[2]]:
             for j, mode in enumerate(self.cycle):
                 lb[it[j]], ub[it[j]] = self.spec.min_duration, self.system.modes[mode].max_duration
@@ -421,14 +421,9 @@ class MultipleShooting:
                 "eq_labels": eq.labels, "in_labels": ineq.labels,
                 "variation": variations, "step": step}
 
-    def _efforts(self) -> np.ndarray:
-        """Per control: its motor's URDF effort (N m), at most ``max_torque``."""
-        effort = self.system.control_efforts()
-        return effort if self.spec.max_torque is None else np.minimum(effort, self.spec.max_torque)
-
     def _effort_rows(self, u, du, rows, context: str) -> None:
         """|u_i| <= effort_i as two rows per control, in fractions of the effort."""
-        effort = self._efforts()
+        effort = self.effort
         for i, name in enumerate(self._control_names):
             if not np.isfinite(effort[i]):
                 continue

@@ -158,12 +158,13 @@ class HybridSystem:
         """The same system with another control parametrisation."""
         return replace(self, phases=tuple(phases))
 
-    def control_efforts(self) -> np.ndarray:
+    def control_efforts(self, max_torque: float | None = None) -> np.ndarray:
         """Each control's motor effort limit from the URDF, in the order of u (N m or N;
-        inf for a motor without one)."""
-        return np.array([self.robot.motor(name).effort or np.inf
-                         for phase in self.phases for _ in range(phase.intervals)
-                         for name in self.motors], dtype=float)
+        inf for a motor without one), at most ``max_torque`` when given."""
+        effort = np.array([self.robot.motor(name).effort or np.inf
+                           for phase in self.phases for _ in range(phase.intervals)
+                           for name in self.motors], dtype=float)
+        return effort if max_torque is None else np.minimum(effort, float(max_torque))
 
     def motor_matrix(self) -> np.ndarray:
         """B (nv x n_motors): generalised force of each motor in the order of ``motors``."""
