@@ -165,13 +165,13 @@ def table3(gait_path, *, workers: int | None = None, steps: int = 50, progress=N
     for r in RADII:
         cells, rules, over = [], [], []
         for p in PERTURBATIONS:
-            pp = results[_key((str(gait_path), "PolePlacement", {"radius": r}, p, steps))]
+            pp = results[_key((gait_path, "PolePlacement", {"radius": r}, p, steps))]
             cells.append(_cell(pp["settled_at"]))
             over.append(pp.get("effort_ratio"))
             rules.append(pp.get("eigenvectors") or ("deadbeat" if r == 0 else None))
             for cls in ("LinearOGY", "NonlinearOGY"):
-                runs = [results[_key((str(gait_path), cls, {"radius": r, "candidates": CANDIDATES,
-                                                            "select": "index", "index": i}, p, steps))]
+                runs = [results[_key((gait_path, cls, {"radius": r, "candidates": CANDIDATES,
+                                                       "select": "index", "index": i}, p, steps))]
                         for i in range(CANDIDATES)]
                 median_index = _median_gain_index(gait_path, cls, r)
                 cells.append(D if median_index is None else _cell(runs[median_index]["settled_at"]))
