@@ -171,7 +171,7 @@ def _gait_solve(args: argparse.Namespace) -> int:
         friction=system.gait.friction if args.friction is None else args.friction,
         entry_force=args.entry_force, robust_perturb=args.robust or 0.0,
         robust_contraction=args.robust_contraction, robust_steps=args.robust_steps,
-        robust_within_effort=args.robust_within_effort,
+        robust_within_effort=args.robust_within_effort, robust_redesign=args.robust_redesign,
         lift_acceleration=args.lift_acceleration, max_torque=args.max_torque,
         min_impact_speed=(GaitConstraints.min_impact_speed if args.impact_speed is None
                           else args.impact_speed),
@@ -184,11 +184,15 @@ def _gait_solve(args: argparse.Namespace) -> int:
     if args.period > 1 and args.robust:
         raise SpecError(system.path, "--period", "the robustness check is for period-one gaits; "
                         "expected no --robust with --period > 1")
+    if args.robust_redesign and not args.robust:
+        raise SpecError(system.path, "--robust-redesign", "it redesigns the gain of --robust's "
+                        "branches; expected --robust P with it")
+    accept, gain = (_robustness_check(system, args.robust, args.robust_controller,
+                                      needs_gain=args.robust_redesign)
+                    if args.robust else (None, None))
     n_starts = args.starts if initial is None or args.jitter > 0 else 1
     _progress(f"solving {system.path} at slope {system.terrain.slope_deg:g} deg, speed {speed} "
               f"m/s, {system.n_controls} controls, {n_starts} start(s)")
-    accept, gain = (_robustness_check(system, args.robust, args.robust_controller)
-                    if args.robust else (None, None))
     if args.period > 1:
         fp = _solve_period(system, args.period, speed, initial, args.seed)
     else:
@@ -284,20 +288,25 @@ ROBUST_STEPS = 50
 """Steps within which the robustness controller must settle (Table 3's horizon)."""
 
 
-def _robustness_check(system, perturb: float, spec: str | None):
+def _robustness_check(system, perturb: float, spec: str | None, needs_gain: bool = False):
     """(accept, gain) for ``--robust``: accept(fp) when the controller of ``spec`` (default
     pole placement, poles in [0, 0.2]) settles within ROBUST_STEPS from x* (1 + p) and
     x* (1 - p) on the full model; gain(x, u) its state-feedback gain K designed at (x, u),
-    which the solve's closed-loop branches use (None for a controller without one)."""
+    which the solve's closed-loop branches use (None for a controller without one; with
+    ``needs_gain`` such a controller is an error)."""
     from pathlib import Path
 
     from . import controllers
     from .control.closed_loop import run_closed_loop
     from .controllers import load_controller
+    from .controllers.base import StateFeedback
     from .gait.file import Gait
     from .map.linearize import linearize
 
     spec = spec or str(Path(controllers.__file__).parent / "pole_placement.yaml")
+    if needs_gain and not isinstance(load_controller(spec)[0], StateFeedback):
+        raise SpecError(spec, "class", "--robust-redesign redesigns a state-feedback gain K; "
+                        "expected a StateFeedback controller (PolePlacement, DLQR, LinearOGY)")
     pmap = _pmap(system)
     linearised = {}                  # a round's gain is designed where the last check was
 
@@ -601,6 +610,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--robust-within-effort", action="store_true",
                    help="with --robust: the controller's torques in the closed-loop branches "
                    "must stay within the motors' efforts (URDF, or --max-torque)")
+    p.add_argument("--robust-redesign", action="store_true",
+                   help="with --robust: the branches' gain is the controller's, redesigned at "
+                   "every iterate (its derivative by forward differences, n + m + 1 designs per "
+                   "iterate), not frozen per round; one robust solve, no rounds")
     p.add_argument("--robust-controller", metavar="SPEC.yaml", help="controller of --robust "
                    "(default controllers/pole_placement.yaml)")
     p.add_argument("--robust-rounds", type=non_negative_int, default=4, metavar="N",

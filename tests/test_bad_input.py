@@ -545,3 +545,14 @@ def test_property_raw_bytes(tmp_path, text):
     for load in (load_gait, load_source, load_graph, load_controller,
                  lambda p: read_json_object(p, "file")):
         loads_cleanly(load, tmp_path / "f")
+
+
+def test_robust_redesign_needs_robust_and_a_state_feedback_gain(capsys):
+    """--robust-redesign without --robust, or with a controller that has no gain K to
+    redesign (the open-loop spec), is refused naming the flag or the spec's class."""
+    refused(capsys, "gait", "solve", GRAPH, "--robust-redesign", start=str(GRAPH),
+            contains="--robust-redesign: it redesigns the gain of --robust's branches")
+    open_loop = ROOT / "controllers" / "open_loop.yaml"
+    refused(capsys, "gait", "solve", GRAPH, "--robust", "0.05", "--robust-redesign",
+            "--robust-controller", open_loop, start=str(open_loop),
+            contains="class: --robust-redesign redesigns a state-feedback gain K")

@@ -285,3 +285,83 @@ def test_robust_within_effort_rows_are_the_runs_first_controls():
     assert len(rows) == 2 * first.size
     assert min(rows) == pytest.approx(1.0 - ratio.max(), abs=1e-9) and min(rows) < 0.0
     assert GaitConstraints.from_record(shooting.spec.to_record()).robust_within_effort
+
+
+def test_redesigned_gain_branches_jacobians_match_finite_differences():
+    """--robust-redesign: the branches' K is a function of the iterate (x, u), so their rows
+    depend on x and u through K as well; with a smooth gain K(x, u) (a fixed gain scaled by
+    1 + 0.3 sin(a.x + b.u)), the exact Jacobians (dK by forward differences) against central
+    differences of the rows, K redesigned at each shifted iterate."""
+    gait = load_gait(ROOT / "gaits" / "running_level.json")
+    rng = np.random.default_rng(5)
+    base = rng.normal(scale=20.0, size=(gait.u.size, gait.x.size))
+    a, b = rng.normal(size=gait.x.size), rng.normal(scale=0.01, size=gait.u.size)
+
+    def gain(x, u):
+        return base * (1.0 + 0.3 * np.sin(a @ x + b @ u))
+
+    shooting = MultipleShooting(PoincareMap(gait.system),
+                                GaitConstraints(speed=10.0, robust_perturb=0.01,
+                                                robust_redesign=True), redesigned_gain=gain)
+    assert [branch[1] for branch in shooting.branches] == [None, None]
+    z = shooting.initial_guess(gait.x, gait.u)
+    e = shooting.evaluate(z)
+    branch_rows = [i for i, label in enumerate(e["eq_labels"] + e["in_labels"])
+                   if label.startswith("start x* (1 ")]
+    columns = np.concatenate((shooting.ix, shooting.iu))
+    exact = np.vstack((e["dg_eq"], e["dg_in"]))[branch_rows][:, columns]
+    cols = []
+    for i in columns:
+        h = 1e-6 * max(1.0, abs(z[i]))
+        plus, minus = z.copy(), z.copy()
+        plus[i] += h
+        minus[i] -= h
+        values = [np.concatenate((o["g_eq"], o["g_in"]))[branch_rows] for o in
+                  (shooting._evaluate(plus), shooting._evaluate(minus))]
+        cols.append((values[0] - values[1]) / (2 * h))
+    fd = np.column_stack(cols)
+    frozen = MultipleShooting(PoincareMap(gait.system),
+                              GaitConstraints(speed=10.0, robust_perturb=0.01),
+                              [gain(gait.x, gait.u)])
+    e_frozen = frozen.evaluate(z)
+    frozen_jac = np.vstack((e_frozen["dg_eq"], e_frozen["dg_in"]))[branch_rows][:, columns]
+    error = np.linalg.norm(exact - fd)
+    print(f"K's part {np.linalg.norm(exact - frozen_jac):.3g}, error {error:.3g}, "
+          f"|fd| {np.linalg.norm(fd):.3g}")
+    assert np.linalg.norm(exact - frozen_jac) > 1e3 * error          # K's part is seen
+    assert error <= 1e-6 * np.linalg.norm(fd)
+
+
+def test_redesigned_gain_rows_are_the_runs_first_controls():
+    """The gain redesigned at the iterate is the one a run at that gait uses: at the Table 3
+    gait, `place` designed by the NLP's own redesign gives the +5 % branch's effort rows
+    1 - |u_i| / effort_i of the run's first controls; a frozen-gain NLP is refused the flag."""
+    from hybridkit.control.closed_loop import design_controller, run_closed_loop
+    from hybridkit.controllers import load_controller
+    from hybridkit.map.linearize import linearize
+
+    gait = load_gait(ROOT / "gaits" / "running_level_table3.json")
+    pmap = PoincareMap(gait.system)
+    spec = ROOT / "controllers" / "pole_placement_robust.yaml"
+    place, _ = load_controller(spec)
+    design_controller(place, gait, pmap)
+    first = np.asarray(run_closed_loop(gait, place, 0.05, 1, pmap=pmap).steps[0]["u"])
+
+    def redesigned(x, u):
+        controller, _ = load_controller(spec)
+        lin = linearize(pmap, x, u)
+        controller.attach(x, u, lin.A, lin.B)
+        return controller.K
+
+    constraints = GaitConstraints(speed=10.0, robust_perturb=0.05, robust_within_effort=True,
+                                  robust_redesign=True)
+    shooting = MultipleShooting(pmap, constraints, redesigned_gain=redesigned)
+    e = shooting.evaluate(shooting.initial_guess(gait.x, gait.u))
+    rows = [g for g, label in zip(e["g_in"], e["in_labels"])
+            if label.startswith("start x* (1 +0.05), step 1: feedback torque")]
+    ratio = np.abs(first) / gait.system.control_efforts()
+    assert len(rows) == 2 * first.size
+    assert min(rows) == pytest.approx(1.0 - ratio.max(), abs=1e-9)
+    assert GaitConstraints.from_record(constraints.to_record()).robust_redesign
+    with pytest.raises(ValueError, match="robust_redesign: expected a redesigned_gain"):
+        MultipleShooting(pmap, constraints, [place.K])

@@ -34,6 +34,9 @@ RELAX_WEIGHTS = 2.0
 """Body weights of tangential force the friction cone allows at N = 0 (see _friction_rows)."""
 RATE_UNIT = 10.0
 """Velocity-valued constraints are expressed in units of this many rad/s (or m/s)."""
+GAIN_STEP = 1e-6
+"""Relative forward-difference step of a redesigned gain's derivative: `place`'s K on
+gaits/running_level_pp.json agrees to 0.1 % between steps of 1e-5 and 1e-6 (1e-7: 2-4 %)."""
 
 
 @dataclass(frozen=True)
@@ -64,7 +67,10 @@ class GaitConstraints:
     feedback, where the linear model's prediction can be far off); with
     ``robust_within_effort`` the feedback's torques u* - K (x - x*) of every branch step must
     stay within the motors' efforts (those of :meth:`MultipleShooting.bounds`): the
-    correction the gait relies on is one its motors can give.
+    correction the gait relies on is one its motors can give. With ``robust_redesign`` the
+    branches' K is not frozen but the robustness controller's gain designed at the iterate
+    (x, u) (``redesigned_gain`` of :class:`MultipleShooting`): the branches then hold the
+    controller a run at the solved gait uses, not one designed at an earlier gait.
     ``frame_clearances`` ((mode, frame, m), ...) sets a frame's margin in one mode apart.
     ``max_torque`` (N m) tightens the motors' effort limits of the URDF. At an impact the normal
     impulse is at least ``min_impulse`` (N s) and the foot arrives moving down at least at
@@ -94,6 +100,7 @@ class GaitConstraints:
     robust_contraction: float | None = None
     robust_steps: int = 1
     robust_within_effort: bool = False
+    robust_redesign: bool = False
     max_torque: float | None = None
     min_impulse: float = 1.0
     min_impact_speed: float = 0.05
@@ -119,8 +126,9 @@ class GaitConstraints:
         record["min_durations"] = dict(self.mode_min_durations)
         if self.frame_clearances:                      # recorded when used (older files: none)
             record["clearances"] = {f"{mode}:{frame}": m for mode, frame, m in self.frame_clearances}
-        if self.robust_within_effort:                  # likewise
-            record["robust_within_effort"] = True
+        for flag in ("robust_within_effort", "robust_redesign"):   # likewise
+            if getattr(self, flag):
+                record[flag] = True
         return record
 
     @classmethod
@@ -186,10 +194,16 @@ def check_mode_min_durations(system, pairs) -> None:
 
 
 class MultipleShooting:
-    """The NLP of a gait: objective COT, constraints as above, with exact Jacobians."""
+    """The NLP of a gait: objective COT, constraints as above, with exact Jacobians.
+
+    ``robust_gains``: the branches' frozen gains K (n_u x n). ``redesigned_gain(x, u) -> K``
+    (with ``constraints.robust_redesign``): the gain designed at the iterate, one pair of
+    branches under it; its derivative is taken by forward differences in x and u (step
+    GAIN_STEP relative), n + n_u + 1 designs per new iterate, around which the rows' own
+    derivatives stay exact."""
 
     def __init__(self, pmap: PoincareMap, constraints: GaitConstraints,
-                 robust_gains=()):
+                 robust_gains=(), redesigned_gain=None):
         self.pmap = pmap
         self.sim = pmap.simulator
         self.kinematics = self.sim.kinematics
@@ -230,11 +244,19 @@ class MultipleShooting:
         start += (n_phase - 1) * self.ny
         self.iw = start + np.arange(self.nu)
         start += self.nu
-        gains = [np.asarray(k, dtype=float) for k in robust_gains] or [np.zeros((self.nu, self.n))]
+        redesign = constraints.robust_redesign and constraints.robust_perturb > 0
+        if redesign and (redesigned_gain is None or robust_gains):
+            raise ValueError("GaitConstraints.robust_redesign: expected a redesigned_gain "
+                             "and no frozen robust_gains")
+        self._redesigned_gain = redesigned_gain if redesign else None
+        self._redesign_key = self._redesign = None
+        gains = ([None] if self._redesigned_gain is not None else
+                 [np.asarray(k, dtype=float) for k in robust_gains] or [np.zeros((self.nu, self.n))])
         for k in gains:
-            if k.shape != (self.nu, self.n):
+            if k is not None and k.shape != (self.nu, self.n):
                 raise ValueError(f"robust_gains: expected shape {(self.nu, self.n)}, got {k.shape}")
-        self.branches = []       # (sign, gain, [(durations, phase starts) per step]) per start
+        self.branches = []       # (sign, gain or None: redesigned, [(durations, phase starts)
+                                 # per step]) per start
         for gain in (gains if constraints.robust_perturb > 0 else ()):
             for sign in (1.0, -1.0):
                 legs = []
@@ -273,6 +295,7 @@ class MultipleShooting:
         states = [np.concatenate((t.q_after, t.v_after)) for t in result.transitions[:-1]]
         z = self.pack(x, u, durations, states, np.zeros(self.nu))
         for sign, gain, legs in self.branches:  # the perturbed steps as simulated, if they run
+            gain = self.redesigned(x, u)[0] if gain is None else gain
             xb = x * (1.0 + sign * self.spec.robust_perturb)
             for it, iy in legs:
                 perturbed = self.pmap(xb, u - gain @ (xb - x))
@@ -378,12 +401,16 @@ class MultipleShooting:
         block[:, self.ix] -= np.eye(self.n)
         deq.extend(block / y_unit[:, None])
         step, dstep = self._anchor(y_plus[:nq], dy_plus[:nq])
+        xu = np.concatenate((self.ix, self.iu))
         for sign, gain, legs in self.branches:            # the perturbed starts, closed loop
+            gain, dgain = (gain, None) if gain is not None else self.redesigned(x, u)
             p = sign * spec.robust_perturb
             xb, dxb = x * (1.0 + p), (1.0 + p) * x_of_z
             for s, (it, iy) in enumerate(legs):           # u(k) = u* - K (x(k) - x*)
                 context = f"start x* (1 {p:+g}), step {s + 1}: "
                 ub, dub = u - gain @ (xb - x), du - gain @ (dxb - x_of_z)
+                if dgain is not None:                     # K = K(x*, u*)
+                    dub[:, xu] -= np.einsum("ijk,j->ik", dgain, xb - x)
                 if spec.robust_within_effort:
                     self._effort_rows(ub, dub, rows, context)
                 _, yb, dyb = self._step(z, rows, xb, dxb, ub, dub, it, iy, nominal=False,
@@ -420,6 +447,29 @@ class MultipleShooting:
                 "g_in": np.array(ineq), "dg_in": np.array(dineq).reshape(len(ineq), nz),
                 "eq_labels": eq.labels, "in_labels": ineq.labels,
                 "variation": variations, "step": step}
+
+    def redesigned(self, x: np.ndarray, u: np.ndarray):
+        """(K, dK/d(x, u)) of ``redesigned_gain`` at (x, u), dK of shape (n_u, n, n + n_u) by
+        forward differences; cached for the last (x, u)."""
+        key = x.tobytes() + u.tobytes()
+        if key != self._redesign_key:
+            xu = np.concatenate((x, u))
+            gain = self._gain_at(x, u)
+            dgain = np.empty(gain.shape + (xu.size,))
+            for j in range(xu.size):
+                h = GAIN_STEP * max(1.0, abs(xu[j]))
+                shifted = xu.copy()
+                shifted[j] += h
+                dgain[:, :, j] = (self._gain_at(shifted[:self.n], shifted[self.n:]) - gain) / h
+            self._redesign_key, self._redesign = key, (gain, dgain)
+        return self._redesign
+
+    def _gain_at(self, x, u) -> np.ndarray:
+        gain = self._redesigned_gain(x, u)
+        if gain is None or np.shape(gain) != (self.nu, self.n):
+            raise ValueError(f"redesigned_gain: expected a gain of shape {(self.nu, self.n)}, "
+                             f"got {None if gain is None else np.shape(gain)}")
+        return np.asarray(gain, dtype=float)
 
     def _effort_rows(self, u, du, rows, context: str) -> None:
         """|u_i| <= effort_i as two rows per control, in fractions of the effort."""

@@ -351,15 +351,24 @@ def _robustify(pmap, constraints, fp, robust_gain, rounds, max_iter, accept, mon
     """Re-solve ``fp`` with the closed-loop branches of the perturbed starts: (fixed point,
     verdict of ``accept``). Each round designs the feedback gain at the current gait and adds
     it to those of the earlier rounds, whose branches stay: a frozen gain moves the gait, the
-    gait moves the gain, and holding every gain met so far stops the two from cycling."""
+    gait moves the gain, and holding every gain met so far stops the two from cycling. With
+    ``constraints.robust_redesign`` there are no rounds: one solve whose branches use the gain
+    designed at every iterate, ``robust_gain(x, u)``."""
     verdict, gains = "", []
     progress = monitor.progress
-    for round_ in range(1, rounds + 1):
-        if robust_gain is not None:
-            gains.append(robust_gain(fp.x, fp.u))
-        shooting = MultipleShooting(pmap, constraints, gains)
+    redesign = constraints.robust_redesign
+    if redesign and robust_gain is None:
+        raise ValueError("GaitConstraints.robust_redesign: expected a robust_gain to redesign")
+    for round_ in range(1, (1 if redesign else rounds) + 1):
+        if redesign:
+            shooting = MultipleShooting(pmap, constraints, redesigned_gain=robust_gain)
+        else:
+            if robust_gain is not None:
+                gains.append(robust_gain(fp.x, fp.u))
+            shooting = MultipleShooting(pmap, constraints, gains)
         progress(f"  robust round {round_}: {len(shooting.branches)} closed-loop branches of "
-                 f"{constraints.robust_steps} step(s) from x* (1 +- {constraints.robust_perturb:g})")
+                 f"{constraints.robust_steps} step(s) from x* (1 +- {constraints.robust_perturb:g})"
+                 + (", the gain redesigned at every iterate" if redesign else ""))
         try:
             z0 = shooting.initial_guess(fp.x, fp.u)
         except SimulationError as exc:
@@ -378,8 +387,10 @@ def _robustify(pmap, constraints, fp, robust_gain, rounds, max_iter, accept, mon
         progress(f"  robust round {round_}: COT {fp.cot:.4f}; {verdict}")
         if accepted:
             return fp, verdict
+    rounds_done = "one robust solve under the redesigned gain" if redesign else \
+        f"{rounds} robust rounds"
     return FixedPoint(fp.x, fp.u, fp.residual, fp.result, False,
-                      f"{fp.message}; rejected after {rounds} robust rounds: {verdict}",
+                      f"{fp.message}; rejected after {rounds_done}: {verdict}",
                       fp.iterations), verdict
 
 
