@@ -9,7 +9,11 @@ decided on the full model) from +10 % (30 steps), and the gait's COT, times and 
 Each run reports the step it settled at, or its status. Before the runs, `place`'s first
 correction from +-5 %, max |K x* 0.05| (N m), and its largest |u* +- K x* 0.05| / effort: on
 the gaits searched for issue 18 a correction beyond the motors foretold the fall
-(docs/results/table3_search.md). About 10-30 s per gait.
+(docs/results/table3_search.md). Then how far the linear model carries `place`'s first step
+from +-5 %: the open map's growth of the start error, ||A x*|| / ||x*||, and the first
+closed-loop step's error on the full model against the linear model's ||(A - B K) x* 0.05||
+(the linear step cancels A dx with B K dx; where that cancellation is large, the map's
+second-order terms decide the step). About 10-30 s per gait.
 """
 
 from __future__ import annotations
@@ -32,12 +36,24 @@ def first_correction(gait, controller, perturb: float) -> tuple[float, float]:
     return float(correction.max()), float(np.max(asked / gait.system.control_efforts()))
 
 
+def first_step_errors(gait, pmap, lin, controller, perturb: float) -> tuple[float, float]:
+    """(full model, linear model) error ||x(1) - x*|| after a state feedback's first step from
+    x(0) = x* (1 + perturb), u(0) = u* - K dx (eq. 26); the full model's is NaN if the step
+    fails."""
+    dx = perturb * gait.x
+    linear = float(np.linalg.norm((lin.A - lin.B @ controller.K) @ dx))
+    step = pmap(gait.x + dx, gait.u - controller.K @ dx)
+    full = float(np.linalg.norm(step.x_next - gait.x)) if step.ok else float("nan")
+    return full, linear
+
+
 def screen(path) -> dict:
     """{metric: value, run name: settled step or status} for one gait file."""
     from hybridkit.controllers import LinearOGY, PolePlacement, load_controller
 
     from hybridkit.control.closed_loop import design_controller, run_closed_loop
     from hybridkit.gait.file import load_gait
+    from hybridkit.map.linearize import linearize
     from hybridkit.map.poincare import PoincareMap
 
     gait = load_gait(path)
@@ -53,6 +69,11 @@ def screen(path) -> dict:
     place, _ = load_controller(ROOT / "controllers" / "pole_placement_robust.yaml")
     design_controller(place, gait, pmap)
     out["place_du_5%_N_m"], out["place_u_5%_over_effort"] = first_correction(gait, place, 0.05)
+    lin = linearize(pmap, gait.x, gait.u)
+    out["open_loop_growth"] = float(np.linalg.norm(lin.A @ gait.x) / np.linalg.norm(gait.x))
+    for p in (0.05, -0.05):
+        out[f"place_step1_{p:+.0%}_full"], out[f"place_step1_{p:+.0%}_linear"] = (
+            first_step_errors(gait, pmap, lin, place, p))
     for p in (0.05, -0.05):
         out[f"place_{p:+.0%}"] = outcome(run_closed_loop(gait, place, p, 15, pmap=pmap))
     ogy = design_controller(LinearOGY(radius=0.2, candidates=9, select="median_gain"),

@@ -88,3 +88,31 @@ def test_screen_first_correction_is_what_the_run_asks():
     assert np.max(np.abs(first - gait.u)) == pytest.approx(du, rel=1e-12)
     assert over > 1.0 and run.steps[0]["beyond_effort"]
     assert np.max(np.abs(first) / gait.system.control_efforts()) <= over + 1e-12
+
+
+def test_screen_first_step_linear_prediction_agrees_with_the_full_model_near_x_star():
+    """scripts/table3_screen.py's linear first step, ||(A - B K) dx||, is the full model's to
+    first order: from x* (1 + 1e-5) they agree within 1 % of the start error (the residual is
+    second order); from 5 % on the pole-placement gait the full model's step ends far from the
+    linear prediction (the cancellation of A dx by B K dx the screen reports)."""
+    import numpy as np
+
+    from hybridkit.control.closed_loop import design_controller
+    from hybridkit.controllers import load_controller
+    from hybridkit.gait.file import load_gait
+    from hybridkit.map.linearize import linearize
+    from hybridkit.map.poincare import PoincareMap
+    spec = importlib.util.spec_from_file_location("table3_screen",
+                                                  ROOT / "scripts" / "table3_screen.py")
+    screen_mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(screen_mod)
+    gait = load_gait(ROOT / "gaits" / "running_level_pp.json")
+    pmap = PoincareMap(gait.system)
+    place, _ = load_controller(ROOT / "controllers" / "pole_placement_robust.yaml")
+    design_controller(place, gait, pmap)
+    lin = linearize(pmap, gait.x, gait.u)
+    start = 1e-5 * np.linalg.norm(gait.x)
+    full, linear = screen_mod.first_step_errors(gait, pmap, lin, place, 1e-5)
+    assert abs(full - linear) <= 0.01 * start
+    full, linear = screen_mod.first_step_errors(gait, pmap, lin, place, -0.05)
+    assert full > 10 * linear
