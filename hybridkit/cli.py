@@ -184,6 +184,9 @@ def _gait_solve(args: argparse.Namespace) -> int:
     if args.period > 1 and args.robust:
         raise SpecError(system.path, "--period", "the robustness check is for period-one gaits; "
                         "expected no --robust with --period > 1")
+    if args.robust_from_warm_start and not (args.robust and args.warm_start):
+        raise SpecError(system.path, "--robust-from-warm-start", "it hands the warm start to "
+                        "--robust's rounds as it is; expected --robust P and --warm-start with it")
     if args.robust_redesign and not args.robust:
         raise SpecError(system.path, "--robust-redesign", "it redesigns the gain of --robust's "
                         "branches; expected --robust P with it")
@@ -200,7 +203,8 @@ def _gait_solve(args: argparse.Namespace) -> int:
                         progress=_progress, accept=accept, jitter=args.jitter,
                         max_iter=args.max_iter, robust_gain=gain,
                         robust_rounds=args.robust_rounds, verbose=args.verbose,
-                        time_limit=args.time_limit)
+                        time_limit=args.time_limit,
+                        robust_from_start=args.robust_from_warm_start)
     summary = {"success": fp.success,
                "residual": fp.residual if np.isfinite(fp.residual) else None, "message": fp.message,
                "cot": fp.cot if fp.result.ok else None, "seconds": fp.seconds}
@@ -220,7 +224,8 @@ def _gait_solve(args: argparse.Namespace) -> int:
                       "constraints": constraints.to_record(),
                       "robust": None if not args.robust else {
                           "perturb": args.robust, "rounds": args.robust_rounds,
-                          "controller": args.robust_controller or "controllers/pole_placement.yaml"}}
+                          "controller": args.robust_controller or "controllers/pole_placement.yaml",
+                          **({"from_warm_start": True} if args.robust_from_warm_start else {})}}
         save_gait(args.output, system, fp.x, fp.u, metrics.file_block(), provenance,
                   period=args.period)
         summary["output"] = str(args.output)
@@ -614,6 +619,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="with --robust: the branches' gain is the controller's, redesigned at "
                    "every iterate (its derivative by forward differences, n + m + 1 designs per "
                    "iterate), not frozen per round; one robust solve, no rounds")
+    p.add_argument("--robust-from-warm-start", action="store_true",
+                   help="with --robust and --warm-start: a warm start that is a gait within "
+                   "the constraints goes to the robust rounds as it is, without first "
+                   "re-solving it for minimum COT (continuation in --robust, "
+                   "--robust-contraction: keep the robustness the warm start has)")
     p.add_argument("--robust-controller", metavar="SPEC.yaml", help="controller of --robust "
                    "(default controllers/pole_placement.yaml)")
     p.add_argument("--robust-rounds", type=non_negative_int, default=4, metavar="N",

@@ -556,3 +556,12 @@ def test_robust_redesign_needs_robust_and_a_state_feedback_gain(capsys):
     refused(capsys, "gait", "solve", GRAPH, "--robust", "0.05", "--robust-redesign",
             "--robust-controller", open_loop, start=str(open_loop),
             contains="class: --robust-redesign redesigns a state-feedback gain K")
+
+
+def test_robust_from_warm_start_needs_robust_and_a_warm_start(capsys):
+    """--robust-from-warm-start hands a warm start to --robust's rounds: without either it
+    is refused, naming the flag."""
+    refused(capsys, "gait", "solve", GRAPH, "--robust-from-warm-start", start=str(GRAPH),
+            contains="--robust-from-warm-start: it hands the warm start to --robust's rounds")
+    refused(capsys, "gait", "solve", GRAPH, "--robust", "0.05", "--robust-from-warm-start",
+            start=str(GRAPH), contains="expected --robust P and --warm-start with it")

@@ -71,3 +71,22 @@ def test_verbose_and_json_exclude_each_other(capsys):
                  "--json"]) == 2
     err = capsys.readouterr().err
     assert "--verbose" in err and len(err.strip().splitlines()) == 1
+
+
+def test_robust_from_start_keeps_a_warm_start_that_is_a_gait():
+    """robust_from_start: a warm start that is a confirmed gait goes to the robust round as it
+    is (no nominal COT stage before it); one outside the constraints is solved first."""
+    gait = load_gait(GAIT)
+    constraints = GaitConstraints(speed=10.0, robust_perturb=0.01)
+    lines = []
+    solve_gait(gait.system, constraints, initial=(gait.x, gait.u), max_iter=3,
+               robust_rounds=1, progress=lines.append, robust_from_start=True)
+    assert lines[1].startswith("  warm start kept: a gait within the constraints (residual")
+    assert lines[2].startswith("  robust round 1: 2 closed-loop branches")
+    assert not any("COT stage" in line for line in lines[:2])
+    lines.clear()
+    solve_gait(gait.system, GaitConstraints(speed=10.0, robust_perturb=0.01, max_torque=300.0),
+               initial=(gait.x, gait.u), max_iter=3, robust_rounds=1, progress=lines.append,
+               robust_from_start=True)
+    assert lines[1].startswith("  warm start not kept (constraint violation")
+    assert lines[2].startswith("  feasibility stage")

@@ -276,7 +276,7 @@ def solve_gait(system: HybridSystem, constraints: GaitConstraints = GaitConstrai
                max_iter: int = 400, tolerances: Tolerances = Tolerances(),
                progress=None, accept=None, jitter: float = 0.0,
                robust_gain=None, robust_rounds: int = 4, verbose: bool = False,
-               time_limit: float | None = None) -> FixedPoint:
+               time_limit: float | None = None, robust_from_start: bool = False) -> FixedPoint:
     """Minimum-COT fixed point of the active Poincare map of ``system``.
 
     With ``constraints.robust_perturb`` p > 0 each confirmed gait is re-solved with the
@@ -293,7 +293,10 @@ def solve_gait(system: HybridSystem, constraints: GaitConstraints = GaitConstrai
     With ``initial`` and ``jitter`` > 0, ``starts`` - 1 further starts are drawn around it
     (every entry scaled by 1 + jitter N(0, 1)): a local multi-start among nearby minima.
     ``verbose`` shows IPOPT's own output; ``time_limit`` (s) bounds each start's IPOPT time.
-    A failed start's message names its most violated constraint (:func:`worst_constraint`).
+    With ``robust_from_start`` a start that is already a confirmed gait within the nominal
+    constraints goes to the robust rounds as it is, without its minimum-COT re-solve: a
+    continuation in the robustness options keeps what the previous step reached (the nominal
+    COT stage would first walk it back to the nearest COT minimum). A failed start's message names its most violated constraint (:func:`worst_constraint`).
     """
     progress = progress or (lambda msg: print(msg, file=sys.stderr, flush=True))
     monitor = SolveMonitor(progress, verbose=verbose, time_limit=time_limit)
@@ -321,7 +324,11 @@ def solve_gait(system: HybridSystem, constraints: GaitConstraints = GaitConstrai
         except SimulationError as exc:
             progress(f"start {k + 1}/{len(candidates)}: {exc}")
             continue
-        fp = _solve_from(pmap, shooting, problem, z0, nominal, max_iter, monitor)
+        fp = None
+        if robust_from_start and constraints.robust_perturb > 0:
+            fp = _confirmed_start(pmap, shooting, z0, nominal, progress)
+        if fp is None:
+            fp = _solve_from(pmap, shooting, problem, z0, nominal, max_iter, monitor)
         verdict = ""
         if fp.success and constraints.robust_perturb > 0 and robust_rounds > 0:
             fp, verdict = _robustify(pmap, constraints, fp, robust_gain, robust_rounds,
@@ -345,6 +352,23 @@ def solve_gait(system: HybridSystem, constraints: GaitConstraints = GaitConstrai
         raise SimulationError(f"{system.path}: no start could be simulated")
     return FixedPoint(best.x, best.u, best.residual, best.result, best.success, best.message,
                       best.iterations, time.perf_counter() - t_start, len(candidates), tuple(history))
+
+
+def _confirmed_start(pmap, shooting, z0, constraints, progress) -> FixedPoint | None:
+    """The start as a confirmed gait within ``constraints`` (bounds, violation at most
+    ``WARM_VIOLATION``, event-driven re-simulation), or None (said by ``progress``)."""
+    violation = _violation(shooting, z0)
+    if _within_bounds(shooting, z0) and violation <= WARM_VIOLATION:
+        fp = _confirm(pmap, shooting, z0, constraints, "warm start kept", 0)
+        if fp.success:
+            progress(f"  warm start kept: a gait within the constraints (residual "
+                     f"{fp.residual:.2e}, COT {fp.cot:.4f}); no minimum-COT re-solve")
+            return fp
+        progress(f"  warm start not kept ({fp.message}): solved first")
+    else:
+        progress(f"  warm start not kept (constraint violation {violation:.2e}, or outside "
+                 f"the bounds): solved first")
+    return None
 
 
 def _robustify(pmap, constraints, fp, robust_gain, rounds, max_iter, accept, monitor):
