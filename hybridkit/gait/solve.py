@@ -512,6 +512,9 @@ def _ipopt(shooting, problem, z0, max_iter, monitor: SolveMonitor, stage: str,
             "ipopt.tol": 1e-9, "ipopt.constr_viol_tol": 1e-10, "ipopt.acceptable_tol": 1e-6,
             "ipopt.print_level": 5 if monitor.verbose else 0,
             "ipopt.sb": "yes", "print_time": False,
+            # a failed evaluation (NaN: IPOPT shortens its step) is ours to report: the
+            # stage's progress line names it; CasADi's own warning per NaN only with verbose
+            "show_eval_warnings": monitor.verbose,
             "ipopt.mu_strategy": "adaptive", "ipopt.nlp_scaling_method": "gradient-based",
             "iteration_callback": _Iterations("iterations", shooting.nz, n_eq + n_in, n_eq,
                                               monitor, stage)}
