@@ -36,12 +36,12 @@ def first_correction(gait, controller, perturb: float) -> tuple[float, float]:
     return float(correction.max()), float(np.max(asked / gait.system.control_efforts()))
 
 
-def first_step_errors(gait, pmap, lin, controller, perturb: float) -> tuple[float, float]:
+def first_step_errors(gait, pmap, controller, perturb: float) -> tuple[float, float]:
     """(full model, linear model) error ||x(1) - x*|| after a state feedback's first step from
-    x(0) = x* (1 + perturb), u(0) = u* - K dx (eq. 26); the full model's is NaN if the step
-    fails."""
+    x(0) = x* (1 + perturb), u(0) = u* - K dx (eq. 26), the linear model the controller was
+    designed on (its A, B); the full model's is NaN if the step fails."""
     dx = perturb * gait.x
-    linear = float(np.linalg.norm((lin.A - lin.B @ controller.K) @ dx))
+    linear = float(np.linalg.norm((controller.A - controller.B @ controller.K) @ dx))
     step = pmap(gait.x + dx, gait.u - controller.K @ dx)
     full = float(np.linalg.norm(step.x_next - gait.x)) if step.ok else float("nan")
     return full, linear
@@ -53,7 +53,6 @@ def screen(path) -> dict:
 
     from hybridkit.control.closed_loop import design_controller, run_closed_loop
     from hybridkit.gait.file import load_gait
-    from hybridkit.map.linearize import linearize
     from hybridkit.map.poincare import PoincareMap
 
     gait = load_gait(path)
@@ -69,11 +68,10 @@ def screen(path) -> dict:
     place, _ = load_controller(ROOT / "controllers" / "pole_placement_robust.yaml")
     design_controller(place, gait, pmap)
     out["place_du_5%_N_m"], out["place_u_5%_over_effort"] = first_correction(gait, place, 0.05)
-    lin = linearize(pmap, gait.x, gait.u)
-    out["open_loop_growth"] = float(np.linalg.norm(lin.A @ gait.x) / np.linalg.norm(gait.x))
+    out["open_loop_growth"] = float(np.linalg.norm(place.A @ gait.x) / np.linalg.norm(gait.x))
     for p in (0.05, -0.05):
         out[f"place_step1_{p:+.0%}_full"], out[f"place_step1_{p:+.0%}_linear"] = (
-            first_step_errors(gait, pmap, lin, place, p))
+            first_step_errors(gait, pmap, place, p))
     for p in (0.05, -0.05):
         out[f"place_{p:+.0%}"] = outcome(run_closed_loop(gait, place, p, 15, pmap=pmap))
     ogy = design_controller(LinearOGY(radius=0.2, candidates=9, select="median_gain"),

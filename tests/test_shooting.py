@@ -14,6 +14,21 @@ from .test_physics import U_STEP, X_STEP
 ROOT = Path(__file__).resolve().parent.parent
 
 
+def _central_differences(shooting, z, columns):
+    """Central differences of the constraints [g_eq; g_in] in the columns of z (step 1e-6
+    relative), a column per entry of ``columns``."""
+    cols = []
+    for i in columns:
+        h = 1e-6 * max(1.0, abs(z[i]))
+        plus, minus = z.copy(), z.copy()
+        plus[i] += h
+        minus[i] -= h
+        values = [np.concatenate((o["g_eq"], o["g_in"])) for o in
+                  (shooting._evaluate(plus), shooting._evaluate(minus))]
+        cols.append((values[0] - values[1]) / (2 * h))
+    return np.column_stack(cols)
+
+
 def test_nlp_jacobians_match_finite_differences(running):
     shooting = MultipleShooting(PoincareMap(running), GaitConstraints(speed=10.0, friction=1.0,
                                                                       lift_acceleration=5.0,
@@ -98,16 +113,7 @@ def test_robust_branches_jacobians_match_finite_differences():
                                   for it, iy in b[2]])
     columns = np.concatenate((shooting.ix, shooting.iu, branch_cols))
     exact = np.vstack((e["dg_eq"], e["dg_in"]))[:, columns]
-    cols = []
-    for i in columns:
-        h = 1e-6 * max(1.0, abs(z[i]))
-        plus, minus = z.copy(), z.copy()
-        plus[i] += h
-        minus[i] -= h
-        values = [np.concatenate((o["g_eq"], o["g_in"])) for o in
-                  (shooting._evaluate(plus), shooting._evaluate(minus))]
-        cols.append((values[0] - values[1]) / (2 * h))
-    fd = np.column_stack(cols)
+    fd = _central_differences(shooting, z, columns)
     assert np.linalg.norm(fd[:, -len(branch_cols):]) > 0.0
     assert np.linalg.norm(exact - fd) <= 1e-6 * np.linalg.norm(fd)
 
@@ -310,16 +316,7 @@ def test_redesigned_gain_branches_jacobians_match_finite_differences():
                    if label.startswith("start x* (1 ")]
     columns = np.concatenate((shooting.ix, shooting.iu))
     exact = np.vstack((e["dg_eq"], e["dg_in"]))[branch_rows][:, columns]
-    cols = []
-    for i in columns:
-        h = 1e-6 * max(1.0, abs(z[i]))
-        plus, minus = z.copy(), z.copy()
-        plus[i] += h
-        minus[i] -= h
-        values = [np.concatenate((o["g_eq"], o["g_in"]))[branch_rows] for o in
-                  (shooting._evaluate(plus), shooting._evaluate(minus))]
-        cols.append((values[0] - values[1]) / (2 * h))
-    fd = np.column_stack(cols)
+    fd = _central_differences(shooting, z, columns)[branch_rows]
     frozen = MultipleShooting(PoincareMap(gait.system),
                               GaitConstraints(speed=10.0, robust_perturb=0.01),
                               [gain(gait.x, gait.u)])

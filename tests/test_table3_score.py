@@ -100,7 +100,6 @@ def test_screen_first_step_linear_prediction_agrees_with_the_full_model_near_x_s
     from hybridkit.control.closed_loop import design_controller
     from hybridkit.controllers import load_controller
     from hybridkit.gait.file import load_gait
-    from hybridkit.map.linearize import linearize
     from hybridkit.map.poincare import PoincareMap
     spec = importlib.util.spec_from_file_location("table3_screen",
                                                   ROOT / "scripts" / "table3_screen.py")
@@ -110,9 +109,8 @@ def test_screen_first_step_linear_prediction_agrees_with_the_full_model_near_x_s
     pmap = PoincareMap(gait.system)
     place, _ = load_controller(ROOT / "controllers" / "pole_placement_robust.yaml")
     design_controller(place, gait, pmap)
-    lin = linearize(pmap, gait.x, gait.u)
     start = 1e-5 * np.linalg.norm(gait.x)
-    full, linear = screen_mod.first_step_errors(gait, pmap, lin, place, 1e-5)
+    full, linear = screen_mod.first_step_errors(gait, pmap, place, 1e-5)
     assert abs(full - linear) <= 0.01 * start
-    full, linear = screen_mod.first_step_errors(gait, pmap, lin, place, -0.05)
+    full, linear = screen_mod.first_step_errors(gait, pmap, place, -0.05)
     assert full > 10 * linear

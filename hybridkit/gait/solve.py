@@ -296,7 +296,8 @@ def solve_gait(system: HybridSystem, constraints: GaitConstraints = GaitConstrai
     With ``robust_from_start`` a start that is already a confirmed gait within the nominal
     constraints goes to the robust rounds as it is, without its minimum-COT re-solve: a
     continuation in the robustness options keeps what the previous step reached (the nominal
-    COT stage would first walk it back to the nearest COT minimum). A failed start's message names its most violated constraint (:func:`worst_constraint`).
+    COT stage would first walk it back to the nearest COT minimum). A failed start's
+    message names its most violated constraint (:func:`worst_constraint`).
     """
     progress = progress or (lambda msg: print(msg, file=sys.stderr, flush=True))
     monitor = SolveMonitor(progress, verbose=verbose, time_limit=time_limit)
@@ -355,19 +356,26 @@ def solve_gait(system: HybridSystem, constraints: GaitConstraints = GaitConstrai
 
 
 def _confirmed_start(pmap, shooting, z0, constraints, progress) -> FixedPoint | None:
-    """The start as a confirmed gait within ``constraints`` (bounds, violation at most
-    ``WARM_VIOLATION``, event-driven re-simulation), or None (said by ``progress``)."""
-    violation = _violation(shooting, z0)
-    if _within_bounds(shooting, z0) and violation <= WARM_VIOLATION:
-        fp = _confirm(pmap, shooting, z0, constraints, "warm start kept", 0)
-        if fp.success:
-            progress(f"  warm start kept: a gait within the constraints (residual "
-                     f"{fp.residual:.2e}, COT {fp.cot:.4f}); no minimum-COT re-solve")
-            return fp
+    """The start as a confirmed gait within ``constraints`` (:func:`_warm_gait`), or None
+    (said by ``progress``)."""
+    fp = _warm_gait(pmap, shooting, z0, constraints, "warm start kept")
+    if fp is None:
+        progress(f"  warm start not kept (constraint violation {_violation(shooting, z0):.2e}, "
+                 f"or outside the bounds): solved first")
+    elif not fp.success:
         progress(f"  warm start not kept ({fp.message}): solved first")
     else:
-        progress(f"  warm start not kept (constraint violation {violation:.2e}, or outside "
-                 f"the bounds): solved first")
+        progress(f"  warm start kept: a gait within the constraints (residual "
+                 f"{fp.residual:.2e}, COT {fp.cot:.4f}); no minimum-COT re-solve")
+        return fp
+    return None
+
+
+def _warm_gait(pmap, shooting, z0, constraints, status) -> FixedPoint | None:
+    """z0 confirmed as a gait (:func:`_confirm`) when it is within the bounds and within
+    ``WARM_VIOLATION`` of feasibility; None otherwise (it has to be solved)."""
+    if _within_bounds(shooting, z0) and _violation(shooting, z0) <= WARM_VIOLATION:
+        return _confirm(pmap, shooting, z0, constraints, status, 0)
     return None
 
 
@@ -427,10 +435,8 @@ def _solve_from(pmap, shooting, problem, z0, constraints, max_iter, monitor) -> 
     (IPOPT's own warm-start options, tried for the second stage, ended in
     Error_In_Step_Computation far more often along slope continuations, so they are not
     used.)"""
-    feasible = None
-    if _within_bounds(shooting, z0) and _violation(shooting, z0) <= WARM_VIOLATION:
-        z_feasible, iterations = z0, 0
-        feasible = _confirm(pmap, shooting, z0, constraints, "Solve_Succeeded", 0)
+    feasible = _warm_gait(pmap, shooting, z0, constraints, "Solve_Succeeded")
+    z_feasible, iterations = z0, 0
     if feasible is None or not feasible.success:   # e.g. a constraint broken between samples
         shooting.feasibility_only = True
         z_feasible, feasible, iterations = _refined_ipopt(pmap, shooting, problem, z0,
