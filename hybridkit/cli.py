@@ -179,7 +179,8 @@ def _gait_solve(args: argparse.Namespace) -> int:
         min_impulse=(system.gait.touchdown_impulse if args.touchdown_impulse is None
                      else args.touchdown_impulse),
         mode_min_durations=_mode_min_durations(system, args.min_duration),
-        frame_clearances=_frame_clearances(system, args.clearance_of))
+        frame_clearances=_frame_clearances(system, args.clearance_of),
+        max_cot=args.max_cot)
     initial = None if warm is None else (warm.x, _resample_controls(warm, system))
     if args.period > 1 and args.robust:
         raise SpecError(system.path, "--period", "the robustness check is for period-one gaits; "
@@ -586,6 +587,9 @@ def build_parser() -> argparse.ArgumentParser:
                    "stance=0.056, the paper's stance time)")
     p.add_argument("--max-torque", type=positive_float, metavar="NM",
                    help="tighter bound on every motor torque (N m; default: URDF efforts)")
+    p.add_argument("--max-cot", type=positive_float, metavar="C", help="the gait's cost of "
+                   "transport is at most C (a constraint: continuation in COT, lowering C rung "
+                   "by rung with --warm-start, keeps what the other constraints hold)")
     p.add_argument("--starts", type=positive_int, default=8, help="random starts (default 8)")
     p.add_argument("--seed", type=non_negative_int, default=0, help="random seed of the starts")
     p.add_argument("--warm-start", metavar="GAIT.json", help="start from this gait instead")

@@ -92,7 +92,7 @@ NUMBERS = {
                    ("--period", "0"), ("--seed", "-1"), ("--max-iter", "0"), ("--jitter", "-1"),
                    ("--friction", "0"), ("--stance-intervals", "0"), ("--stance-dt", "-0.1"),
                    ("--robust", "1.5"), ("--clearance", "nan"),
-                   ("--entry-force", "9" * 5000)],
+                   ("--entry-force", "9" * 5000), ("--max-cot", "0"), ("--max-cot", "nan")],
     "basin": [("--grid", "1000"), ("--grid", "1"), ("--range", "nan"), ("--steps", "0"),
               ("--workers", "0")],
     "plot stick": [("--step", "-1")],

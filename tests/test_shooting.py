@@ -69,6 +69,22 @@ def test_touchdown_impulse_row_is_the_normal_impulse_above_its_bound(running):
     assert len(moved) == 1 and diff[moved[0]] == pytest.approx(-49.0 / mass, rel=1e-12)
 
 
+def test_max_cot_row_is_the_bound_minus_the_objective(running):
+    """--max-cot C adds one inequality row, C - f, whose gradient is -df (f the COT of eq. 15
+    on the work slacks), in the feasibility stage too (where f itself is zero)."""
+    free = MultipleShooting(PoincareMap(running), GaitConstraints(speed=10.0))
+    bounded = MultipleShooting(PoincareMap(running), GaitConstraints(speed=10.0, max_cot=2.5))
+    z = free.initial_guess(X_STEP, U_STEP)
+    e, b = free.evaluate(z), bounded.evaluate(z)
+    assert np.array_equal(b["g_in"][:-1], e["g_in"]) and b["in_labels"][-1].startswith(
+        "cost of transport (at most 2.5)")
+    assert b["g_in"][-1] == pytest.approx(2.5 - e["f"], rel=1e-14)
+    assert np.array_equal(b["dg_in"][-1], -e["df"])
+    bounded.feasibility_only = True
+    feasibility = bounded._evaluate(z)
+    assert feasibility["f"] == 0.0 and feasibility["g_in"][-1] == b["g_in"][-1]
+
+
 def test_solver_keeps_its_best_feasible_iterate():
     """An IPOPT run that stops on its iteration limit still returns the best gait it passed:
     the CasADi adapter records the feasible evaluation with the least COT."""
@@ -175,6 +191,9 @@ def test_constraints_from_a_gait_files_record():
     spec = GaitConstraints.from_record(shipped["provenance"]["constraints"])
     assert spec.mode_min_durations == (("stance", 0.052),) and spec.robust_perturb == 0.02
     assert spec.to_record() == shipped["provenance"]["constraints"]   # what gait solve wrote
+    bounded = GaitConstraints(speed=10.0, max_cot=2.6)               # recorded when given
+    assert bounded.to_record()["max_cot"] == 2.6 and "max_cot" not in spec.to_record()
+    assert GaitConstraints.from_record(bounded.to_record()) == bounded
 
 
 def test_robust_selection_screens_starts_without_branches():

@@ -1,5 +1,6 @@
 """gait solve says what it does and why it failed (issue 16 item 2)."""
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -90,3 +91,23 @@ def test_robust_from_start_keeps_a_warm_start_that_is_a_gait():
                robust_from_start=True)
     assert lines[1].startswith("  warm start not kept (constraint violation")
     assert lines[2].startswith("  feasibility stage")
+
+
+def test_robust_continuation_in_cot_bounds_the_robust_solve_only():
+    """max_cot with robust rounds: the warm start, a gait above the bound, is kept as it is
+    (the nominal stage does not hold the bound, which would walk it back to the nominal COT
+    minimum), and the robust round starts from it with the bound broken: its feasibility
+    stage runs. Without --robust the bound is the nominal solve's own."""
+    gait = load_gait(GAIT)
+    cot = PoincareMap(gait.system)(gait.x, gait.u).cot
+    constraints = GaitConstraints(speed=10.0, robust_perturb=0.01, max_cot=0.9 * cot)
+    lines = []
+    solve_gait(gait.system, constraints, initial=(gait.x, gait.u), max_iter=3,
+               robust_rounds=1, progress=lines.append, robust_from_start=True)
+    assert lines[1].startswith("  warm start kept: a gait within the constraints (residual")
+    assert lines[2].startswith("  robust round 1: 2 closed-loop branches")
+    assert lines[3].startswith("  feasibility stage")
+    lines.clear()
+    solve_gait(gait.system, replace(constraints, robust_perturb=0.0), initial=(gait.x, gait.u),
+               max_iter=3, progress=lines.append)
+    assert lines[1].startswith("  feasibility stage")

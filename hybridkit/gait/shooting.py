@@ -88,6 +88,9 @@ class GaitConstraints:
     whose lifted foot starts at zero acceleration scuffs it under the smallest correction.
     ``switch_margin`` (s): a gait whose phase ends that close to a torque switch is re-solved
     with the phase's end kept inside its interval (see ``near_switch`` and ``bounds``).
+    ``max_cot`` bounds the cost of transport (eq. 15, on the work slacks, so the gait's own
+    COT is at most that): a continuation that lowers it rung by rung trades COT against what
+    the other rows hold (e.g. the robust branches), where minimising it would leave them.
     """
 
     speed: float | None = None
@@ -111,6 +114,7 @@ class GaitConstraints:
     lift_acceleration: float | None = None
     switch_margin: float | None = 0.001
     frame_clearances: tuple[tuple[str, str, float], ...] = ()
+    max_cot: float | None = None
 
     def clearance_of(self, mode: str, frame: str) -> float:
         """The clearance margin (m) of ``frame`` in ``mode``: its ``frame_clearances`` entry
@@ -129,6 +133,8 @@ class GaitConstraints:
         for flag in ("robust_within_effort", "robust_redesign"):   # likewise
             if getattr(self, flag):
                 record[flag] = True
+        if self.max_cot is not None:                   # likewise
+            record["max_cot"] = self.max_cot
         return record
 
     @classmethod
@@ -441,6 +447,10 @@ class MultipleShooting:
         f = work / (weight * length)
         df = -work / (weight * length ** 2) * dlength
         df[self.iw] += 1.0 / (weight * length)
+        if spec.max_cot is not None:
+            rows.family = f"cost of transport (at most {spec.max_cot:g})"
+            ineq.append(spec.max_cot - f)
+            dineq.append(-df)
         if self.feasibility_only:
             f, df = 0.0, np.zeros(nz)
         return {"f": f, "df": df, "g_eq": np.array(eq), "dg_eq": np.array(deq),
