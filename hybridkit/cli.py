@@ -170,7 +170,7 @@ def _gait_solve(args: argparse.Namespace) -> int:
         clearance=system.gait.clearance if args.clearance is None else args.clearance,
         friction=system.gait.friction if args.friction is None else args.friction,
         entry_force=args.entry_force, robust_perturb=args.robust or 0.0,
-        robust_contraction=args.robust_contraction, robust_steps=args.robust_steps,
+        robust_contraction=args.robust_contraction, robust_steps=args.robust_steps or 1,
         robust_within_effort=args.robust_within_effort, robust_redesign=args.robust_redesign,
         lift_acceleration=args.lift_acceleration, max_torque=args.max_torque,
         min_impact_speed=(GaitConstraints.min_impact_speed if args.impact_speed is None
@@ -191,6 +191,15 @@ def _gait_solve(args: argparse.Namespace) -> int:
     if args.robust_redesign and not args.robust:
         raise SpecError(system.path, "--robust-redesign", "it redesigns the gain of --robust's "
                         "branches; expected --robust P with it")
+    robust_only = [flag for flag, given in (
+        ("--robust-contraction", args.robust_contraction is not None),
+        ("--robust-steps", args.robust_steps is not None),
+        ("--robust-within-effort", args.robust_within_effort),
+        ("--robust-controller", args.robust_controller is not None),
+        ("--robust-rounds", args.robust_rounds is not None)) if given]
+    if robust_only and not args.robust:
+        raise SpecError(system.path, robust_only[0], "it sets --robust's closed-loop check and "
+                        "branches, which do not run without it; expected --robust P with it")
     accept, gain = (_robustness_check(system, args.robust, args.robust_controller,
                                       needs_gain=args.robust_redesign)
                     if args.robust else (None, None))
@@ -203,7 +212,7 @@ def _gait_solve(args: argparse.Namespace) -> int:
         fp = solve_gait(system, constraints, starts=args.starts, seed=args.seed, initial=initial,
                         progress=_progress, accept=accept, jitter=args.jitter,
                         max_iter=args.max_iter, robust_gain=gain,
-                        robust_rounds=args.robust_rounds, verbose=args.verbose,
+                        robust_rounds=_robust_rounds(args), verbose=args.verbose,
                         time_limit=args.time_limit,
                         robust_from_start=args.robust_from_warm_start)
     summary = {"success": fp.success,
@@ -224,7 +233,7 @@ def _gait_solve(args: argparse.Namespace) -> int:
                       "seed": args.seed, "starts": fp.starts, "seconds": round(fp.seconds, 2),
                       "constraints": constraints.to_record(),
                       "robust": None if not args.robust else {
-                          "perturb": args.robust, "rounds": args.robust_rounds,
+                          "perturb": args.robust, "rounds": _robust_rounds(args),
                           "controller": args.robust_controller or "controllers/pole_placement.yaml",
                           **({"from_warm_start": True} if args.robust_from_warm_start else {})}}
         save_gait(args.output, system, fp.x, fp.u, metrics.file_block(), provenance,
@@ -292,6 +301,13 @@ def _period_line(metrics) -> str:
 
 ROBUST_STEPS = 50
 """Steps within which the robustness controller must settle (Table 3's horizon)."""
+ROBUST_ROUNDS = 4
+"""Default ``--robust-rounds``: re-solves with the closed-loop branches per start."""
+
+
+def _robust_rounds(args) -> int:
+    """``--robust-rounds``, default ROBUST_ROUNDS."""
+    return ROBUST_ROUNDS if args.robust_rounds is None else args.robust_rounds
 
 
 def _robustness_check(system, perturb: float, spec: str | None, needs_gain: bool = False):
@@ -613,7 +629,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--robust-contraction", type=positive_float, metavar="C", help="with --robust: "
                    "the first closed-loop step must also shrink the error, ||x(1) - x*|| <= "
                    "C ||x(0) - x*||")
-    p.add_argument("--robust-steps", type=positive_int, default=1, metavar="S",
+    p.add_argument("--robust-steps", type=positive_int, metavar="S",
                    help="with --robust: closed-loop steps per branch (default 1; the "
                    "contraction is then asked after S steps)")
     p.add_argument("--robust-within-effort", action="store_true",
@@ -630,7 +646,7 @@ def build_parser() -> argparse.ArgumentParser:
                    "--robust-contraction: keep the robustness the warm start has)")
     p.add_argument("--robust-controller", metavar="SPEC.yaml", help="controller of --robust "
                    "(default controllers/pole_placement.yaml)")
-    p.add_argument("--robust-rounds", type=non_negative_int, default=4, metavar="N",
+    p.add_argument("--robust-rounds", type=non_negative_int, metavar="N",
                    help="with --robust: re-solves with the closed-loop branches per start "
                    "(default 4); 0: no branches, keep the lowest-COT start the controller "
                    "brings back (selection among starts)")

@@ -558,6 +558,17 @@ def test_robust_redesign_needs_robust_and_a_state_feedback_gain(capsys):
             contains="class: --robust-redesign redesigns a state-feedback gain K")
 
 
+@pytest.mark.parametrize("option", [["--robust-contraction", "2"], ["--robust-steps", "2"],
+                                    ["--robust-within-effort"], ["--robust-rounds", "0"],
+                                    ["--robust-controller", "controllers/dlqr.yaml"]],
+                         ids=lambda o: o[0])
+def test_robust_options_without_robust_are_refused(capsys, option):
+    """An option of --robust's check and branches given without --robust would be ignored:
+    it is refused, naming the option, before anything is solved."""
+    refused(capsys, "gait", "solve", GRAPH, *option, start=str(GRAPH),
+            contains=f"{option[0]}: it sets --robust's closed-loop check and branches")
+
+
 def test_robust_from_warm_start_needs_robust_and_a_warm_start(capsys):
     """--robust-from-warm-start hands a warm start to --robust's rounds: without either it
     is refused, naming the flag."""
