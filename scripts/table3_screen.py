@@ -13,7 +13,10 @@ the gaits searched for issue 18 a correction beyond the motors foretold the fall
 from +-5 %: the open map's growth of the start error, ||A x*|| / ||x*||, and the first
 closed-loop step's error on the full model against the linear model's ||(A - B K) x* 0.05||
 (the linear step cancels A dx with B K dx; where that cancellation is large, the map's
-second-order terms decide the step). About 10-30 s per gait.
+second-order terms decide the step). And how far the map is linear in the controls: the
+relative error ||P(x*, u* + du) - x* - B du|| / ||B du|| of one step under random
+corrections du of 50, 100 and 200 N m (largest entry; five draws each, seed 0), its median
+and the number of draws whose step fails. About 10-30 s per gait.
 """
 
 from __future__ import annotations
@@ -47,6 +50,26 @@ def first_step_errors(gait, pmap, controller, perturb: float) -> tuple[float, fl
     return full, linear
 
 
+def u_linearity(gait, pmap, B, size_N_m: float, rng, draws: int = 5) -> tuple[float, int]:
+    """(median relative error ||P(x*, u* + du) - x* - B du|| / ||B du|| over the draws whose
+    step completes (NaN if none), number of failed steps) for ``draws`` random corrections du
+    (standard normal, scaled so max |du| = ``size_N_m``) from the fixed point."""
+    gaps, failed = [], 0
+    for _ in range(draws):
+        du = rng.standard_normal(len(gait.u))
+        du *= size_N_m / np.abs(du).max()
+        step = pmap(gait.x, gait.u + du)
+        if not step.ok:
+            failed += 1
+            continue
+        predicted = B @ du
+        gaps.append(np.linalg.norm(step.x_next - gait.x - predicted) / np.linalg.norm(predicted))
+    return (float(np.median(gaps)) if gaps else float("nan")), failed
+
+
+U_SIZES_N_M = (50.0, 100.0, 200.0)
+
+
 def screen(path) -> dict:
     """{metric: value, run name: settled step or status} for one gait file."""
     from hybridkit.controllers import LinearOGY, PolePlacement, load_controller
@@ -72,6 +95,10 @@ def screen(path) -> dict:
     for p in (0.05, -0.05):
         out[f"place_step1_{p:+.0%}_full"], out[f"place_step1_{p:+.0%}_linear"] = (
             first_step_errors(gait, pmap, place, p))
+    rng = np.random.default_rng(0)
+    for size in U_SIZES_N_M:
+        out[f"u_gap_{size:g}_N_m"], out[f"u_failed_{size:g}_N_m"] = u_linearity(
+            gait, pmap, place.B, size, rng)
     for p in (0.05, -0.05):
         out[f"place_{p:+.0%}"] = outcome(run_closed_loop(gait, place, p, 15, pmap=pmap))
     ogy = design_controller(LinearOGY(radius=0.2, candidates=9, select="median_gain"),

@@ -114,3 +114,27 @@ def test_screen_first_step_linear_prediction_agrees_with_the_full_model_near_x_s
     assert abs(full - linear) <= 0.01 * start
     full, linear = screen_mod.first_step_errors(gait, pmap, place, -0.05)
     assert full > 10 * linear
+
+
+def test_screen_u_linearity_is_second_order_for_small_corrections():
+    """scripts/table3_screen.py's linearity in u: the one-step error against B du, relative
+    to B du, shrinks in proportion to du for small corrections (the map's second-order term),
+    and on the Table 3 gait it is already above 10 % at 50 N m."""
+    import numpy as np
+
+    from hybridkit.gait.file import load_gait
+    from hybridkit.map.linearize import linearize
+    from hybridkit.map.poincare import PoincareMap
+    spec = importlib.util.spec_from_file_location("table3_screen",
+                                                  ROOT / "scripts" / "table3_screen.py")
+    screen_mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(screen_mod)
+    gait = load_gait(ROOT / "gaits" / "running_level_table3.json")
+    pmap = PoincareMap(gait.system)
+    B = linearize(pmap, gait.x, gait.u).B
+    small, ten_times = (screen_mod.u_linearity(gait, pmap, B, size, np.random.default_rng(0))
+                        for size in (0.1, 1.0))
+    assert small[1] == ten_times[1] == 0
+    assert 5.0 < ten_times[0] / small[0] < 20.0
+    gap, _ = screen_mod.u_linearity(gait, pmap, B, 50.0, np.random.default_rng(0))
+    assert gap > 0.1
