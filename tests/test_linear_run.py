@@ -14,7 +14,7 @@ from hybridkit.controllers import LinearOGY, PolePlacement
 from hybridkit.map.poincare import PoincareMap
 
 ROOT = Path(__file__).resolve().parent.parent
-GAIT = ROOT / "gaits" / "running_level_table3.json"
+GAIT = ROOT / "gaits" / "running_level_basin10.json"
 
 
 @pytest.fixture(scope="module")

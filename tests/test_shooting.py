@@ -288,7 +288,7 @@ def test_a_frame_clearance_of_one_mode_moves_only_its_rows():
 def test_robust_within_effort_rows_are_the_runs_first_controls():
     """--robust-within-effort: the rows of the +5 % branch's first step are 1 - |u_i| / effort_i
     for the controls u = u* - K (0.05 x*) that a closed-loop run from x* (1.05) applies first
-    (on the Table 3 gait under `place`, beyond the 500 N m motors, so the row is negative)."""
+    (on the basin10 gait under `place`, beyond the 500 N m motors, so the row is negative)."""
     from pathlib import Path
 
     from hybridkit.control.closed_loop import design_controller, run_closed_loop
@@ -296,7 +296,7 @@ def test_robust_within_effort_rows_are_the_runs_first_controls():
     from hybridkit.gait.file import load_gait
 
     root = Path(__file__).resolve().parent.parent
-    gait = load_gait(root / "gaits" / "running_level_table3.json")
+    gait = load_gait(root / "gaits" / "running_level_basin10.json")
     pmap = PoincareMap(gait.system)
     place, _ = load_controller(root / "controllers" / "pole_placement_robust.yaml")
     design_controller(place, gait, pmap)
@@ -349,14 +349,14 @@ def test_redesigned_gain_branches_jacobians_match_finite_differences():
 
 
 def test_redesigned_gain_rows_are_the_runs_first_controls():
-    """The gain redesigned at the iterate is the one a run at that gait uses: at the Table 3
+    """The gain redesigned at the iterate is the one a run at that gait uses: at the basin10
     gait, `place` designed by the NLP's own redesign gives the +5 % branch's effort rows
     1 - |u_i| / effort_i of the run's first controls; a frozen-gain NLP is refused the flag."""
     from hybridkit.control.closed_loop import design_controller, run_closed_loop
     from hybridkit.controllers import load_controller
     from hybridkit.map.linearize import linearize
 
-    gait = load_gait(ROOT / "gaits" / "running_level_table3.json")
+    gait = load_gait(ROOT / "gaits" / "running_level_basin10.json")
     pmap = PoincareMap(gait.system)
     spec = ROOT / "controllers" / "pole_placement_robust.yaml"
     place, _ = load_controller(spec)

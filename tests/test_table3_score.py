@@ -68,7 +68,7 @@ def test_bad_cell_is_a_clear_error(tmp_path):
 
 def test_screen_first_correction_is_what_the_run_asks():
     """scripts/table3_screen.py's first correction of `place` from +5 % is the full-model run's
-    first control: on the shipped Table 3 gait it asks beyond the 500 N m motors, and the run
+    first control: on the basin10 gait it asks beyond the 500 N m motors, and the run
     says so (beyond_effort)."""
     import numpy as np
 
@@ -79,7 +79,7 @@ def test_screen_first_correction_is_what_the_run_asks():
                                                   ROOT / "scripts" / "table3_screen.py")
     screen_mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(screen_mod)
-    gait = load_gait(ROOT / "gaits" / "running_level_table3.json")
+    gait = load_gait(ROOT / "gaits" / "running_level_basin10.json")
     place, _ = load_controller(ROOT / "controllers" / "pole_placement_robust.yaml")
     design_controller(place, gait)
     du, over = screen_mod.first_correction(gait, place, 0.05)
@@ -119,7 +119,7 @@ def test_screen_first_step_linear_prediction_agrees_with_the_full_model_near_x_s
 def test_screen_u_linearity_is_second_order_for_small_corrections():
     """scripts/table3_screen.py's linearity in u: the one-step error against B du, relative
     to B du, shrinks in proportion to du for small corrections (the map's second-order term),
-    and on the Table 3 gait it is already above 10 % at 50 N m."""
+    and on the basin10 gait it is already above 10 % at 50 N m."""
     import numpy as np
 
     from hybridkit.gait.file import load_gait
@@ -129,7 +129,7 @@ def test_screen_u_linearity_is_second_order_for_small_corrections():
                                                   ROOT / "scripts" / "table3_screen.py")
     screen_mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(screen_mod)
-    gait = load_gait(ROOT / "gaits" / "running_level_table3.json")
+    gait = load_gait(ROOT / "gaits" / "running_level_basin10.json")
     pmap = PoincareMap(gait.system)
     B = linearize(pmap, gait.x, gait.u).B
     small, ten_times = (screen_mod.u_linearity(gait, pmap, B, size, np.random.default_rng(0))
