@@ -21,9 +21,10 @@ basin on the full model. ``eigenvectors`` names the rule:
   (rank(B) = n: the piecewise-constant gaits), where orthogonal eigenvectors cost no large
   gain. Measured on the shipped gaits (docs/results/robustness_vs_cot.csv): least effort is
   the better rule on the constant-torque gaits shipped before issue 18, robust on the 8 + 8
-  and 4 + 4 interval gaits (+-10 % against +-2-3 %); on gaits/running_level_table3.json
-  ``place`` settles where least effort diverges (r = 0.1-0.3 and 0.6, issue 18), which the
-  screen sees.
+  and 4 + 4 interval gaits (+-10 % against +-2-3 %); on gaits/running_level_basin10.json
+  ``place`` settles where least effort diverges (r = 0.1-0.3 and 0.6, issue 18), and on
+  gaits/running_level_table3.json (torques within 200 N m) the screen keeps ``place`` at
+  every r > 0.
 
 On gaits/running_level_basin10.json both put the poles in [0, 0.2]; ``robust`` needs
 |K| = 21 201 and a first correction of up to 1624 N m from the 5 % start (K x* 0.05), and the

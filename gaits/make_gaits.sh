@@ -125,15 +125,28 @@ case "${1:-all}" in
     hybridkit gait solve gaits/running.yaml --friction 1.0 --warm-start $prev --max-iter 1000 \
       -o gaits/running_level_friction1.json ;;&
   table3|all)
-    # The gait of Table 3 (issue 18; COT 2.624 < 2.672): the basin10 gait re-solved under the
-    # landing and flight margins of the issue's independent gait (landing foot >= 1 m/s,
-    # normal impulse >= 20 N s, flight >= 0.09 s), which it already meets. The issue's other
-    # margins made every solve tried infeasible or a worse gait (README, Table 3): --clearance
-    # 0.2 (0.1 with a 300 m/s^2 lift-off) from basin10, and a 200-400 m/s^2 lift-off (COT
-    # 4.47, from which no controller settles). Its Table 3 scores 18 of 60.
-    hybridkit gait solve gaits/running.yaml --warm-start gaits/running_level_basin10.json \
-      --impact-speed 1 --touchdown-impulse 20 --min-duration flight=0.09 --max-iter 400 \
-      -o gaits/running_level_table3.json ;;&
+    # The gait of Table 3 (issue 18): the default gait continued to lower torques, then to the
+    # swing-foot margins. At the URDF's 500 N m the gaits sit on the motor limits and the map
+    # is strongly curved in u (a 50 N m correction leaves a 20 % error against B du on the
+    # basin10 gait); with every torque within 200 N m, `place` asks 57 N m from 5 % and the
+    # paper's controllers settle from 5 % in 5-10 steps. 450 -> 200 N m, then clearance 0.03,
+    # 0.04 (0.05 infeasible) and the swing foot 0.05 m up in stance (0.054 infeasible; 195 N m
+    # infeasible from here). Its Table 3 scores 37 of 60 (docs/results/table3.md).
+    T=$(mktemp -d)
+    prev=gaits/running_level.json
+    for torque in 450 400 350 300 250 200; do
+      hybridkit gait solve gaits/running.yaml --warm-start $prev --max-torque $torque \
+        -o $T/torque_$torque.json
+      prev=$T/torque_$torque.json
+    done
+    for clearance in 0.03 0.04; do
+      hybridkit gait solve gaits/running.yaml --warm-start $prev --max-torque 200 \
+        --clearance $clearance -o $T/clearance_$clearance.json
+      prev=$T/clearance_$clearance.json
+    done
+    hybridkit gait solve gaits/running.yaml --warm-start $prev --max-torque 200 \
+      --clearance 0.04 --clearance-of stance:foot_2=0.05 -o gaits/running_level_table3.json
+    rm -r "$T" ;;&
   compass|all)
     # The passive compass-gait walker at 0.0525 rad downhill: no controls, no objective.
     hybridkit gait solve gaits/compass_gait.yaml --slope -3.008 -o gaits/compass_gait.json ;;&

@@ -21,7 +21,7 @@ from hybridkit.controllers import DLQR, DesignError
 from hybridkit import atomic_open, design_controller, load_gait, run_closed_loop
 
 ROOT = Path(__file__).resolve().parent.parent
-GAITS = ["running_level_table3.json", "running_level.json"]
+GAITS = ["running_level_basin10.json", "running_level.json"]
 
 
 def _floats(text):
