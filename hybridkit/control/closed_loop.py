@@ -95,14 +95,40 @@ def beyond_effort(system, u: np.ndarray) -> dict | None:
             "torque": float(u[i]), "effort": float(efforts[i])}
 
 
+def settled_for_good(controller) -> float | None:
+    """An error below which a run of ``controller`` stays within SETTLE_TOLERANCE to its end:
+    its linear closed loop M = A - B K amplifies an error at most kappa = max_k ||M^k||_2
+    times (k <= TRANSIENT_STEPS), so from SETTLE_TOLERANCE / (10 kappa) on it cannot leave
+    the tolerance, and there (at most LINEAR_RADIUS from x*) the map's second-order terms are
+    ~1e-6 of the first. None for a law without a linear closed loop, or one not Schur."""
+    closed = controller.closed_loop_matrix()
+    if closed is None or not np.max(np.abs(np.linalg.eigvals(closed))) < 1.0:
+        return None
+    kappa, power = 1.0, np.eye(len(closed))
+    for _ in range(TRANSIENT_STEPS):
+        power = closed @ power
+        kappa = max(kappa, float(np.linalg.norm(power, 2)))
+    if not np.isfinite(kappa) or np.linalg.norm(power, 2) > 1e-3:   # still far from decayed
+        return None
+    return min(SETTLE_TOLERANCE / (10.0 * kappa), LINEAR_RADIUS)
+
+
+TRANSIENT_STEPS = 500
+"""Powers of the closed loop over which ``settled_for_good`` takes its amplification."""
+LINEAR_RADIUS = 1e-6
+"""Distance from x* (section units) within which ``settled_for_good`` trusts the linear map."""
+
+
 def run_closed_loop(gait: Gait, controller, perturb, steps: int, *,
                     offset: np.ndarray | None = None, pmap: PoincareMap | None = None,
-                    record: bool = False) -> RunResult:
+                    record: bool = False, stop_within: float | None = None) -> RunResult:
     """Run ``steps`` steps from x(0) = x* (1 + perturb) + offset under ``controller``
     (already designed); ``perturb`` relative (a number or one per coordinate), ``offset``
     absolute (section units, :func:`~hybridkit.model.section.section_offset`). A step whose
     controls exceed a motor's URDF effort carries ``beyond_effort`` (:func:`beyond_effort`):
-    they are applied unsaturated."""
+    they are applied unsaturated. With ``stop_within`` (e.g. :func:`settled_for_good`) the run
+    ends at the first step whose error is at most that, and its steps end there (Table 3
+    needs only when a run settled)."""
     pmap = pmap or PoincareMap(gait.system)
     sim = pmap.simulator
     x_star = gait.x
@@ -120,7 +146,7 @@ def run_closed_loop(gait: Gait, controller, perturb, steps: int, *,
         if not np.all(np.isfinite(x)) or error > DIVERGENCE_FACTOR * max(e0, SETTLE_TOLERANCE):
             status = RunStatus.DIVERGED
             break
-        if k == steps:
+        if k == steps or (stop_within is not None and error <= stop_within):
             break
         u = _control(controller, k, x, entry)
         over = beyond_effort(gait.system, u)

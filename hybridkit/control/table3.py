@@ -75,14 +75,15 @@ def _run_one(task):
 def _run(gait_path, cls, params, perturb, steps, search):
     """One run from x* (1 + perturb): settled_at, status, the largest |u| / effort and, for
     pole placement, the eigenvector rule."""
-    from .closed_loop import run_closed_loop
+    from .closed_loop import run_closed_loop, settled_for_good
 
     task = (gait_path, cls, params, perturb, steps) + ((search,) if search else ())
     gait, pmap, lin = gait_and_map(gait_path)
     controller = _designed(gait_path, cls, params, search)
     if isinstance(controller, str):
         return {"task": task, "settled_at": None, "status": f"design failed: {controller}"}
-    result = run_closed_loop(gait, controller, perturb, steps, pmap=pmap)
+    result = run_closed_loop(gait, controller, perturb, steps, pmap=pmap,
+                             stop_within=settled_for_good(controller))
     efforts = gait.system.control_efforts()
     asked = [np.max(np.abs(s["u"]) / efforts) for s in result.steps if s["u"]]
     out = {"task": task, "settled_at": result.settled_at, "status": result.status.value,
