@@ -10,9 +10,9 @@ from hybridkit.controllers import load_controller
 from hybridkit.cli import main
 from hybridkit.control.closed_loop import (
     SETTLE_TOLERANCE,
-    _settled,
     design_controller,
     run_closed_loop,
+    settled_step,
 )
 from hybridkit.gait.file import load_gait
 from hybridkit.results import RunStatus
@@ -60,9 +60,9 @@ def test_open_loop_fixed_point_stays(gait):
 
 
 def test_settling_rule():
-    assert _settled([0.5, 0.009, 0.02, 0.005, 0.001]) == 3
-    assert _settled([0.5, 0.2]) is None
-    assert _settled([0.001, 0.001]) == 0
+    assert settled_step([0.5, 0.009, 0.02, 0.005, 0.001]) == 3
+    assert settled_step([0.5, 0.2]) is None
+    assert settled_step([0.001, 0.001]) == 0
     assert SETTLE_TOLERANCE == 0.01
 
 

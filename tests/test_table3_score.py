@@ -66,6 +66,15 @@ def test_bad_cell_is_a_clear_error(tmp_path):
     assert score_mod.main([str(tmp_path / "t.csv")]) == 2
 
 
+def _screen_module():
+    """scripts/table3_screen.py, imported as a module."""
+    spec = importlib.util.spec_from_file_location("table3_screen",
+                                                  ROOT / "scripts" / "table3_screen.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
 def test_screen_first_correction_is_what_the_run_asks():
     """scripts/table3_screen.py's first correction of `place` from +5 % is the full-model run's
     first control: on the basin10 gait it asks beyond the 500 N m motors, and the run
@@ -75,10 +84,7 @@ def test_screen_first_correction_is_what_the_run_asks():
     from hybridkit.control.closed_loop import design_controller, run_closed_loop
     from hybridkit.controllers import load_controller
     from hybridkit.gait.file import load_gait
-    spec = importlib.util.spec_from_file_location("table3_screen",
-                                                  ROOT / "scripts" / "table3_screen.py")
-    screen_mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(screen_mod)
+    screen_mod = _screen_module()
     gait = load_gait(ROOT / "gaits" / "running_level_basin10.json")
     place, _ = load_controller(ROOT / "controllers" / "pole_placement_robust.yaml")
     design_controller(place, gait)
@@ -101,10 +107,7 @@ def test_screen_first_step_linear_prediction_agrees_with_the_full_model_near_x_s
     from hybridkit.controllers import load_controller
     from hybridkit.gait.file import load_gait
     from hybridkit.map.poincare import PoincareMap
-    spec = importlib.util.spec_from_file_location("table3_screen",
-                                                  ROOT / "scripts" / "table3_screen.py")
-    screen_mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(screen_mod)
+    screen_mod = _screen_module()
     gait = load_gait(ROOT / "gaits" / "running_level_pp.json")
     pmap = PoincareMap(gait.system)
     place, _ = load_controller(ROOT / "controllers" / "pole_placement_robust.yaml")
@@ -125,10 +128,7 @@ def test_screen_u_linearity_is_second_order_for_small_corrections():
     from hybridkit.gait.file import load_gait
     from hybridkit.map.linearize import linearize
     from hybridkit.map.poincare import PoincareMap
-    spec = importlib.util.spec_from_file_location("table3_screen",
-                                                  ROOT / "scripts" / "table3_screen.py")
-    screen_mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(screen_mod)
+    screen_mod = _screen_module()
     gait = load_gait(ROOT / "gaits" / "running_level_basin10.json")
     pmap = PoincareMap(gait.system)
     B = linearize(pmap, gait.x, gait.u).B

@@ -140,13 +140,12 @@ def run_closed_loop(gait: Gait, controller, perturb, steps: int, *,
     q, v = pmap.section_map.to_full(x)
     t = 0.0
     for k in range(steps + 1):
-        error = float(np.linalg.norm(x - x_star))
-        entry = {"k": k, "x": [float(a) for a in x], "u": None, "error": error, "status": "ok"}
+        entry, diverged = step_entry(k, x, x_star, e0)
         entries.append(entry)
-        if not np.all(np.isfinite(x)) or error > DIVERGENCE_FACTOR * max(e0, SETTLE_TOLERANCE):
+        if diverged:
             status = RunStatus.DIVERGED
             break
-        if k == steps or (stop_within is not None and error <= stop_within):
+        if k == steps or (stop_within is not None and entry["error"] <= stop_within):
             break
         u = _control(controller, k, x, entry)
         over = beyond_effort(gait.system, u)
@@ -168,12 +167,21 @@ def run_closed_loop(gait: Gait, controller, perturb, steps: int, *,
         x = pmap.section_map.from_full(q, v)
     settled_at = None
     if status is None:
-        settled_at = _settled([s["error"] for s in entries])
+        settled_at = settled_step([s["error"] for s in entries])
         status = RunStatus.SETTLED if settled_at is not None else RunStatus.NOT_SETTLED
     return RunResult(tuple(entries), settled_at, status, tuple(records))
 
 
-def _settled(errors: list[float]) -> int | None:
+def step_entry(k: int, x: np.ndarray, x_star: np.ndarray, e0: float) -> tuple[dict, bool]:
+    """(the run file entry of step k at x, whether the run has diverged there: x not finite,
+    or its error above DIVERGENCE_FACTOR times the start's e0)."""
+    error = float(np.linalg.norm(x - x_star))
+    entry = {"k": k, "x": [float(a) for a in x], "u": None, "error": error, "status": "ok"}
+    return entry, not np.all(np.isfinite(x)) or error > DIVERGENCE_FACTOR * max(
+        e0, SETTLE_TOLERANCE)
+
+
+def settled_step(errors: list[float]) -> int | None:
     """First k with error <= tolerance after which it stays there, or None."""
     settled = None
     for k, e in enumerate(errors):

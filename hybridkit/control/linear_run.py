@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..results import RunStatus
-from .closed_loop import DIVERGENCE_FACTOR, SETTLE_TOLERANCE, RunResult, _settled
+from .closed_loop import RunResult, settled_step, step_entry
 
 __all__ = ["run_linear_model"]
 
@@ -27,10 +27,9 @@ def run_linear_model(controller, perturb, steps: int) -> RunResult:
     e0 = float(np.linalg.norm(x - x_star))
     entries, status = [], None
     for k in range(steps + 1):
-        error = float(np.linalg.norm(x - x_star))
-        entry = {"k": k, "x": [float(a) for a in x], "u": None, "error": error, "status": "ok"}
+        entry, diverged = step_entry(k, x, x_star, e0)
         entries.append(entry)
-        if not np.all(np.isfinite(x)) or error > DIVERGENCE_FACTOR * max(e0, SETTLE_TOLERANCE):
+        if diverged:
             status = RunStatus.DIVERGED
             break
         if k == steps:
@@ -40,6 +39,6 @@ def run_linear_model(controller, perturb, steps: int) -> RunResult:
         x = x_star + A @ (x - x_star) + B @ (u - u_star)
     settled_at = None
     if status is None:
-        settled_at = _settled([s["error"] for s in entries])
+        settled_at = settled_step([s["error"] for s in entries])
         status = RunStatus.SETTLED if settled_at is not None else RunStatus.NOT_SETTLED
     return RunResult(tuple(entries), settled_at, status, ())
