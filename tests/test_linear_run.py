@@ -1,7 +1,6 @@
 """Closed-loop runs on the linearised map, and Table 3 on it (scripts/table3_linear.py)."""
 
 import csv
-import importlib.util
 from pathlib import Path
 
 import numpy as np
@@ -13,6 +12,8 @@ from hybridkit.control.linear_run import run_linear_model
 from hybridkit.controllers import LinearOGY, PolePlacement
 from hybridkit.map.poincare import PoincareMap
 
+from .scripts import load_script
+
 ROOT = Path(__file__).resolve().parent.parent
 GAIT = ROOT / "gaits" / "running_level_basin10.json"
 
@@ -21,14 +22,6 @@ GAIT = ROOT / "gaits" / "running_level_basin10.json"
 def gait_and_map():
     gait = load_gait(GAIT)
     return gait, PoincareMap(gait.system)
-
-
-def _script():
-    spec = importlib.util.spec_from_file_location("table3_linear",
-                                                  ROOT / "scripts" / "table3_linear.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 def test_linear_run_is_the_closed_loop_matrix_power(gait_and_map):
@@ -79,7 +72,7 @@ def test_table3_linear_script_keeps_the_rule_that_settles_soonest(tmp_path, caps
     run of the eigenvector rule whose +-5 % runs settle soonest, the OGY cells the median-gain
     manifold's; nothing else is written."""
     out = tmp_path / "lin.csv"
-    assert _script().main([str(GAIT), "--radii", "0.2", "-o", str(out)]) == 0
+    assert load_script("table3_linear").main([str(GAIT), "--radii", "0.2", "-o", str(out)]) == 0
     assert "linear model" in capsys.readouterr().out
     (row,) = list(csv.DictReader(out.open()))
     gait = load_gait(GAIT)

@@ -1,17 +1,16 @@
 """scripts/table3_score.py: the count of Table 3 cells that match the paper's."""
 
 import csv
-import importlib.util
 from pathlib import Path
 
 import pytest
 
 from hybridkit.control.table3 import COLUMNS, PAPER_TABLE3
 
+from .scripts import load_script
+
 ROOT = Path(__file__).resolve().parent.parent
-_spec = importlib.util.spec_from_file_location("table3_score", ROOT / "scripts" / "table3_score.py")
-score_mod = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(score_mod)
+score_mod = load_script("table3_score")
 
 
 def _write(path, cells):
@@ -66,15 +65,6 @@ def test_bad_cell_is_a_clear_error(tmp_path):
     assert score_mod.main([str(tmp_path / "t.csv")]) == 2
 
 
-def _screen_module():
-    """scripts/table3_screen.py, imported as a module."""
-    spec = importlib.util.spec_from_file_location("table3_screen",
-                                                  ROOT / "scripts" / "table3_screen.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
 def test_screen_first_correction_is_what_the_run_asks():
     """scripts/table3_screen.py's first correction of `place` from +5 % is the full-model run's
     first control: on the basin10 gait it asks beyond the 500 N m motors, and the run
@@ -84,7 +74,7 @@ def test_screen_first_correction_is_what_the_run_asks():
     from hybridkit.control.closed_loop import design_controller, run_closed_loop
     from hybridkit.controllers import load_controller
     from hybridkit.gait.file import load_gait
-    screen_mod = _screen_module()
+    screen_mod = load_script("table3_screen")
     gait = load_gait(ROOT / "gaits" / "running_level_basin10.json")
     place, _ = load_controller(ROOT / "controllers" / "pole_placement_robust.yaml")
     design_controller(place, gait)
@@ -107,7 +97,7 @@ def test_screen_first_step_linear_prediction_agrees_with_the_full_model_near_x_s
     from hybridkit.controllers import load_controller
     from hybridkit.gait.file import load_gait
     from hybridkit.map.poincare import PoincareMap
-    screen_mod = _screen_module()
+    screen_mod = load_script("table3_screen")
     gait = load_gait(ROOT / "gaits" / "running_level_pp.json")
     pmap = PoincareMap(gait.system)
     place, _ = load_controller(ROOT / "controllers" / "pole_placement_robust.yaml")
@@ -128,7 +118,7 @@ def test_screen_u_linearity_is_second_order_for_small_corrections():
     from hybridkit.gait.file import load_gait
     from hybridkit.map.linearize import linearize
     from hybridkit.map.poincare import PoincareMap
-    screen_mod = _screen_module()
+    screen_mod = load_script("table3_screen")
     gait = load_gait(ROOT / "gaits" / "running_level_basin10.json")
     pmap = PoincareMap(gait.system)
     B = linearize(pmap, gait.x, gait.u).B

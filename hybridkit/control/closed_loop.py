@@ -165,6 +165,12 @@ def run_closed_loop(gait: Gait, controller, perturb, steps: int, *,
             status = RunStatus.FELL
             break
         x = pmap.section_map.from_full(q, v)
+    return finished_run(entries, status, records)
+
+
+def finished_run(entries: list[dict], status: RunStatus | None, records=()) -> RunResult:
+    """The RunResult of a run's ``entries``: ``status`` if the run ended on one (diverged,
+    fell), else settled at :func:`settled_step` of its errors or not settled."""
     settled_at = None
     if status is None:
         settled_at = settled_step([s["error"] for s in entries])

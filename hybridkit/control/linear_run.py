@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..results import RunStatus
-from .closed_loop import RunResult, settled_step, step_entry
+from .closed_loop import RunResult, finished_run, step_entry
 
 __all__ = ["run_linear_model"]
 
@@ -37,8 +37,4 @@ def run_linear_model(controller, perturb, steps: int) -> RunResult:
         u = np.asarray(controller(k, x), dtype=float)
         entry["u"] = [float(a) for a in u]
         x = x_star + A @ (x - x_star) + B @ (u - u_star)
-    settled_at = None
-    if status is None:
-        settled_at = settled_step([s["error"] for s in entries])
-        status = RunStatus.SETTLED if settled_at is not None else RunStatus.NOT_SETTLED
-    return RunResult(tuple(entries), settled_at, status, ())
+    return finished_run(entries, status)

@@ -303,10 +303,11 @@ def solve_gait(system: HybridSystem, constraints: GaitConstraints = GaitConstrai
     monitor = SolveMonitor(progress, verbose=verbose, time_limit=time_limit)
     pmap = PoincareMap(system, tolerances)
     robust = constraints.robust_perturb > 0
+    branches = robust and robust_rounds > 0
     # robust rounds bound the COT in their closed-loop solves only: a continuation rung's warm
     # start then goes to the branches as it is, not first back to the nominal COT minimum
     nominal = replace(constraints, robust_perturb=0.0,
-                      max_cot=None if robust and robust_rounds > 0 else constraints.max_cot)
+                      max_cot=None if branches else constraints.max_cot)
     shooting = MultipleShooting(pmap, nominal)
     problem = _CasadiProblem(shooting)
     rng = np.random.default_rng(seed)
@@ -335,7 +336,7 @@ def solve_gait(system: HybridSystem, constraints: GaitConstraints = GaitConstrai
         if fp is None:
             fp = _solve_from(pmap, shooting, problem, z0, nominal, max_iter, monitor)
         verdict = ""
-        if fp.success and robust and robust_rounds > 0:
+        if fp.success and branches:
             fp, verdict = _robustify(pmap, constraints, fp, robust_gain, robust_rounds,
                                      max_iter, accept, monitor)
         elif fp.success and accept is not None:
