@@ -98,23 +98,28 @@ def beyond_effort(system, u: np.ndarray) -> dict | None:
 def settled_for_good(controller) -> float | None:
     """An error below which a run of ``controller`` stays within SETTLE_TOLERANCE to its end:
     its linear closed loop M = A - B K amplifies an error at most kappa = max_k ||M^k||_2
-    times (k <= TRANSIENT_STEPS), so from SETTLE_TOLERANCE / (10 kappa) on it cannot leave
-    the tolerance, and there (at most LINEAR_RADIUS from x*) the map's second-order terms are
-    ~1e-6 of the first. None for a law without a linear closed loop, or one not Schur."""
+    times, so from SETTLE_TOLERANCE / (10 kappa) on it cannot leave the tolerance, and there
+    (at most LINEAR_RADIUS from x*) the map's second-order terms are ~1e-6 of the first.
+    kappa is exact: once ||M^k|| <= 1 / max_{j<k} ||M^j||, every later power is bounded by
+    that maximum (||M^(qk+j)|| <= ||M^k||^q ||M^j||). None for a law without a linear closed
+    loop, or one whose powers do not reach that within TRANSIENT_STEPS."""
     closed = controller.closed_loop_matrix()
-    if closed is None or not np.max(np.abs(np.linalg.eigvals(closed))) < 1.0:
+    if closed is None:
         return None
     kappa, power = 1.0, np.eye(len(closed))
     for _ in range(TRANSIENT_STEPS):
         power = closed @ power
-        kappa = max(kappa, float(np.linalg.norm(power, 2)))
-    if not np.isfinite(kappa) or np.linalg.norm(power, 2) > 1e-3:   # still far from decayed
-        return None
-    return min(SETTLE_TOLERANCE / (10.0 * kappa), LINEAR_RADIUS)
+        size = float(np.linalg.norm(power, 2))
+        if not np.isfinite(size):
+            return None
+        if size * kappa <= 1.0:
+            return min(SETTLE_TOLERANCE / (10.0 * kappa), LINEAR_RADIUS)
+        kappa = max(kappa, size)
+    return None
 
 
 TRANSIENT_STEPS = 500
-"""Powers of the closed loop over which ``settled_for_good`` takes its amplification."""
+"""Powers of the closed loop within which ``settled_for_good`` must bound its amplification."""
 LINEAR_RADIUS = 1e-6
 """Distance from x* (section units) within which ``settled_for_good`` trusts the linear map."""
 
