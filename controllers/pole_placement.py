@@ -61,7 +61,7 @@ from .base import (
 )
 from .least_effort import least_effort_gain
 
-__all__ = ["PolePlacement", "deadbeat_gain"]
+__all__ = ["PolePlacement", "deadbeat_gain", "screen_score", "SCREEN_PERTURBATIONS"]
 
 EIGENVECTOR_RULES = ("auto", "least_effort", "robust")
 POLE_TOLERANCE = 1e-3          # least effort: |eig(A - B K) - pole|, matched in order
@@ -193,7 +193,7 @@ class PolePlacement(StateFeedback):
                 gains["least_effort"] = f"design failed: {exc}"
             screen = {name: _screen_runs(self, gain) for name, gain in gains.items()}
             order = [rank_rule] + [r for r in ("least_effort", "robust") if r != rank_rule]
-            best = min(order, key=lambda name: (_screen_score(screen[name]), order.index(name)))
+            best = min(order, key=lambda name: (screen_score(screen[name]), order.index(name)))
             _SCREEN_VERDICTS[key] = (best, screen)
         rule, screen = _SCREEN_VERDICTS[key]
         self.eigenvector_screen = screen
@@ -257,8 +257,9 @@ def _screen_runs(controller, gain) -> dict:
     return out
 
 
-def _screen_score(runs: dict) -> tuple:
-    """(failed runs, slowest settling step): smaller is better."""
+def screen_score(runs: dict) -> tuple:
+    """(failed runs, slowest settling step) of the screen's runs from SCREEN_PERTURBATIONS
+    (each a settling step, or a status): smaller is better."""
     steps = [s for s in runs.values() if isinstance(s, int)]
     failed = len(SCREEN_PERTURBATIONS) - len(steps)
     return failed, max(steps) if steps else 0

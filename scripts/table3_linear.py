@@ -25,14 +25,15 @@ import numpy as np
 
 from hybridkit import load_gait
 from hybridkit.control.linear_run import run_linear_model
-from hybridkit.control.table3 import CANDIDATES, COLUMNS, D, PAPER_TABLE3, PERTURBATIONS, RADII
+from hybridkit.control.table3 import (CANDIDATES, COLUMNS, D, PAPER_TABLE3, PERTURBATIONS, RADII,
+                                      cell_matches)
 from hybridkit.controllers import DesignError, LinearOGY, PolePlacement
+from hybridkit.controllers.pole_placement import SCREEN_PERTURBATIONS, screen_score
 from hybridkit.files import atomic_open
 from hybridkit.map.linearize import linearize
 from hybridkit.map.poincare import PoincareMap
 
 STEPS = 50
-SCREEN = (0.05, -0.05)
 RULES = ("least_effort", "robust")
 
 
@@ -53,9 +54,7 @@ def _state_feedback(gait, A, B, r):
             c = PolePlacement(radius=r, eigenvectors=rule).attach(gait.x, gait.u, A, B)
         except DesignError:
             continue
-        screen = [_settled(c, p) for p in SCREEN]
-        steps = [s for s in screen if s != D]
-        score = (len(SCREEN) - len(steps), max(steps) if steps else 0)
+        score = screen_score({p: _settled(c, p) for p in SCREEN_PERTURBATIONS})
         if best is None or score < best[0]:
             best = (score, c, rule)
     if best is None:
@@ -110,17 +109,11 @@ def main(argv=None) -> int:
             w.writerow(("r",) + COLUMNS + ("state_feedback_eigenvectors",))
             for r, (cells, rule) in rows.items():
                 w.writerow([r] + cells + [rule])
-    matched = sum(_matches(c, p) for r, (cells, _) in rows.items()
+    matched = sum(cell_matches(c, p) for r, (cells, _) in rows.items()
                   for c, p in zip(cells, PAPER_TABLE3[r]))
     print(f"{args.gait}: linear model, {matched} of {6 * len(rows)} cells within +-2 steps of "
           f"the paper's or Divergent in both")
     return 0
-
-
-def _matches(ours, paper) -> bool:
-    if ours == D or paper == D:
-        return ours == paper
-    return abs(int(ours) - int(paper)) <= 2
 
 
 if __name__ == "__main__":

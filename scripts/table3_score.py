@@ -19,7 +19,7 @@ import csv
 import json
 import sys
 
-from hybridkit.control.table3 import COLUMNS, PAPER_TABLE3
+from hybridkit.control.table3 import COLUMNS, PAPER_TABLE3, cell_matches
 
 DIVERGENT = "Divergent"
 SF10_RADII = (0.2, 0.3, 0.4, 0.5, 0.6)
@@ -52,13 +52,6 @@ def _cell(path, row, column):
                          f"'{DIVERGENT}', got {text!r}") from None
 
 
-def matches(ours, paper, tolerance: int = 2) -> bool:
-    """Both Divergent, or both settled within ``tolerance`` steps of each other."""
-    if ours == DIVERGENT or paper == DIVERGENT:
-        return ours == paper
-    return abs(ours - paper) <= tolerance
-
-
 def score(cells: dict, paper: dict = PAPER_TABLE3, tolerance: int = 2) -> dict:
     """Counts of matching cells (total, settled in both, per column) and the issue-18 checks."""
     per_column = {c: 0 for c in COLUMNS}
@@ -69,7 +62,7 @@ def score(cells: dict, paper: dict = PAPER_TABLE3, tolerance: int = 2) -> dict:
             continue
         for column, ours, theirs in zip(COLUMNS, got, want):
             compared += 1
-            if matches(ours, theirs, tolerance):
+            if cell_matches(ours, theirs, tolerance):
                 per_column[column] += 1
                 total += 1
                 settled += theirs != DIVERGENT

@@ -23,7 +23,8 @@ import numpy as np
 
 from ..files import atomic_open, write_text_atomic
 
-__all__ = ["RADII", "PAPER_TABLE3", "table3", "write_table3", "markdown_table3", "dlqr_extension"]
+__all__ = ["RADII", "PAPER_TABLE3", "table3", "write_table3", "markdown_table3", "dlqr_extension",
+           "cell_matches"]
 
 RADII = tuple(round(0.1 * k, 1) for k in range(10))
 PERTURBATIONS = (0.05, 0.10)
@@ -44,6 +45,14 @@ PAPER_TABLE3 = {
     0.3: (7, 6, 10, 7, 8, D), 0.4: (7, 6, 9, 8, 7, D), 0.5: (7, 6, 9, 11, 7, 15),
     0.6: (9, 6, 10, 11, 8, D), 0.7: (11, 11, 12, D, 12, D), 0.8: (D, 23, 18, D, D, D),
     0.9: (D, D, 37, D, D, D)}
+
+
+def cell_matches(ours, paper, tolerance: int = 2) -> bool:
+    """A Table 3 cell matches the paper's: both Divergent, or both settled within
+    ``tolerance`` steps of each other (issue 18's count, scripts/table3_score.py)."""
+    if ours == D or paper == D:
+        return ours == paper
+    return abs(ours - paper) <= tolerance
 
 
 def gait_and_map(gait_path: str):
