@@ -132,6 +132,23 @@ def _frame_clearances(system, pairs) -> tuple:
     return tuple(triples)
 
 
+def _motor_max_torques(system, pairs) -> tuple:
+    """--max-torque-of PHASE:MOTOR=NM pairs as (phase mode, motor, N m), checked
+    (hybridkit.model.graph.HybridSystem.control_efforts)."""
+    triples = []
+    for key, limit in pairs or ():
+        mode, sep, motor = key.partition(":")
+        if not sep:
+            raise SpecError(system.path, "--max-torque-of",
+                            f"expected PHASE:MOTOR=NM, got {key!r}")
+        triples.append((mode, motor, limit))
+    try:
+        system.control_efforts(None, tuple(triples))
+    except ValueError as exc:
+        raise SpecError(system.path, "--max-torque-of", str(exc)) from None
+    return tuple(triples)
+
+
 def _mode_min_durations(system, pairs) -> tuple:
     """--min-duration MODE=S pairs, checked (hybridkit.gait.shooting.check_mode_min_durations)."""
     from .gait.shooting import check_mode_min_durations
@@ -180,6 +197,7 @@ def _gait_solve(args: argparse.Namespace) -> int:
                      else args.touchdown_impulse),
         mode_min_durations=_mode_min_durations(system, args.min_duration),
         frame_clearances=_frame_clearances(system, args.clearance_of),
+        motor_max_torques=_motor_max_torques(system, args.max_torque_of),
         max_cot=args.max_cot)
     initial = None if warm is None else (warm.x, _resample_controls(warm, system))
     if args.period > 1 and args.robust:
@@ -603,6 +621,9 @@ def build_parser() -> argparse.ArgumentParser:
                    "stance=0.056, the paper's stance time)")
     p.add_argument("--max-torque", type=positive_float, metavar="NM",
                    help="tighter bound on every motor torque (N m; default: URDF efforts)")
+    p.add_argument("--max-torque-of", type=name_value, action="append", metavar="PHASE:MOTOR=NM",
+                   help="one motor's bound in one control phase instead of --max-torque (at "
+                   "most its URDF effort; e.g. flight:knee_1_motor=300); repeatable")
     p.add_argument("--max-cot", type=positive_float, metavar="C", help="the gait's cost of "
                    "transport is at most C (a constraint: continuation in COT, lowering C rung "
                    "by rung with --warm-start, keeps what the other constraints hold)")

@@ -576,3 +576,22 @@ def test_robust_from_warm_start_needs_robust_and_a_warm_start(capsys):
             contains="--robust-from-warm-start: it hands the warm start to --robust's rounds")
     refused(capsys, "gait", "solve", GRAPH, "--robust", "0.05", "--robust-from-warm-start",
             start=str(GRAPH), contains="expected --robust P and --warm-start with it")
+
+
+@pytest.mark.parametrize("value,message", [
+    ("knee_1_motor=300", "expected PHASE:MOTOR=NM, got 'knee_1_motor'"),
+    ("swim:knee_1_motor=300", "unknown control phase 'swim'; expected one of stance, flight"),
+    ("flight:ankle=300", "flight:ankle: unknown motor; expected one of hip_motor, knee_1_motor"),
+    ("flight:knee_1_motor=0", "flight:knee_1_motor: expected a positive torque, got 0.0"),
+], ids=["no phase", "phase", "motor", "zero"])
+def test_max_torque_of_names_phase_and_motor(capsys, value, message):
+    """--max-torque-of PHASE:MOTOR=NM with an unknown phase or motor, or a bound that is not
+    positive, is refused before anything is solved, naming the option and what was expected."""
+    refused(capsys, "gait", "solve", GRAPH, "--max-torque-of", value, start=str(GRAPH),
+            contains=f"--max-torque-of: {message}")
+
+
+def test_max_torque_of_twice_is_refused(capsys):
+    refused(capsys, "gait", "solve", GRAPH, "--max-torque-of", "flight:hip_motor=300",
+            "--max-torque-of", "flight:hip_motor=250", start=str(GRAPH),
+            contains="--max-torque-of: flight:hip_motor given twice")

@@ -381,3 +381,25 @@ def test_redesigned_gain_rows_are_the_runs_first_controls():
     assert GaitConstraints.from_record(constraints.to_record()).robust_redesign
     with pytest.raises(ValueError, match="robust_redesign: expected a redesigned_gain"):
         MultipleShooting(pmap, constraints, [place.K])
+
+
+def test_one_motor_bound_apart_holds_in_the_solved_gait():
+    """--max-torque-of flight:knee_2_motor=180 with --max-torque 200: the Table 3 gait (both
+    flight knees on -200 N m) re-solved under the tighter bound keeps that knee's flight torque
+    within 180 N m and every other control within 200 N m, and is a fixed point; the bound is
+    recorded and read back."""
+    from hybridkit.gait.solve import solve_gait
+
+    gait = load_gait(ROOT / "gaits" / "running_level_table3.json")
+    bound = (("flight", "knee_2_motor", 180.0),)
+    efforts = gait.system.control_efforts(200.0, bound)
+    assert efforts.tolist() == [200.0, 200.0, 200.0, 200.0, 200.0, 180.0]
+    assert np.abs(gait.u[5]) > 180.0
+    spec = GaitConstraints(speed=10.0, max_torque=200.0, motor_max_torques=bound)
+    fp = solve_gait(gait.system, spec, initial=(gait.x, gait.u), progress=lambda m: None)
+    assert fp.success and fp.residual < 1e-9
+    assert np.all(np.abs(fp.u) <= efforts * (1 + 1e-6))
+    assert np.max(np.abs(PoincareMap(gait.system)(fp.x, fp.u).x_next - fp.x)) < 1e-8
+    record = spec.to_record()
+    assert record["max_torques"] == {"flight:knee_2_motor": 180.0}
+    assert GaitConstraints.from_record(record).motor_max_torques == bound

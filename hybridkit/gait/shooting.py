@@ -72,7 +72,9 @@ class GaitConstraints:
     (x, u) (``redesigned_gain`` of :class:`MultipleShooting`): the branches then hold the
     controller a run at the solved gait uses, not one designed at an earlier gait.
     ``frame_clearances`` ((mode, frame, m), ...) sets a frame's margin in one mode apart.
-    ``max_torque`` (N m) tightens the motors' effort limits of the URDF. At an impact the normal
+    ``max_torque`` (N m) tightens the motors' effort limits of the URDF, and
+    ``motor_max_torques`` ((phase mode, motor, N m), ...) bounds one motor in one control
+    phase apart (e.g. the flight knees looser than the stance motors). At an impact the normal
     impulse is at least ``min_impulse`` (N s) and the foot arrives moving down at least at
     ``min_impact_speed`` (m/s), and with ``impulse_friction`` mu its tangential part is at most
     mu times its normal part (mu -> 0: the foot lands with the ground's speed, no scuffing
@@ -115,6 +117,7 @@ class GaitConstraints:
     switch_margin: float | None = 0.001
     frame_clearances: tuple[tuple[str, str, float], ...] = ()
     max_cot: float | None = None
+    motor_max_torques: tuple[tuple[str, str, float], ...] = ()
 
     def clearance_of(self, mode: str, frame: str) -> float:
         """The clearance margin (m) of ``frame`` in ``mode``: its ``frame_clearances`` entry
@@ -130,6 +133,9 @@ class GaitConstraints:
         record["min_durations"] = dict(self.mode_min_durations)
         if self.frame_clearances:                      # recorded when used (older files: none)
             record["clearances"] = {f"{mode}:{frame}": m for mode, frame, m in self.frame_clearances}
+        if self.motor_max_torques:                     # likewise
+            record["max_torques"] = {f"{mode}:{motor}": nm
+                                     for mode, motor, nm in self.motor_max_torques}
         for flag in ("robust_within_effort", "robust_redesign"):   # likewise
             if getattr(self, flag):
                 record[flag] = True
@@ -148,6 +154,9 @@ class GaitConstraints:
         if isinstance(values.get("clearances"), dict):
             values["frame_clearances"] = tuple((*key.split(":", 1), m)
                                                for key, m in values.pop("clearances").items())
+        if isinstance(values.get("max_torques"), dict):
+            values["motor_max_torques"] = tuple((*key.split(":", 1), nm)
+                                                for key, nm in values.pop("max_torques").items())
         return cls(**{k: v for k, v in values.items() if k in cls.__dataclass_fields__})
 
 
@@ -237,7 +246,11 @@ class MultipleShooting:
         self._control_names = [f"{motor} ({phase.mode} interval {k + 1})"
                                for phase in self.system.phases for k in range(phase.intervals)
                                for motor in self.system.motors]     # in the order of u
-        self.effort = self.system.control_efforts(constraints.max_torque)   # N m per control
+        try:                                                                 # N m per control
+            self.effort = self.system.control_efforts(constraints.max_torque,
+                                                      constraints.motor_max_torques)
+        except ValueError as exc:
+            raise ValueError(f"GaitConstraints.motor_max_torques: {exc}") from None
         self.n = self.system.n_state
         self.nu = self.system.n_controls
         self.ny = 2 * self.sim.nq

@@ -158,13 +158,32 @@ class HybridSystem:
         """The same system with another control parametrisation."""
         return replace(self, phases=tuple(phases))
 
-    def control_efforts(self, max_torque: float | None = None) -> np.ndarray:
+    def control_efforts(self, max_torque: float | None = None,
+                        motor_max_torques: tuple = ()) -> np.ndarray:
         """Each control's motor effort limit from the URDF, in the order of u (N m or N;
-        inf for a motor without one), at most ``max_torque`` when given."""
-        effort = np.array([self.robot.motor(name).effort or np.inf
-                           for phase in self.phases for _ in range(phase.intervals)
-                           for name in self.motors], dtype=float)
-        return effort if max_torque is None else np.minimum(effort, float(max_torque))
+        inf for a motor without one), at most ``max_torque`` when given; an entry
+        (phase mode, motor, N m) of ``motor_max_torques`` bounds that motor in that phase's
+        intervals instead of ``max_torque`` (still at most the URDF effort). ValueError for
+        an unknown phase or motor, a bound that is not positive, or a pair given twice."""
+        apart = {}
+        phase_modes = [phase.mode for phase in self.phases]
+        for mode, motor, limit in motor_max_torques:
+            if mode not in phase_modes:
+                raise ValueError(f"unknown control phase {mode!r}; expected one of "
+                                 f"{', '.join(phase_modes)}")
+            if motor not in self.motors:
+                raise ValueError(f"{mode}:{motor}: unknown motor; expected one of "
+                                 f"{', '.join(self.motors)}")
+            if not limit > 0.0:
+                raise ValueError(f"{mode}:{motor}: expected a positive torque, got {limit!r}")
+            if (mode, motor) in apart:
+                raise ValueError(f"{mode}:{motor} given twice")
+            apart[(mode, motor)] = float(limit)
+        bound = np.inf if max_torque is None else float(max_torque)
+        return np.array([min(self.robot.motor(name).effort or np.inf,
+                             apart.get((phase.mode, name), bound))
+                         for phase in self.phases for _ in range(phase.intervals)
+                         for name in self.motors], dtype=float)
 
     def motor_matrix(self) -> np.ndarray:
         """B (nv x n_motors): generalised force of each motor in the order of ``motors``."""
