@@ -1,13 +1,13 @@
 #!/usr/bin/env bash
 # Regenerates the shipped gait files with the project's own command (run from the repo root):
-#   bash gaits/make_gaits.sh [default|basin10|mincot|pp|pp-slope5|var|var-chain|friction|table3|compass|hopper|walker|metrics|all]
+#   bash gaits/make_gaits.sh [default|basin10|mincot|pp|pp-slope5|var|var-chain|friction|table3|table3-10pct|compass|hopper|walker|metrics|all]
 # Each file's provenance repeats its command.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 case "${1:-all}" in
-  default|basin10|mincot|pp|pp-slope5|var|var-chain|friction|table3|compass|hopper|walker|metrics|all) ;;
+  default|basin10|mincot|pp|pp-slope5|var|var-chain|friction|table3|table3-10pct|compass|hopper|walker|metrics|all) ;;
   *) echo "make_gaits.sh: unknown target '$1'; expected default, basin10, mincot, pp, pp-slope5," \
-       "var, var-chain, friction, table3, compass, hopper, walker, metrics or all" >&2; exit 2 ;;
+       "var, var-chain, friction, table3, table3-10pct, compass, hopper, walker, metrics or all" >&2; exit 2 ;;
 esac
 # The constraints of the pole-placement gaits (pp, pp-slope5): one family, level and uphill.
 PP="--min-duration stance=0.052 --clearance 0.1 --lift-acceleration 150 --max-iter 1000"
@@ -146,6 +146,27 @@ case "${1:-all}" in
     done
     hybridkit gait solve gaits/running.yaml --warm-start $prev --max-torque 200 \
       --clearance 0.04 --clearance-of stance:foot_2=0.05 -o gaits/running_level_table3.json
+    rm -r "$T" ;;&
+  table3-10pct|all)
+    # The Table 3 gait with a +-10 % basin (issue 18): from x* (1.10) the paper's controllers
+    # made the leading foot touch down early in the flight (0.06 s of 0.19 s) on the Table 3
+    # gait. Its flight motors may now reach 300 N m (the stance motors stay within 200) and
+    # the landing foot is held 5, 6, then 7 cm up in flight (8 cm: infeasible from 7). `place`,
+    # state feedback at r = 0.3 and linear OGY at r = 0.2 settle from +-10 %; its Table 3
+    # scores 24 of 60 (docs/results/table3_10pct.md): ours settle where the paper's diverge.
+    T=$(mktemp -d)
+    prev=gaits/running_level_table3.json
+    FLIGHT300="--max-torque-of flight:hip_motor=300 --max-torque-of flight:knee_1_motor=300
+      --max-torque-of flight:knee_2_motor=300"
+    for landing in 0.05 0.06 0.07; do
+      out=$T/landing_$landing.json
+      [ "$landing" = 0.07 ] && out=gaits/running_level_table3_10pct.json
+      # shellcheck disable=SC2086
+      hybridkit gait solve gaits/running.yaml --warm-start $prev --max-torque 200 $FLIGHT300 \
+        --clearance 0.04 --clearance-of stance:foot_2=0.05 --clearance-of flight:foot_2=$landing \
+        --max-iter 1000 -o $out
+      prev=$out
+    done
     rm -r "$T" ;;&
   compass|all)
     # The passive compass-gait walker at 0.0525 rad downhill: no controls, no objective.
