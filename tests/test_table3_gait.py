@@ -2,9 +2,9 @@
 
 gaits/running_level_table3.json (``bash gaits/make_gaits.sh table3``): issue 18's must-show
 runs. Pole placement from 5 % settles within 7 steps and linear OGY at r = 0.2 from 5 %
-settles; state feedback at r = 0.3 from 10 % is the target not reached on the shipped gait
-(strict xfail: it fails today, and passes the day a gait reaches it). ``eigenvectors: auto``
-decides on the full model.
+settles; state feedback at r = 0.3 from 10 % does not settle on this gait (strict xfail),
+and does on gaits/running_level_table3_10pct.json (tests/test_table3_10pct_gait.py), whose
+Table 3 matches fewer of the paper's cells. ``eigenvectors: auto`` decides on the full model.
 """
 
 from pathlib import Path
@@ -32,7 +32,8 @@ def test_gait_is_below_the_independent_gaits_cot(gait_and_map):
     assert gait.data["provenance"]["command"].startswith("hybridkit gait solve")
 
 
-NOT_REACHED = ("issue 18's target is not reached on the shipped gait (README, Table 3): ")
+NOT_REACHED = ("the gait of the closest Table 3 has no 10 % basin (README, Table 3; the 10 % "
+               "gait has one): ")
 
 
 def test_pole_placement_from_5_percent_settles_within_7_steps(gait_and_map):
