@@ -13,7 +13,7 @@ import math
 
 from .errors import quoted
 
-__all__ = ["finite_float", "float_in", "int_at_least", "int_in", "mode_seconds",
+__all__ = ["finite_float", "float_in", "int_at_least", "int_in", "mode_seconds", "name_torque",
            "non_negative_float", "non_negative_int", "positive_float", "positive_int"]
 
 
@@ -83,6 +83,11 @@ def _pair(text: str, what: str, number, unit: str) -> tuple[str, float]:
 def mode_seconds(text: str) -> tuple[str, float]:
     """An argparse type: MODE=S, a mode name and a positive duration in seconds."""
     return _pair(text, "MODE=SECONDS", positive_float, "a positive number of seconds")
+
+
+def name_torque(text: str) -> tuple[str, float]:
+    """An argparse type: NAME=NM, a name and a positive torque in N m."""
+    return _pair(text, "PHASE:MOTOR=NM", positive_float, "a positive number of N m")
 
 
 def name_value(text: str) -> tuple[str, float]:

@@ -16,6 +16,7 @@ from .argtypes import (
     finite_float,
     float_in,
     mode_seconds,
+    name_torque,
     name_value,
     non_negative_float,
     non_negative_int,
@@ -140,10 +141,10 @@ def _motor_max_torques(system, pairs) -> tuple:
         mode, sep, motor = key.partition(":")
         if not sep:
             raise SpecError(system.path, "--max-torque-of",
-                            f"expected PHASE:MOTOR=NM, got {key!r}")
+                            f"expected PHASE:MOTOR=NM, got {key + '=' + format(limit, 'g')!r}")
         triples.append((mode, motor, limit))
     try:
-        system.control_efforts(None, tuple(triples))
+        system.control_efforts(motor_max_torques=tuple(triples))
     except ValueError as exc:
         raise SpecError(system.path, "--max-torque-of", str(exc)) from None
     return tuple(triples)
@@ -621,7 +622,7 @@ def build_parser() -> argparse.ArgumentParser:
                    "stance=0.056, the paper's stance time)")
     p.add_argument("--max-torque", type=positive_float, metavar="NM",
                    help="tighter bound on every motor torque (N m; default: URDF efforts)")
-    p.add_argument("--max-torque-of", type=name_value, action="append", metavar="PHASE:MOTOR=NM",
+    p.add_argument("--max-torque-of", type=name_torque, action="append", metavar="PHASE:MOTOR=NM",
                    help="one motor's bound in one control phase instead of --max-torque (at "
                    "most its URDF effort; e.g. flight:knee_1_motor=300); repeatable")
     p.add_argument("--max-cot", type=positive_float, metavar="C", help="the gait's cost of "
@@ -655,7 +656,7 @@ def build_parser() -> argparse.ArgumentParser:
                    "contraction is then asked after S steps)")
     p.add_argument("--robust-within-effort", action="store_true",
                    help="with --robust: the controller's torques in the closed-loop branches "
-                   "must stay within the motors' efforts (URDF, or --max-torque)")
+                   "must stay within the motors' efforts (URDF, or --max-torque and --max-torque-of)")
     p.add_argument("--robust-redesign", action="store_true",
                    help="with --robust: the branches' gain is the controller's, redesigned at "
                    "every iterate (its derivative by forward differences, n + m + 1 designs per "

@@ -579,16 +579,30 @@ def test_robust_from_warm_start_needs_robust_and_a_warm_start(capsys):
 
 
 @pytest.mark.parametrize("value,message", [
-    ("knee_1_motor=300", "expected PHASE:MOTOR=NM, got 'knee_1_motor'"),
+    ("knee_1_motor=300", "expected PHASE:MOTOR=NM, got 'knee_1_motor=300'"),
     ("swim:knee_1_motor=300", "unknown control phase 'swim'; expected one of stance, flight"),
-    ("flight:ankle=300", "flight:ankle: unknown motor; expected one of hip_motor, knee_1_motor"),
-    ("flight:knee_1_motor=0", "flight:knee_1_motor: expected a positive torque, got 0.0"),
-], ids=["no phase", "phase", "motor", "zero"])
+    ("section:hip_motor=300", "unknown control phase 'section'; expected one of stance, flight"),
+    ("flight:ankle=300", "flight:ankle: unknown motor 'ankle'; expected one of hip_motor, "
+                         "knee_1_motor"),
+    ("flight:knee_1_motor=900", "flight:knee_1_motor: expected a positive torque of at most "
+                                "the URDF effort 500, got 900.0"),
+], ids=["no phase", "phase", "not a control phase", "motor", "above the URDF"])
 def test_max_torque_of_names_phase_and_motor(capsys, value, message):
-    """--max-torque-of PHASE:MOTOR=NM with an unknown phase or motor, or a bound that is not
-    positive, is refused before anything is solved, naming the option and what was expected."""
+    """--max-torque-of PHASE:MOTOR=NM with an unknown phase or motor, or a bound above the
+    motor's URDF effort, is refused before anything is solved, naming the option and what
+    was expected."""
     refused(capsys, "gait", "solve", GRAPH, "--max-torque-of", value, start=str(GRAPH),
             contains=f"--max-torque-of: {message}")
+
+
+@pytest.mark.parametrize("value", ["flight:knee_1_motor=0", "flight:knee_1_motor=-5",
+                                   "flight:knee_1_motor=nan", "flight:knee_1_motor=inf"])
+def test_max_torque_of_needs_a_positive_number(capsys, tmp_path, monkeypatch, value):
+    monkeypatch.chdir(tmp_path)
+    err = refused(capsys, "gait", "solve", GRAPH, "--max-torque-of", value,
+                  start="hybridkit gait")
+    assert "argument --max-torque-of: expected PHASE:MOTOR=NM with a positive number of N m" in err
+    assert list(tmp_path.iterdir()) == []
 
 
 def test_max_torque_of_twice_is_refused(capsys):

@@ -1,5 +1,6 @@
 """The multiple-shooting NLP of gait optimisation: exact Jacobians against central differences."""
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -392,14 +393,15 @@ def test_one_motor_bound_apart_holds_in_the_solved_gait():
 
     gait = load_gait(ROOT / "gaits" / "running_level_table3.json")
     bound = (("flight", "knee_2_motor", 180.0),)
-    efforts = gait.system.control_efforts(200.0, bound)
+    efforts = gait.system.control_efforts(200.0, motor_max_torques=bound)
     assert efforts.tolist() == [200.0, 200.0, 200.0, 200.0, 200.0, 180.0]
     assert np.abs(gait.u[5]) > 180.0
     spec = GaitConstraints(speed=10.0, max_torque=200.0, motor_max_torques=bound)
     fp = solve_gait(gait.system, spec, initial=(gait.x, gait.u), progress=lambda m: None)
     assert fp.success and fp.residual < 1e-9
     assert np.all(np.abs(fp.u) <= efforts * (1 + 1e-6))
+    assert np.abs(fp.u[5]) > 179.0                     # the tighter bound is what holds it
     assert np.max(np.abs(PoincareMap(gait.system)(fp.x, fp.u).x_next - fp.x)) < 1e-8
-    record = spec.to_record()
+    record = json.loads(json.dumps(spec.to_record()))   # as a gait file stores it
     assert record["max_torques"] == {"flight:knee_2_motor": 180.0}
-    assert GaitConstraints.from_record(record).motor_max_torques == bound
+    assert GaitConstraints.from_record(record) == spec

@@ -14,6 +14,7 @@ from hybridkit.controllers import LinearOGY, PolePlacement, load_controller
 
 from hybridkit.control.closed_loop import design_controller, run_closed_loop
 from hybridkit.gait.file import load_gait
+from hybridkit.gait.shooting import GaitConstraints
 from hybridkit.map.poincare import PoincareMap
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -29,10 +30,11 @@ def gait_and_map():
 def test_gait_is_below_the_independent_gaits_cot_within_its_bounds(gait_and_map):
     gait, _ = gait_and_map
     assert gait.data["metrics"]["cot"] < 2.672          # issue 18's independent gait
-    constraints = gait.data["provenance"]["constraints"]
-    efforts = gait.system.control_efforts(
-        constraints["max_torque"],
-        tuple((*key.split(":"), nm) for key, nm in constraints["max_torques"].items()))
+    assert gait.data["provenance"]["command"].startswith("hybridkit gait solve")
+    spec = GaitConstraints.from_record(gait.data["provenance"]["constraints"])
+    efforts = gait.system.control_efforts(spec.max_torque,
+                                          motor_max_torques=spec.motor_max_torques)
+    assert efforts.tolist() == [200.0] * 3 + [300.0] * 3
     assert all(abs(u) <= e * (1 + 1e-6) for u, e in zip(gait.u, efforts))
     assert max(abs(u) for u in gait.u[3:]) > 200.0      # the flight torques use the looser bound
 

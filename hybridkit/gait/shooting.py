@@ -247,8 +247,8 @@ class MultipleShooting:
                                for phase in self.system.phases for k in range(phase.intervals)
                                for motor in self.system.motors]     # in the order of u
         try:                                                                 # N m per control
-            self.effort = self.system.control_efforts(constraints.max_torque,
-                                                      constraints.motor_max_torques)
+            self.effort = self.system.control_efforts(
+                constraints.max_torque, motor_max_torques=constraints.motor_max_torques)
         except ValueError as exc:
             raise ValueError(f"GaitConstraints.motor_max_torques: {exc}") from None
         self.n = self.system.n_state

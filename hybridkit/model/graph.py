@@ -158,13 +158,13 @@ class HybridSystem:
         """The same system with another control parametrisation."""
         return replace(self, phases=tuple(phases))
 
-    def control_efforts(self, max_torque: float | None = None,
-                        motor_max_torques: tuple = ()) -> np.ndarray:
+    def control_efforts(self, max_torque: float | None = None, *,
+                        motor_max_torques: tuple[tuple[str, str, float], ...] = ()) -> np.ndarray:
         """Each control's motor effort limit from the URDF, in the order of u (N m or N;
         inf for a motor without one), at most ``max_torque`` when given; an entry
         (phase mode, motor, N m) of ``motor_max_torques`` bounds that motor in that phase's
-        intervals instead of ``max_torque`` (still at most the URDF effort). ValueError for
-        an unknown phase or motor, a bound that is not positive, or a pair given twice."""
+        intervals instead of ``max_torque``. ValueError for an unknown phase or motor, a
+        bound that is not positive or above the URDF effort, or a pair given twice."""
         apart = {}
         phase_modes = [phase.mode for phase in self.phases]
         for mode, motor, limit in motor_max_torques:
@@ -172,10 +172,12 @@ class HybridSystem:
                 raise ValueError(f"unknown control phase {mode!r}; expected one of "
                                  f"{', '.join(phase_modes)}")
             if motor not in self.motors:
-                raise ValueError(f"{mode}:{motor}: unknown motor; expected one of "
+                raise ValueError(f"{mode}:{motor}: unknown motor {motor!r}; expected one of "
                                  f"{', '.join(self.motors)}")
-            if not limit > 0.0:
-                raise ValueError(f"{mode}:{motor}: expected a positive torque, got {limit!r}")
+            effort = self.robot.motor(motor).effort or np.inf
+            if not 0.0 < limit <= effort:
+                raise ValueError(f"{mode}:{motor}: expected a positive torque of at most the "
+                                 f"URDF effort {effort:g}, got {limit!r}")
             if (mode, motor) in apart:
                 raise ValueError(f"{mode}:{motor} given twice")
             apart[(mode, motor)] = float(limit)
