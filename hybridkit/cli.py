@@ -204,6 +204,11 @@ def _gait_solve(args: argparse.Namespace) -> int:
     if args.period > 1 and args.robust:
         raise SpecError(system.path, "--period", "the robustness check is for period-one gaits; "
                         "expected no --robust with --period > 1")
+    unheld = _unheld_by_period(args) if args.period > 1 else []
+    if unheld:
+        raise SpecError(system.path, unheld[0], "--period > 1 solves the p-step map by Newton's "
+                        "method, which holds the periodicity and the speed only; expected no "
+                        f"{unheld[0]} with --period {args.period}")
     if args.robust_from_warm_start and not (args.robust and args.warm_start):
         raise SpecError(system.path, "--robust-from-warm-start", "it hands the warm start to "
                         "--robust's rounds as it is; expected --robust P and --warm-start with it")
@@ -250,7 +255,8 @@ def _gait_solve(args: argparse.Namespace) -> int:
                                 f"Newton's method on the {args.period}-step map, exact Jacobians",
                       "command": " ".join(args.command_line),
                       "seed": args.seed, "starts": fp.starts, "seconds": round(fp.seconds, 2),
-                      "constraints": constraints.to_record(),
+                      "constraints": (constraints.to_record() if args.period == 1
+                                      else {"speed": speed}),
                       "robust": None if not args.robust else {
                           "perturb": args.robust, "rounds": _robust_rounds(args),
                           "controller": args.robust_controller or "controllers/pole_placement.yaml",
@@ -291,6 +297,21 @@ def _spec_inputs(spec, n_state: int, n_controls: int) -> dict:
 
     controller, _ = load_controller(spec, n_state=n_state, n_controls=n_controls)
     return controller_inputs(spec, controller)
+
+
+def _unheld_by_period(args) -> list[str]:
+    """The NLP's options given on the command line, which ``--period p`` > 1 (Newton's method
+    on the p-step map) does not hold: they are refused rather than recorded unmet."""
+    given = (("--clearance", args.clearance is not None), ("--clearance-of", args.clearance_of),
+             ("--friction", args.friction is not None), ("--entry-force", args.entry_force),
+             ("--lift-acceleration", args.lift_acceleration is not None),
+             ("--impact-speed", args.impact_speed is not None),
+             ("--touchdown-impulse", args.touchdown_impulse is not None),
+             ("--impulse-friction", args.impulse_friction is not None),
+             ("--min-duration", args.min_duration), ("--max-torque", args.max_torque is not None),
+             ("--max-torque-of", args.max_torque_of), ("--max-cot", args.max_cot is not None),
+             ("--time-limit", args.time_limit is not None), ("--verbose", args.verbose))
+    return [flag for flag, is_given in given if is_given]
 
 
 def _solve_period(system, period: int, speed, initial, seed: int):

@@ -609,3 +609,14 @@ def test_max_torque_of_twice_is_refused(capsys):
     refused(capsys, "gait", "solve", GRAPH, "--max-torque-of", "flight:hip_motor=300",
             "--max-torque-of", "flight:hip_motor=250", start=str(GRAPH),
             contains="--max-torque-of: flight:hip_motor given twice")
+
+
+@pytest.mark.parametrize("option", [["--clearance", "0.05"], ["--max-torque", "200"],
+                                    ["--max-torque-of", "flight:knee_1_motor=300"],
+                                    ["--touchdown-impulse", "20"], ["--min-duration", "stance=0.05"]],
+                         ids=lambda o: o[0])
+def test_period_refuses_the_constraints_newton_does_not_hold(capsys, option):
+    """--period 2 is Newton's method on the two-step map: an NLP constraint given with it would
+    be recorded in the provenance and not met; it is refused, naming the option."""
+    refused(capsys, "gait", "solve", GRAPH, "--period", "2", *option, start=str(GRAPH),
+            contains=f"{option[0]}: --period > 1 solves the p-step map by Newton's method")

@@ -185,6 +185,8 @@ def period_two(tmp_path_factory):
 
 def test_period_two_gait_matches_textbook_model(period_two, capsys):
     assert period_two.period == 2 and period_two.data["period"] == 2
+    # Newton's method holds the periodicity (and a speed, where the graph sets one) only
+    assert set(period_two.data["provenance"]["constraints"]) == {"speed"}
     phi = period_two.system.terrain.slope_rad
 
     def two_steps(x):
