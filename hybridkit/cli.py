@@ -116,37 +116,21 @@ def _phases_from_args(system, args):
     return tuple(phases)
 
 
-def _frame_clearances(system, pairs) -> tuple:
-    """--clearance-of MODE:FRAME=M pairs as (mode, frame, m), checked
-    (hybridkit.gait.shooting.check_frame_clearances)."""
-    from .gait.shooting import check_frame_clearances
+def _mode_triples(system, option: str, form: str, pairs, check) -> tuple:
+    """``option``'s MODE:NAME=VALUE pairs (``form``, e.g. --clearance-of MODE:FRAME=M) as
+    (mode, name, value), checked by ``check(triples)``: its ValueError becomes the option's
+    SpecError."""
     triples = []
-    for key, metres in pairs or ():
-        mode, sep, frame = key.partition(":")
+    for key, value in pairs or ():
+        mode, sep, name = key.partition(":")
         if not sep:
-            raise SpecError(system.path, "--clearance-of", f"expected MODE:FRAME=M, got {key!r}")
-        triples.append((mode, frame, metres))
+            raise SpecError(system.path, option,
+                            f"expected {form}, got {key + '=' + format(value, 'g')!r}")
+        triples.append((mode, name, value))
     try:
-        check_frame_clearances(system, triples)
+        check(tuple(triples))
     except ValueError as exc:
-        raise SpecError(system.path, "--clearance-of", str(exc)) from None
-    return tuple(triples)
-
-
-def _motor_max_torques(system, pairs) -> tuple:
-    """--max-torque-of PHASE:MOTOR=NM pairs as (phase mode, motor, N m), checked
-    (hybridkit.model.graph.HybridSystem.control_efforts)."""
-    triples = []
-    for key, limit in pairs or ():
-        mode, sep, motor = key.partition(":")
-        if not sep:
-            raise SpecError(system.path, "--max-torque-of",
-                            f"expected PHASE:MOTOR=NM, got {key + '=' + format(limit, 'g')!r}")
-        triples.append((mode, motor, limit))
-    try:
-        system.control_efforts(motor_max_torques=tuple(triples))
-    except ValueError as exc:
-        raise SpecError(system.path, "--max-torque-of", str(exc)) from None
+        raise SpecError(system.path, option, str(exc)) from None
     return tuple(triples)
 
 
@@ -169,7 +153,7 @@ def _gait_solve(args: argparse.Namespace) -> int:
 
     from .gait.file import load_gait, save_gait
     from .gait.metrics import gait_metrics
-    from .gait.shooting import GaitConstraints
+    from .gait.shooting import GaitConstraints, check_frame_clearances
     from .gait.solve import solve_gait
     from .model.spec import load_graph
 
@@ -197,8 +181,12 @@ def _gait_solve(args: argparse.Namespace) -> int:
         min_impulse=(system.gait.touchdown_impulse if args.touchdown_impulse is None
                      else args.touchdown_impulse),
         mode_min_durations=_mode_min_durations(system, args.min_duration),
-        frame_clearances=_frame_clearances(system, args.clearance_of),
-        motor_max_torques=_motor_max_torques(system, args.max_torque_of),
+        frame_clearances=_mode_triples(              # checked against the step's modes
+            system, "--clearance-of", "MODE:FRAME=M", args.clearance_of,
+            lambda triples: check_frame_clearances(system, triples)),
+        motor_max_torques=_mode_triples(             # checked against the control phases
+            system, "--max-torque-of", "PHASE:MOTOR=NM", args.max_torque_of,
+            lambda triples: system.control_efforts(motor_max_torques=triples)),
         max_cot=args.max_cot)
     initial = None if warm is None else (warm.x, _resample_controls(warm, system))
     if args.period > 1 and args.robust:
