@@ -197,6 +197,22 @@ def test_constraints_from_a_gait_files_record():
     assert GaitConstraints.from_record(bounded.to_record()) == bounded
 
 
+@pytest.mark.parametrize("block, key, message", [
+    ("max_torques", "flighthip_motor", "expected PHASE:MOTOR"),
+    ("max_torques", ":hip_motor", "expected PHASE:MOTOR"),
+    ("clearances", "stance:", "expected MODE:FRAME"),
+    ("clearances", "stance:foot_2", "expected a number, got 'high'"),
+])
+def test_a_hand_edited_constraint_block_is_refused_by_its_key(block, key, message):
+    """A recorded MODE:NAME block with a key that is not MODE:NAME, or a value that is not a
+    number, is refused naming the block and the key (not an unpacking error)."""
+    value = "high" if "number" in message else 0.05
+    with pytest.raises(ValueError) as info:
+        GaitConstraints.from_record({"speed": 10.0, block: {key: value}})
+    assert f"constraints.{block}" in str(info.value) and message in str(info.value)
+    assert key in str(info.value)
+
+
 def test_robust_selection_screens_starts_without_branches():
     """--robust-rounds 0: a confirmed gait is kept only if the robustness check accepts it,
     and no closed-loop branch is solved (the gait comes back unchanged from its warm start)."""

@@ -152,12 +152,26 @@ class GaitConstraints:
         if isinstance(values.get("mode_min_durations"), dict):
             values["mode_min_durations"] = tuple(values["mode_min_durations"].items())
         if isinstance(values.get("clearances"), dict):
-            values["frame_clearances"] = tuple((*key.split(":", 1), m)
-                                               for key, m in values.pop("clearances").items())
+            values["frame_clearances"] = _mode_pairs(values.pop("clearances"), "clearances",
+                                                     "MODE:FRAME")
         if isinstance(values.get("max_torques"), dict):
-            values["motor_max_torques"] = tuple((*key.split(":", 1), nm)
-                                                for key, nm in values.pop("max_torques").items())
+            values["motor_max_torques"] = _mode_pairs(values.pop("max_torques"), "max_torques",
+                                                      "PHASE:MOTOR")
         return cls(**{k: v for k, v in values.items() if k in cls.__dataclass_fields__})
+
+
+def _mode_pairs(record: dict, name: str, form: str) -> tuple:
+    """(mode, name, value) triples of a recorded {"MODE:NAME": value} block; ValueError naming
+    the key when a key has no ":" or a value is not a number."""
+    triples = []
+    for key, value in record.items():
+        mode, sep, item = str(key).partition(":")
+        if not (sep and mode and item):
+            raise ValueError(f"constraints.{name}: key {key!r}: expected {form}")
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ValueError(f"constraints.{name}.{key}: expected a number, got {value!r}")
+        triples.append((mode, item, float(value)))
+    return tuple(triples)
 
 
 RECORDED_FIELDS = ("speed", "clearance", "friction", "entry_force", "robust_perturb",

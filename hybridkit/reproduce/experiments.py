@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from ..data import data_path
-from ..errors import SimulationError
+from ..errors import SimulationError, SpecError
 
 __all__ = ["GAITS", "RUNS", "TABLE3_GAIT", "Step", "execute", "plan_stage1", "plan_stage2", "repo_file"]
 
@@ -222,7 +222,10 @@ def _gait_solve(params, files, folder, executor=None) -> dict:
                          "supported here")
     prov = shipped.data.get("provenance", {})
     system = shipped.system
-    constraints = GaitConstraints.from_record(prov.get("constraints", {}))
+    try:
+        constraints = GaitConstraints.from_record(prov.get("constraints", {}))
+    except ValueError as exc:
+        raise SpecError(files["gait"], "provenance", str(exc)) from None
     start = time.perf_counter()
     fp = solve_gait(system, constraints, initial=(shipped.x, shipped.u), progress=lambda m: None)
     seconds = time.perf_counter() - start
