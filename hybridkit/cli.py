@@ -144,6 +144,18 @@ def _mode_min_durations(system, pairs) -> tuple:
     return tuple(pairs or ())
 
 
+def _warm_start_chain(warm) -> list[str]:
+    """The commands that made a warm-start gait, oldest first: its own provenance's chain, then
+    its command (a continuation's intermediate rungs may be temporary files; the final gait
+    keeps how each was made). A file without a recorded command ends the chain there."""
+    provenance = warm.data.get("provenance")
+    provenance = provenance if isinstance(provenance, dict) else {}
+    chain = provenance.get("warm_start_chain")
+    chain = [c for c in chain if isinstance(c, str)] if isinstance(chain, list) else []
+    command = provenance.get("command")
+    return chain + [command] if isinstance(command, str) else chain
+
+
 def _gait_solve(args: argparse.Namespace) -> int:
     if args.verbose and args.json:
         raise SpecError(args.graph, "--verbose", "IPOPT writes its output to stdout, which "
@@ -242,6 +254,7 @@ def _gait_solve(args: argparse.Namespace) -> int:
                                 f"exact Jacobians, limited-memory Hessian" if args.period == 1 else
                                 f"Newton's method on the {args.period}-step map, exact Jacobians",
                       "command": " ".join(args.command_line),
+                      **({"warm_start_chain": _warm_start_chain(warm)} if warm else {}),
                       "seed": args.seed, "starts": fp.starts, "seconds": round(fp.seconds, 2),
                       "constraints": (constraints.to_record() if args.period == 1
                                       else {"speed": speed}),

@@ -105,6 +105,26 @@ def test_shipped_gait_matches_textbook_model(gait):
         "hybridkit gait solve gaits/compass_gait.yaml --slope -3.008 -o gaits/compass_gait.json"
 
 
+def test_a_continuation_keeps_the_commands_of_its_rungs(tmp_path, capsys):
+    """A warm-started solve records the commands that made its warm start, oldest first
+    (``provenance.warm_start_chain``): the last rung of a continuation through temporary
+    files still says how each rung was made. A cold solve records no chain."""
+    files = [tmp_path / f"rung_{i}.json" for i in range(3)]
+    commands = []
+    for i, (slope, out) in enumerate(zip(("-3.008", "-3.1", "-3.2"), files)):
+        argv = ["gait", "solve", str(GRAPH), "--slope", slope, "-o", str(out)]
+        if i:
+            argv[3:3] = ["--warm-start", str(files[i - 1])]
+        assert main(argv) == 0
+        commands.append("hybridkit " + " ".join(argv))
+    capsys.readouterr()
+    provenance = [json.loads(f.read_text())["provenance"] for f in files]
+    assert [p["command"] for p in provenance] == commands
+    assert "warm_start_chain" not in provenance[0]
+    assert provenance[1]["warm_start_chain"] == commands[:1]
+    assert provenance[2]["warm_start_chain"] == commands[:2]
+
+
 def test_eigenvalues_match_textbook_jacobian(gait):
     phi = gait.system.terrain.slope_rad
     exact = linearize(PoincareMap(gait.system), gait.x, gait.u).A
