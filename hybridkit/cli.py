@@ -134,14 +134,18 @@ def _mode_triples(system, option: str, form: str, pairs, check) -> tuple:
     return tuple(triples)
 
 
-def _mode_min_durations(system, pairs) -> tuple:
-    """--min-duration MODE=S pairs, checked (hybridkit.gait.shooting.check_mode_min_durations)."""
-    from .gait.shooting import check_mode_min_durations
-    try:
-        check_mode_min_durations(system, pairs or ())
-    except ValueError as exc:
-        raise SpecError(system.path, "--min-duration", str(exc)) from None
-    return tuple(pairs or ())
+def _mode_durations(system, least, most) -> tuple[tuple, tuple]:
+    """--min-duration and --max-duration MODE=S pairs, checked
+    (hybridkit.gait.shooting.check_mode_min_durations, check_mode_max_durations)."""
+    from .gait.shooting import check_mode_max_durations, check_mode_min_durations
+    least, most = tuple(least or ()), tuple(most or ())
+    for option, check in (("--min-duration", lambda: check_mode_min_durations(system, least)),
+                          ("--max-duration", lambda: check_mode_max_durations(system, most, least))):
+        try:
+            check()
+        except ValueError as exc:
+            raise SpecError(system.path, option, str(exc)) from None
+    return least, most
 
 
 def _warm_start_chain(warm) -> list[str]:
@@ -179,6 +183,7 @@ def _gait_solve(args: argparse.Namespace) -> int:
     if args.speed is not None and system.gait.speed is None:
         raise SpecError(system.path, "gait.speed", "this graph has no speed constraint; "
                         "expected no --speed")
+    least_durations, most_durations = _mode_durations(system, args.min_duration, args.max_duration)
     constraints = GaitConstraints(
         speed=speed,
         clearance=system.gait.clearance if args.clearance is None else args.clearance,
@@ -192,7 +197,7 @@ def _gait_solve(args: argparse.Namespace) -> int:
         impulse_friction=args.impulse_friction,
         min_impulse=(system.gait.touchdown_impulse if args.touchdown_impulse is None
                      else args.touchdown_impulse),
-        mode_min_durations=_mode_min_durations(system, args.min_duration),
+        mode_min_durations=least_durations, mode_max_durations=most_durations,
         frame_clearances=_mode_triples(              # checked against the step's modes
             system, "--clearance-of", "MODE:FRAME=M", args.clearance_of,
             lambda triples: check_frame_clearances(system, triples)),
@@ -309,7 +314,8 @@ def _unheld_by_period(args) -> list[str]:
              ("--impact-speed", args.impact_speed is not None),
              ("--touchdown-impulse", args.touchdown_impulse is not None),
              ("--impulse-friction", args.impulse_friction is not None),
-             ("--min-duration", args.min_duration), ("--max-torque", args.max_torque is not None),
+             ("--min-duration", args.min_duration), ("--max-duration", args.max_duration),
+             ("--max-torque", args.max_torque is not None),
              ("--max-torque-of", args.max_torque_of), ("--max-cot", args.max_cot is not None),
              ("--time-limit", args.time_limit is not None), ("--verbose", args.verbose))
     return [flag for flag, is_given in given if is_given]
@@ -642,6 +648,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--min-duration", type=mode_seconds, action="append", metavar="MODE=S",
                    help="the gait's MODE phase lasts at least S seconds (repeatable; e.g. "
                    "stance=0.056, the paper's stance time)")
+    p.add_argument("--max-duration", type=mode_seconds, action="append", metavar="MODE=S",
+                   help="the gait's MODE phase lasts at most S seconds (repeatable; e.g. "
+                   "flight=0.104, the paper's flight time)")
     p.add_argument("--max-torque", type=positive_float, metavar="NM",
                    help="tighter bound on every motor torque (N m; default: URDF efforts)")
     p.add_argument("--max-torque-of", type=name_torque, action="append", metavar="PHASE:MOTOR=NM",

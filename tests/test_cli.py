@@ -138,6 +138,25 @@ def test_gait_solve_min_duration_names_the_mode(capsys, monkeypatch, values, mes
     assert err == f"gaits/running.yaml: {message}\n"
 
 
+@pytest.mark.parametrize("args, message", [
+    (["--max-duration", "flying=0.1"],
+     "--max-duration: unknown mode 'flying'; expected one of stance, flight"),
+    (["--max-duration", "flight=0.9"], "--max-duration: flight=0.9 s: expected more than 0.01 s "
+     "(every phase's least) and less than the mode's max_duration (0.8 s)"),
+    (["--max-duration", "flight=0.1", "--max-duration", "flight=0.2"],
+     "--max-duration: flight given twice"),
+    (["--min-duration", "flight=0.12", "--max-duration", "flight=0.1"],
+     "--max-duration: flight=0.1 s: expected more than its least duration (0.12 s)"),
+])
+def test_gait_solve_max_duration_names_the_mode(capsys, monkeypatch, args, message):
+    """--max-duration MODE=S: as --min-duration's errors, and a mode bounded above by no more
+    than it is bounded below; each names the option before any solve."""
+    monkeypatch.chdir(ROOT)
+    assert main(["gait", "solve", "gaits/running.yaml", *args]) == 2
+    _, err = capsys.readouterr()
+    assert err == f"gaits/running.yaml: {message}\n"
+
+
 def test_validate_gives_a_linear_spring_in_n_per_m(capsys):
     assert main(["validate", str(ROOT / "tests" / "data" / "spring_foot.yaml")]) == 0
     assert "spring     leg_spring on leg, rest 0, K (stance 10000, flight 10000) N/m" in \

@@ -175,6 +175,27 @@ def test_mode_min_duration_bounds_that_phase_only(running):
                                                                    mode_min_durations=pairs))
 
 
+def test_mode_max_duration_bounds_that_phase_only(running):
+    """--max-duration flight=S lowers the gait's flight-duration bound to S; the stance keeps
+    its mode's max_duration, and the closed-loop branches are not bounded. Recorded as
+    max_durations, read back; a library caller's bound below the same mode's least duration
+    is a ValueError naming the field."""
+    spec = GaitConstraints(speed=10.0, mode_max_durations=(("flight", 0.104),))
+    shooting = MultipleShooting(PoincareMap(running), spec)
+    _, ub = shooting.bounds()
+    assert ub[shooting.it[1]] == 0.104
+    assert ub[shooting.it[0]] == running.modes["stance"].max_duration
+    record = json.loads(json.dumps(spec.to_record()))
+    assert record["max_durations"] == {"flight": 0.104}
+    assert GaitConstraints.from_record(record) == spec
+    assert "max_durations" not in GaitConstraints(speed=10.0).to_record()
+    with pytest.raises(ValueError, match="GaitConstraints.mode_max_durations: flight=0.1 s: "
+                                         r"expected more than its least duration \(0.12 s\)"):
+        MultipleShooting(PoincareMap(running), GaitConstraints(
+            speed=10.0, mode_min_durations=(("flight", 0.12),),
+            mode_max_durations=(("flight", 0.1),)))
+
+
 def test_constraints_from_a_gait_files_record():
     """GaitConstraints.from_record reads provenance.constraints as gait solve writes it: the
     command-line names map to their fields (re-solving running_level_pp keeps its 0.052 s

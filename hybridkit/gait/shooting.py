@@ -84,7 +84,8 @@ class GaitConstraints:
     ``min_release_rate`` (N/s); every phase lasts at least ``min_duration`` (s), and the gait's
     phase of mode m at least s for each pair (m, s) of ``mode_min_durations`` (e.g. the
     paper's 0.056 s stance: a longer stance gives the stance torques more time to steer the
-    take-off). With
+    take-off), and at most s for each pair of ``mode_max_durations`` (e.g. the paper's
+    0.104 s flight). With
     ``lift_acceleration`` (m/s^2) the foot that has just left the ground starts the next mode
     accelerating away from it at least that fast: the torques switch at take-off, and a gait
     whose lifted foot starts at zero acceleration scuffs it under the smallest correction.
@@ -113,6 +114,7 @@ class GaitConstraints:
     min_release_rate: float = 100.0
     min_duration: float = 0.01
     mode_min_durations: tuple[tuple[str, float], ...] = ()
+    mode_max_durations: tuple[tuple[str, float], ...] = ()
     lift_acceleration: float | None = None
     switch_margin: float | None = 0.001
     frame_clearances: tuple[tuple[str, str, float], ...] = ()
@@ -131,6 +133,8 @@ class GaitConstraints:
         names = {field: RECORD_NAMES.get(field, field) for field in RECORDED_FIELDS}
         record = {name: getattr(self, field) for field, name in names.items()}
         record["min_durations"] = dict(self.mode_min_durations)
+        if self.mode_max_durations:                    # recorded when used (older files: none)
+            record["max_durations"] = dict(self.mode_max_durations)
         if self.frame_clearances:                      # recorded when used (older files: none)
             record["clearances"] = {f"{mode}:{frame}": m for mode, frame, m in self.frame_clearances}
         if self.motor_max_torques:                     # likewise
@@ -149,8 +153,9 @@ class GaitConstraints:
         :meth:`to_record`); keys this version does not know are left out."""
         fields = {name: field for field, name in RECORD_NAMES.items()}
         values = {fields.get(k, k): v for k, v in record.items()}
-        if isinstance(values.get("mode_min_durations"), dict):
-            values["mode_min_durations"] = tuple(values["mode_min_durations"].items())
+        for name in ("mode_min_durations", "mode_max_durations"):
+            if isinstance(values.get(name), dict):
+                values[name] = tuple(values[name].items())
         if isinstance(values.get("clearances"), dict):
             values["frame_clearances"] = _mode_pairs(values.pop("clearances"), "clearances",
                                                      "MODE:FRAME")
@@ -179,7 +184,7 @@ RECORDED_FIELDS = ("speed", "clearance", "friction", "entry_force", "robust_pert
                    "min_impulse", "impulse_friction", "mode_min_durations", "max_torque")
 """The GaitConstraints fields a gait file's provenance records, in its order."""
 RECORD_NAMES = {"min_impact_speed": "impact_speed", "min_impulse": "touchdown_impulse",
-                "mode_min_durations": "min_durations"}
+                "mode_min_durations": "min_durations", "mode_max_durations": "max_durations"}
 """Recorded under their command-line names (``--impact-speed``, ...), not the field names."""
 
 
@@ -202,6 +207,17 @@ def check_frame_clearances(system, triples) -> None:
         seen.add((mode, frame))
         if not metres >= 0.0:
             raise ValueError(f"{mode}:{frame}={metres:g}: expected a margin >= 0 m")
+
+
+def check_mode_max_durations(system, pairs, least=()) -> None:
+    """As :func:`check_mode_min_durations`, for the upper bounds; a mode also in ``least``
+    (the (mode, seconds) lower bounds) must be bounded above by more than below."""
+    check_mode_min_durations(system, pairs)
+    lower = dict(least)
+    for mode, seconds in pairs:
+        if mode in lower and not seconds > lower[mode]:
+            raise ValueError(f"{mode}={seconds:g} s: expected more than its least duration "
+                             f"({lower[mode]:g} s)")
 
 
 def check_mode_min_durations(system, pairs) -> None:
@@ -243,6 +259,11 @@ class MultipleShooting:
             check_mode_min_durations(self.system, constraints.mode_min_durations)
         except ValueError as exc:
             raise ValueError(f"GaitConstraints.mode_min_durations: {exc}") from None
+        try:
+            check_mode_max_durations(self.system, constraints.mode_max_durations,
+                                     constraints.mode_min_durations)
+        except ValueError as exc:
+            raise ValueError(f"GaitConstraints.mode_max_durations: {exc}") from None
         try:
             check_frame_clearances(self.system, constraints.frame_clearances)
         except ValueError as exc:
@@ -383,6 +404,11 @@ class MultipleShooting:
                 lb[self.it[j]] = max(lb[self.it[j]], k * phase.dt + margin)
             if k < phase.intervals - 1:
                 ub[self.it[j]] = min(ub[self.it[j]], (k + 1) * phase.dt - margin)
+        most = dict(self.spec.mode_max_durations)
+        for j, mode in enumerate(self.cycle):          # the gait's own phases, not the branches'
+            if mode in most:
+                ub[self.it[j]] = min(ub[self.it[j]], most[mode])
+                lb[self.it[j]] = min(lb[self.it[j]], ub[self.it[j]])   # a switch's margin yields
         lb[self.iw] = 0.0
         return lb, ub
 
