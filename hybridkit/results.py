@@ -27,6 +27,7 @@ class Status(str, Enum):
     INTEGRATION = "integration_failed"       # the integrator could not proceed (non-finite state)
     LOCK_RELEASED = "lock_released"          # a joint stop would have to pull to hold a locked joint
     OFF_SECTION = "off_section"              # a joint the section fixes is not at its value at the step's end
+    JOINT_RANGE = "joint_range"              # a joint reached a URDF position limit that nothing holds
 
     @property
     def ok(self) -> bool:

@@ -23,6 +23,7 @@ from ..events.base import NlpRows
 from ..map.linearize import contact_continues, reset_jacobian
 from ..map.poincare import PoincareMap
 from ..model.terrain import PLANE_AXES, to_plane
+from ..results import Status
 from ..simulation.dynamics import FRICTION_FLOOR
 from ..simulation.phase_flow import phase_flow
 
@@ -238,6 +239,11 @@ def check_mode_min_durations(system, pairs) -> None:
                              f"({system.modes[mode].max_duration:g} s)")
 
 
+STOP_MARGIN = 1e-3
+"""How far inside a URDF joint stop (rad or m) the NLP holds a joint at its path samples: the
+motion between two samples may bulge past a sampled bound by about this much, and the
+event-driven re-simulation fails a step at the stop itself."""
+
 class MultipleShooting:
     """The NLP of a gait: objective COT, constraints as above, with exact Jacobians.
 
@@ -325,7 +331,8 @@ class MultipleShooting:
         uniform = np.linspace(0.0, 1.0, constraints.samples + 1)[:-1]
         ends = [RAMP * f for f in (1 / 16, 1 / 8, 1 / 4, 1 / 2)]      # where feet lift or land
         self.fractions = tuple(sorted(set(uniform) | set(ends) | {1 - e for e in ends}))
-        self._cache_key = None
+        self.held_stops = {mode: () for mode in self.cycle}   # URDF stops held at the samples,
+        self._cache_key = None                                # added by refine_samples
         self._cache = None
         self.feasibility_only = False
 
@@ -341,8 +348,14 @@ class MultipleShooting:
         return z[self.ix], z[self.iu], z[self.it], [z[i] for i in self.iy], z[self.iw]
 
     def initial_guess(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
-        """z from an event-driven simulation of one step (which must succeed)."""
-        result = self.pmap(x, u)
+        """z from an event-driven simulation of one step (which must succeed). A step that
+        only fails at a URDF joint stop is simulated through it, and the NLP holds the stops
+        it passes from the start (:meth:`refine_samples`)."""
+        pmap = self.pmap
+        result = pmap(x, u)
+        if result.status is Status.JOINT_RANGE:
+            pmap = PoincareMap(self.system, self.sim.tolerances, joint_stops=False)
+            result = pmap(x, u)
         if not result.ok:
             raise SimulationError(f"initial guess: the step fails ({result.message})")
         durations = [result.durations[m] for m in self.cycle]
@@ -352,7 +365,7 @@ class MultipleShooting:
             gain = self.redesigned(x, u)[0] if gain is None else gain
             xb = x * (1.0 + sign * self.spec.robust_perturb)
             for it, iy in legs:
-                perturbed = self.pmap(xb, u - gain @ (xb - x))
+                perturbed = pmap(xb, u - gain @ (xb - x))
                 ok = perturbed.ok and tuple(t.source for t in perturbed.transitions) == self.cycle
                 z[it] = [perturbed.durations[m] for m in self.cycle] if ok else durations
                 starts = ([np.concatenate((t.q_after, t.v_after))
@@ -360,6 +373,8 @@ class MultipleShooting:
                 for idx, y in zip(iy, starts):
                     z[idx] = y
                 xb = perturbed.x_next if ok else x
+        if pmap is not self.pmap:
+            self._hold_passed_stops(z)
         z[self.iw] = np.abs(u) * self.evaluate(z)["variation"] + 1e-9
         return z
 
@@ -631,6 +646,12 @@ class MultipleShooting:
                                    f"above {minimum + margin:.3g})")
                     ineq.append(h - minimum - margin)
                     dineq.append(np.concatenate((dh, np.zeros(nq))) @ dys)
+                for joint, index, side, limit in self.held_stops[mode]:
+                    rows.family = (f"{where}: {joint} {STOP_MARGIN:g} inside its URDF "
+                                   f"{'upper' if side > 0 else 'lower'} limit {limit:g} at "
+                                   f"{s:.1%} of the phase (rad or m)")
+                    ineq.append(side * (limit - ys[index]) - STOP_MARGIN)
+                    dineq.append(-side * dys[index])
                 if dyn.contact_frame is not None:
                     lam, dlam = self.kinematics.reaction(
                         dyn, ys, torques[interval], dys,
@@ -732,12 +753,15 @@ class MultipleShooting:
         re-simulation then sees an early touchdown or a scuff). This checks each phase on a
         ``grid``-point grid and adds the fraction of the deepest violation of each limited
         frame (a semi-infinite-programming exchange step) and, with a friction bound, the
-        fractions of ``_friction_fractions``. Returns how many were added.
+        fractions of ``_friction_fractions``. A URDF joint stop
+        (:meth:`HybridSystem.joint_stops_in`) that z passes is held from then on at every
+        sample, with its deepest fraction added. Returns how many fractions and stops were
+        added.
         """
         x, u, durations, states, _ = self.unpack(z)
         q0, v0 = self.pmap.section_map.to_full(x)
         dense = tuple(np.linspace(0.0, 1.0, grid + 1)[1:-1])
-        added = set()
+        added, stops = set(), 0
         previous_contact = None
         for k, mode in enumerate(self.cycle):
             y = np.concatenate((q0, v0)) if k == 0 else states[k - 1]
@@ -761,11 +785,44 @@ class MultipleShooting:
                         worst = (slack, s)
                 if worst is not None:
                     added.add(round(worst[1], 6))
+            deepest, new = self._passed_stops(mode, flow.samples, dense)
+            added |= set(deepest)
+            stops += new
             previous_contact = self._released(k)
         new = added - set(self.fractions)
         self.fractions = tuple(sorted(set(self.fractions) | new))
         self._cache_key = None
-        return len(new)
+        return len(new) + stops
+
+    def _passed_stops(self, mode: str, samples, fractions) -> tuple[list[float], int]:
+        """Hold each URDF stop of ``mode`` that the phase's ``samples`` (at ``fractions``)
+        come within STOP_MARGIN of or pass: (the fractions of their deepest passes, how many
+        were not held before)."""
+        deepest, new = [], 0
+        for stop in self.system.joint_stops_in(mode):
+            _, index, side, limit = stop
+            gaps = [side * (limit - ys[index]) - STOP_MARGIN for ys, _ in samples]
+            if min(gaps) < 0.0:
+                deepest.append(round(fractions[int(np.argmin(gaps))], 6))
+                if stop not in self.held_stops[mode]:
+                    self.held_stops[mode] += (stop,)
+                    new += 1
+        return deepest, new
+
+    def _hold_passed_stops(self, z: np.ndarray) -> None:
+        """Hold the stops that z's phases pass at the NLP's own samples (a guess simulated
+        through its stops)."""
+        x, u, durations, states, _ = self.unpack(z)
+        q0, v0 = self.pmap.section_map.to_full(x)
+        for k, mode in enumerate(self.cycle):
+            y = np.concatenate((q0, v0)) if k == 0 else states[k - 1]
+            dyn = self.sim.dynamics[mode]
+            if dyn.contact_frame is not None:
+                dyn.set_anchor(np.zeros(3))
+            torques, dt = self.system.phase_torques(mode, u)
+            flow = phase_flow(dyn, y, torques, dt, durations[k], fractions=self.fractions)
+            self._passed_stops(mode, flow.samples, self.fractions)
+        self._cache_key = None
 
     # -- pieces -----------------------------------------------------------------------
     @classmethod

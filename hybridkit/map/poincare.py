@@ -62,9 +62,10 @@ class PoincareResult:
 class PoincareMap:
     """P(x, u) of a :class:`HybridSystem`; call it, or ask for its finite-difference Jacobian."""
 
-    def __init__(self, system: HybridSystem, tolerances: Tolerances = Tolerances()):
+    def __init__(self, system: HybridSystem, tolerances: Tolerances = Tolerances(), *,
+                 joint_stops: bool = True):
         self.system = system
-        self.simulator = Simulator(system, tolerances)
+        self.simulator = Simulator(system, tolerances, joint_stops=joint_stops)
         self.section_map = self.simulator.section_map
         self.model = system.robot.model
         self.anchor = system.section.anchor

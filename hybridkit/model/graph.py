@@ -187,6 +187,17 @@ class HybridSystem:
                          for phase in self.phases for _ in range(phase.intervals)
                          for name in self.motors], dtype=float)
 
+    def joint_stops_in(self, mode: str) -> tuple[tuple[str, int, int, float], ...]:
+        """The URDF stops (joint, index in q, side, limit) that a joint of ``mode`` must not
+        reach (:meth:`Robot.joint_stops`): all but those of the joints the mode locks and
+        those a ``joint_limit`` guard of the mode ends it on (a knee striking its stop)."""
+        spec = self.modes[mode]
+        locked = {joint for joint, _, _ in spec.locked}
+        guarded = {(tr.guard.joint, tr.guard.side, tr.guard.limit) for tr in spec.transitions
+                   if tr.guard.kind == "joint_limit"}
+        return tuple(stop for stop in self.robot.joint_stops()
+                     if stop[0] not in locked and (stop[0], stop[2], stop[3]) not in guarded)
+
     def motor_matrix(self) -> np.ndarray:
         """B (nv x n_motors): generalised force of each motor in the order of ``motors``."""
         return np.column_stack([self.robot.motor(m).coefficients for m in self.motors]) \

@@ -34,6 +34,8 @@ from ..errors import UrdfError
 __all__ = ["URDF_NAMESPACE", "Spring", "Motor", "Robot", "link_segments", "segments_on_chain"]
 
 URDF_NAMESPACE = "https://github.com/hybridkit/hybridkit/urdf"
+NO_STOP = 1e3
+"""A URDF position limit of this magnitude or more (rad or m) is no stop (a free slider)."""
 _SUPPORTED_JOINTS = ("JointModelPX", "JointModelPY", "JointModelPZ", "JointModelRX",
                      "JointModelRY", "JointModelRZ", "JointModelPrismaticUnaligned",
                      "JointModelRevoluteUnaligned")
@@ -136,6 +138,20 @@ class Robot:
     def total_mass(self) -> float:
         """Total mass in kg."""
         return float(sum(inertia.mass for inertia in self.model.inertias))
+
+    def joint_stops(self) -> tuple[tuple[str, int, int, float], ...]:
+        """The URDF position limits a joint cannot pass, (joint, index in q, side, limit):
+        side +1 for ``upper``, -1 for ``lower``. A limit of 1000 (rad or m) or more in
+        magnitude is no stop (the convention of the free base's sliders)."""
+        stops = []
+        for joint in self.joint_names:
+            index = self.coordinate(joint)
+            for side, limits in ((-1, self.model.lowerPositionLimit),
+                                 (1, self.model.upperPositionLimit)):
+                limit = float(limits[index])
+                if np.isfinite(limit) and abs(limit) < NO_STOP:
+                    stops.append((joint, index, side, limit))
+        return tuple(stops)
 
     def coordinate(self, joint: str) -> int:
         """Index in q (and v) of a one-degree-of-freedom joint's coordinate."""

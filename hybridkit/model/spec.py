@@ -17,7 +17,7 @@ from ..errors import UrdfError
 from ..events.base import Guard, Reset
 from ..events.registry import GUARD_KINDS, RESET_KINDS
 from .graph import ControlPhase, GaitDefaults, HybridSystem, Mode, Section, Transition
-from .robot import Robot
+from .robot import NO_STOP, Robot
 from .terrain import Terrain
 from .yaml_source import YamlSource
 
@@ -161,7 +161,7 @@ class GraphReader:
             side = 1 if value == "upper" else -1
             limit = float((model.upperPositionLimit if side > 0
                            else model.lowerPositionLimit)[index])
-            if not np.isfinite(limit) or abs(limit) >= 1e3:
+            if not np.isfinite(limit) or abs(limit) >= NO_STOP:
                 raise self.src.error(path, f"joint '{joint}' has no finite {value} limit in "
                                      f"the URDF (<limit {value}=...>); expected one, or a number")
             return limit, side

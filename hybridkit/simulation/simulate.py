@@ -9,7 +9,9 @@ height (a touchdown guard, a height limit) can also dip below zero and come back
 accepted steps: where its rate n . J v goes from negative to positive over a step, the
 minimum of the interpolant is bracketed, and if it is not above zero the first crossing
 before it is the event (no missed touchdowns, however short the excursion). A joint locked
-against a stop fails the step where the stop would have to pull to hold it.
+against a stop fails the step where the stop would have to pull to hold it, and a joint that
+reaches one of its URDF position limits fails it there (unless the mode locks the joint or ends
+on that stop by a ``joint_limit`` guard): no gait passes through a joint's stop.
 
 Failures (DESIGN.md section 1) are returned as a :class:`Status`, never raised.
 """
@@ -86,9 +88,11 @@ class _Outcome:
 class Simulator:
     """Integrates steps of a hybrid system. Holds Pinocchio workspaces; one per thread."""
 
-    def __init__(self, system: HybridSystem, tolerances: Tolerances = Tolerances()):
+    def __init__(self, system: HybridSystem, tolerances: Tolerances = Tolerances(), *,
+                 joint_stops: bool = True):
         self.system = system
         self.tolerances = tolerances
+        self.joint_stops = joint_stops        # False: a joint passes its URDF stops (a guess)
         self.dynamics = {name: ModeDynamics(system, name) for name in system.modes}
         self.section_map = SectionMap(system)
         self.kinematics = Kinematics(system)
@@ -232,6 +236,11 @@ class Simulator:
                                     f"limit would have to pull at t = {t:.6f} s (the joint "
                                     f"leaves it; a latch is a weld, 'locked: {{{joint}: "
                                     f"<value>}}')", q, v, t)
+                if kind == "range":
+                    joint, side, limit = events.range_stop(q)
+                    return _Outcome(Status.JOINT_RANGE, f"mode '{mode}': joint '{joint}' "
+                                    f"reached its URDF {'upper' if side > 0 else 'lower'} "
+                                    f"limit {limit:g} at t = {t:.6f} s", q, v, t)
                 return _Outcome(Status.OK, "", q, v, t, obj)
         self._store(segments, mode, dyn, samples_t, samples_y, samples_i, torques)
         return _Outcome(Status.TIMEOUT, f"mode '{mode}' lasted {spec.max_duration:g} s without "
@@ -257,6 +266,9 @@ class Simulator:
             samples[2].append(interval)
         for j in events.limits + events.stops:
             if g_old[j] <= 0.0:                      # already below a limit at the start
+                return Status.OK, "", t, y, events.fired(j)
+        for j in events.ranges:                      # at a stop, only moving away from it
+            if g_old[j] < 0.0 or (g_old[j] == 0.0 and not r_old[j] > 0.0):
                 return Status.OK, "", t, y, events.fired(j)
         motors_old = (y.reshape(2, nq) @ motor_cols).tolist()   # the motors' theta, theta_dot
         checks = events.checks
@@ -384,7 +396,8 @@ class _Events:
     def __init__(self, sim: Simulator, dyn: ModeDynamics):
         frame_id = sim.system.robot.frame_id
         self.sim, self.dyn, self.kin = sim, dyn, sim.kinematics
-        self.events = []        # ("guard", transition) | ("limit", (f, m)) | ("stop", (j, side, k))
+        self.events = []        # ("guard", tr) | ("limit", (f, m)) | ("stop", (j, side, k))
+        #                         | ("range", None): the nearest of the joints' stops
         self.min_times = []
         self.frames, offsets = [], []
         self.frame_of = {}                          # event index -> row of frames
@@ -412,6 +425,14 @@ class _Events:
                 self.generic.append(len(self.events))
                 self.events.append(("stop", (joint, side, k)))
                 self.min_times.append(0.0)
+        # the URDF's position limits, where neither a lock nor a joint_limit guard holds them
+        ranges = sim.system.joint_stops_in(dyn.mode.name) if sim.joint_stops else ()
+        self.ranges = [len(self.events)] if ranges else []    # one event: the nearest stop
+        if ranges:
+            self.events.append(("range", None))
+            self.min_times.append(0.0)
+        self.range_stops = [(joint, side, limit) for joint, _, side, limit in ranges]
+        self.range_terms = [(index, float(side), limit) for _, index, side, limit in ranges]
         self.stops = [j for j, ev in enumerate(self.events) if ev[0] == "stop"]
         self.limits = [j for j, ev in enumerate(self.events) if ev[0] == "limit"]
         self.margin_frames = [(j, self.events[j][1][0]) for j in self.limits]
@@ -438,16 +459,34 @@ class _Events:
                                                  sim.normal_world)
         return (heights - self.offsets).tolist(), rates
 
-    def _with_generic(self, rows: list, q, v, tau, after_step: bool) -> list:
-        """All event values in event order: the frame rows with the other guards' values."""
-        if not self.generic:
+    def _with_generic(self, rows: list, q, v, tau, after_step: bool, gap=None) -> list:
+        """All event values in event order: the frame rows with the other guards' values and
+        the distance to the nearest joint stop (``gap``: its :meth:`_range_gap`, if known)."""
+        if not self.generic and not self.ranges:
             return rows
         out = [0.0] * len(self.events)
         for j, row in self.frame_of.items():
             out[j] = rows[row]
         for j in self.generic:
             out[j] = self._generic_value(j, q, v, tau, after_step)
+        for j in self.ranges:
+            out[j] = (gap or self._range_gap(q))[0]
         return out
+
+    def _range_gap(self, q) -> tuple[float, int]:
+        """(distance to the nearest joint stop at q, rad or m, side (limit - q); which stop).
+        Plain floats: a handful of stops, evaluated at every accepted step."""
+        qs = q.tolist()
+        best, which = np.inf, 0
+        for k, (index, side, limit) in enumerate(self.range_terms):
+            gap = side * (limit - qs[index])
+            if gap < best:
+                best, which = gap, k
+        return best, which
+
+    def range_stop(self, q) -> tuple:
+        """(joint, side, limit) of the stop nearest at q."""
+        return self.range_stops[self._range_gap(q)[1]]
 
     def _generic_value(self, j: int, q, v, tau, after_step: bool = False) -> float:
         kind, obj = self.events[j]
@@ -469,20 +508,30 @@ class _Events:
         rates = {j: frame_rates[row] for j, row in self.frame_of.items()}
         for j in self.rated:
             rates[j] = self.guard(j).rate(self.kin, self.dyn, q, v, tau)
-        return self._with_generic(heights, q, v, tau, after_step), rates
+        gap = None
+        for j in self.ranges:
+            gap = self._range_gap(q)
+            index, side, _ = self.range_terms[gap[1]]
+            rates[j] = -side * float(v[index])
+        return self._with_generic(heights, q, v, tau, after_step, gap), rates
 
     def value(self, j: int, y: np.ndarray, tau: np.ndarray) -> float:
         """Value of event ``j`` alone at y = [q, v] (the same float as in :meth:`values`)."""
         nq = self.sim.nq
         row = self.frame_of.get(j)
-        if row is None:
-            return self._generic_value(j, y[:nq], y[nq:], tau)
-        return self._heights(y[:nq])[row]
+        if row is not None:
+            return self._heights(y[:nq])[row]
+        if self.events[j][0] == "range":
+            return self._range_gap(y[:nq])[0]
+        return self._generic_value(j, y[:nq], y[nq:], tau)
 
     def rate(self, j: int, y: np.ndarray, tau: np.ndarray) -> float:
         """Rate of event ``j`` alone at y (frame rows: n . J v)."""
         nq = self.sim.nq
         row = self.frame_of.get(j)
+        if row is None and self.events[j][0] == "range":
+            index, side, _ = self.range_terms[self._range_gap(y[:nq])[1]]
+            return -side * float(y[nq + index])
         if row is None:
             return self.guard(j).rate(self.kin, self.dyn, y[:nq], y[nq:], tau)
         sim = self.sim
