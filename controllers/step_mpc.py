@@ -108,13 +108,17 @@ class StepMPC(Controller):
     URDF's effort limits), ``margin_penalty`` (weight of the event margins' violation),
     ``lift_acceleration`` (m/s^2, the lifted foot's least acceleration away from the
     ground; default g), ``backtracks`` (halvings of a step that fails), ``fallback`` (a
-    linear controller spec: a name in controllers/ or a path).
+    linear controller spec: a name in controllers/ or a path), ``deadline`` (s of wall time
+    per step, null: none: no SQP iteration starts once it has passed, one under way finishes,
+    and the best checked plan so far is applied, else the fallback law; each step reports ``deadline_hit``; the shipped
+    spec has none, so that runs are the same on any machine).
     """
 
     NEEDS_MAP = True
     PARAMETERS = ("horizon", "Q", "R", "terminal", "terminal_weight", "terminal_radius",
                   "iterations", "recovery", "trust_radius",
-                  "max_torque", "margin_penalty", "lift_acceleration", "backtracks", "fallback")
+                  "max_torque", "margin_penalty", "lift_acceleration", "backtracks", "fallback",
+                  "deadline")
 
     @classmethod
     def check_params(cls, params, n=None, m=None):
@@ -139,6 +143,8 @@ class StepMPC(Controller):
             number(params, "lift_acceleration", None, low=0.0)
         number(params, "backtracks", 3, integer=True, low=0, high=31)
         _fallback_path(params.get("fallback", "dlqr"))
+        if params.get("deadline") is not None:
+            number(params, "deadline", None, low=0.0)
 
     # -- design -----------------------------------------------------------------------
     def design(self, A, B):
@@ -196,8 +202,18 @@ class StepMPC(Controller):
         self._warm = plan
         self._report = {"iterations": iterations, "fallback": None,
                         "predicted_next_state": [float(a) for a in result.x_next],
-                        "seconds_by_part": clock.parts()}
+                        "seconds_by_part": clock.parts(), **self._deadline_report(clock)}
         return plan[1][0]
+
+    def _past_deadline(self, clock) -> bool:
+        deadline = self.params.get("deadline")
+        return deadline is not None and clock.elapsed() >= deadline
+
+    def _deadline_report(self, clock) -> dict:
+        """{"deadline_hit": ...} when the spec sets a deadline, else nothing."""
+        if self.params.get("deadline") is None:
+            return {}
+        return {"deadline_hit": self._past_deadline(clock)}
 
     def _iterate(self, x, stages, clock):
         """((plan, first step's result) or None, QP iterations): ``iterations`` SQP
@@ -207,6 +223,8 @@ class StepMPC(Controller):
         recovery = self.params.get("recovery", 6)
         found, done = None, 0
         while done < budget + (recovery if not np.array_equal(stages[0].x, x) else 0):
+            if done and self._past_deadline(clock):
+                break
             step = self._solve(x, stages, clock)
             done += 1
             if step is None:
@@ -250,7 +268,7 @@ class StepMPC(Controller):
         self._report = {"iterations": iterations, "fallback": self.fallback_name,
                         "predicted_next_state": (None if not result.ok else
                                                  [float(a) for a in result.x_next]),
-                        "seconds_by_part": clock.parts()}
+                        "seconds_by_part": clock.parts(), **self._deadline_report(clock)}
         return u
 
     # -- plan, stages -----------------------------------------------------------------
@@ -497,6 +515,11 @@ class _Clock:
     def __init__(self):
         self.seconds = {}
         self._part = None
+        self._created = time.perf_counter()
+
+    def elapsed(self) -> float:
+        """Wall time (s) since the control call began."""
+        return time.perf_counter() - self._created
 
     def __call__(self, part):
         self._part = part

@@ -113,6 +113,23 @@ def test_every_controller_reports_its_compute_time(gait_map):
     assert "fallback" not in run.steps[0]
 
 
+def test_a_deadline_stops_the_iterations_between_two(gait_map):
+    """With a deadline of 0 s no second SQP iteration starts: every step applies the first
+    iteration's checked plan, as the real-time iteration (``iterations: 1``) does, and says
+    the deadline was hit; without one the shipped spec iterates further and reports none."""
+    gait, pmap = gait_map
+    late = run_closed_loop(gait, designed(gait_map, deadline=0.0), -0.05, 3, pmap=pmap)
+    real_time = run_closed_loop(gait, designed(gait_map, iterations=1), -0.05, 3, pmap=pmap)
+    shipped = run_closed_loop(gait, designed(gait_map), -0.05, 3, pmap=pmap)
+    acted = [s for s in late.steps if s["u"] is not None]
+    assert acted and all(s["iterations"] == 1 and s["deadline_hit"] for s in acted)
+    assert all(s["fallback"] is None for s in acted)
+    for a, b in zip(late.steps, real_time.steps):
+        np.testing.assert_array_equal(a["u"], b["u"])
+    assert all("deadline_hit" not in s for s in shipped.steps)
+    assert max(s["iterations"] for s in shipped.steps if s["u"] is not None) > 1
+
+
 def test_needs_the_map(gait_map):
     gait, pmap = gait_map
     lin = linearize(pmap, gait.x, gait.u)
@@ -126,6 +143,7 @@ def test_needs_the_map(gait_map):
                                          ({"max_torque": 0}, "max_torque"),
                                          ({"terminal_weight": 0}, "terminal_weight"),
                                          ({"terminal_radius": -1}, "terminal_radius"),
+                                         ({"deadline": -0.1}, "deadline"),
                                          ({"horizn": 3}, "horizn")])
 def test_bad_parameters_name_the_key(params, key):
     with pytest.raises(ParameterError) as info:
