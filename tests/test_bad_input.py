@@ -317,6 +317,21 @@ def test_bad_masses_and_inertias_name_the_link(work, capsys, case):
             contains=f"kneed_biped.urdf: {message}")
 
 
+@pytest.mark.parametrize("new, values", [('<limit effort="500" velocity="50"/>', "lower = 0, upper = 0"),
+                                         ('<limit lower="1" upper="-1" effort="500" velocity="50"/>',
+                                          "lower = 1, upper = -1")],
+                         ids=["no range", "reversed"])
+def test_a_joint_range_that_cannot_move_names_the_joint(work, capsys, new, values):
+    """URDF limits are stops: a joint whose <limit> gives no range (lower and upper default to
+    0) or a reversed one is refused, naming the joint, not failed at every step."""
+    old = '<limit lower="-3.1416" upper="3.1416" effort="500" velocity="50"/>'
+    urdf = work / "urdf/kneed_biped.urdf"
+    urdf.write_text(urdf.read_text().replace(old, new, 1))
+    refused(capsys, "validate", work / "gaits/running.yaml", start=work / "gaits/running.yaml",
+            contains=f"kneed_biped.urdf: <joint name='hip_1'> <limit>: {values}: the limits are "
+                     "stops the joint cannot pass (both are 0 when not given); expected lower < upper")
+
+
 def test_point_masses_and_rods_are_valid(capsys):
     """Zero principal moments (a point mass, a thin rod about its axis) are accepted: both
     shipped robots use them."""

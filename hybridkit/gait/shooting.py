@@ -254,7 +254,7 @@ class MultipleShooting:
     derivatives stay exact."""
 
     def __init__(self, pmap: PoincareMap, constraints: GaitConstraints,
-                 robust_gains=(), redesigned_gain=None):
+                 robust_gains=(), redesigned_gain=None, held_stops=None):
         self.pmap = pmap
         self.sim = pmap.simulator
         self.kinematics = self.sim.kinematics
@@ -331,8 +331,9 @@ class MultipleShooting:
         uniform = np.linspace(0.0, 1.0, constraints.samples + 1)[:-1]
         ends = [RAMP * f for f in (1 / 16, 1 / 8, 1 / 4, 1 / 2)]      # where feet lift or land
         self.fractions = tuple(sorted(set(uniform) | set(ends) | {1 - e for e in ends}))
-        self.held_stops = {mode: () for mode in self.cycle}   # URDF stops held at the samples,
-        self._cache_key = None                                # added by refine_samples
+        # URDF stops held at the samples: given (another NLP's), then added by refine_samples
+        self.held_stops = {mode: tuple((held_stops or {}).get(mode, ())) for mode in self.cycle}
+        self._cache_key = None
         self._cache = None
         self.feasibility_only = False
 
@@ -350,7 +351,7 @@ class MultipleShooting:
     def initial_guess(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
         """z from an event-driven simulation of one step (which must succeed). A step that
         only fails at a URDF joint stop is simulated through it, and the NLP holds the stops
-        it passes from the start (:meth:`refine_samples`)."""
+        the guess passes or comes within STOP_MARGIN of from the start (:meth:`refine_samples`)."""
         pmap = self.pmap
         result = pmap(x, u)
         if result.status is Status.JOINT_RANGE:
@@ -647,10 +648,11 @@ class MultipleShooting:
                     ineq.append(h - minimum - margin)
                     dineq.append(np.concatenate((dh, np.zeros(nq))) @ dys)
                 for joint, index, side, limit in self.held_stops[mode]:
-                    rows.family = (f"{where}: {joint} {STOP_MARGIN:g} inside its URDF "
+                    inside = STOP_MARGIN if s > 0.0 else 0.0     # a phase may start on it
+                    rows.family = (f"{where}: {joint} {inside:g} inside its URDF "
                                    f"{'upper' if side > 0 else 'lower'} limit {limit:g} at "
                                    f"{s:.1%} of the phase (rad or m)")
-                    ineq.append(side * (limit - ys[index]) - STOP_MARGIN)
+                    ineq.append(side * (limit - ys[index]) - inside)
                     dineq.append(-side * dys[index])
                 if dyn.contact_frame is not None:
                     lam, dlam = self.kinematics.reaction(
@@ -810,8 +812,8 @@ class MultipleShooting:
         return deepest, new
 
     def _hold_passed_stops(self, z: np.ndarray) -> None:
-        """Hold the stops that z's phases pass at the NLP's own samples (a guess simulated
-        through its stops)."""
+        """Hold the stops that z's phases pass or come within STOP_MARGIN of at the NLP's own
+        samples (a guess)."""
         x, u, durations, states, _ = self.unpack(z)
         q0, v0 = self.pmap.section_map.to_full(x)
         for k, mode in enumerate(self.cycle):

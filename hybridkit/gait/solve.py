@@ -338,7 +338,7 @@ def solve_gait(system: HybridSystem, constraints: GaitConstraints = GaitConstrai
         verdict = ""
         if fp.success and branches:
             fp, verdict = _robustify(pmap, constraints, fp, robust_gain, robust_rounds,
-                                     max_iter, accept, monitor)
+                                     max_iter, accept, monitor, shooting.held_stops)
         elif fp.success and accept is not None:
             accepted, verdict = accept(fp)
             if not accepted:
@@ -384,13 +384,15 @@ def _warm_gait(pmap, shooting, z0, constraints, status) -> FixedPoint | None:
     return None
 
 
-def _robustify(pmap, constraints, fp, robust_gain, rounds, max_iter, accept, monitor):
+def _robustify(pmap, constraints, fp, robust_gain, rounds, max_iter, accept, monitor,
+               held_stops=None):
     """Re-solve ``fp`` with the closed-loop branches of the perturbed starts: (fixed point,
     verdict of ``accept``). Each round designs the feedback gain at the current gait and adds
     it to those of the earlier rounds, whose branches stay: a frozen gain moves the gait, the
     gait moves the gain, and holding every gain met so far stops the two from cycling. With
     ``constraints.robust_redesign`` there are no rounds: one solve whose branches use the gain
-    designed at every iterate, ``robust_gain(x, u)``."""
+    designed at every iterate, ``robust_gain(x, u)``. ``held_stops``: the URDF joint stops the
+    nominal solve held (:attr:`MultipleShooting.held_stops`); every round holds them too."""
     verdict, gains = "", []
     progress = monitor.progress
     redesign = constraints.robust_redesign
@@ -398,11 +400,13 @@ def _robustify(pmap, constraints, fp, robust_gain, rounds, max_iter, accept, mon
         raise ValueError("GaitConstraints.robust_redesign: expected a robust_gain to redesign")
     for round_ in range(1, (1 if redesign else rounds) + 1):
         if redesign:
-            shooting = MultipleShooting(pmap, constraints, redesigned_gain=robust_gain)
+            shooting = MultipleShooting(pmap, constraints, redesigned_gain=robust_gain,
+                                        held_stops=held_stops)
         else:
             if robust_gain is not None:
                 gains.append(robust_gain(fp.x, fp.u))
-            shooting = MultipleShooting(pmap, constraints, gains)
+            shooting = MultipleShooting(pmap, constraints, gains, held_stops=held_stops)
+        held_stops = shooting.held_stops                # the rounds keep what they hold
         progress(f"  robust round {round_}: {len(shooting.branches)} closed-loop branches of "
                  f"{constraints.robust_steps} step(s) from x* (1 +- {constraints.robust_perturb:g})"
                  + (", the gain redesigned at every iterate" if redesign else ""))

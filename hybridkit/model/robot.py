@@ -106,6 +106,13 @@ class Robot:
             if shortname not in _SUPPORTED_JOINTS:
                 raise UrdfError(path, f"<joint name='{model.names[jid]}'>",
                                 f"expected a prismatic or revolute joint, got {shortname}")
+            index = model.joints[jid].idx_q
+            lower, upper = model.lowerPositionLimit[index], model.upperPositionLimit[index]
+            if not lower < upper:
+                raise UrdfError(path, f"<joint name='{model.names[jid]}'> <limit>",
+                                f"lower = {lower:g}, upper = {upper:g}: the limits are stops "
+                                "the joint cannot pass (both are 0 when not given); expected "
+                                "lower < upper")
         springs = tuple(_parse_spring(path, el, model) for el in _annotations(path, root, "spring"))
         motors = tuple(_parse_motor(path, el, model) for el in _annotations(path, root, "motor"))
         for kind, items in (("spring", springs), ("motor", motors)):

@@ -34,6 +34,9 @@ __all__ = ["Tolerances", "StepRecord", "Simulator", "simulate", "may_dip"]
 
 EVENT_TIME_TOLERANCE = 1e-14
 """Absolute tolerance (s) of the root finder locating guard crossings on the dense output."""
+STOP_TOLERANCE = 1e-9
+"""How far past a URDF joint stop (rad or m) a joint is when the step fails there: rounding
+errors of a reset (1e-17 rad past a knee's stop after a heel strike) are on the stop."""
 DIP_REACH = 2.0
 """A dip inside a step is looked for only where the value could reach zero within it: if
 its rate stays within max(|r_old|, |r_new|) + |r_new - r_old| over the step (its end speeds
@@ -237,7 +240,7 @@ class Simulator:
                                     f"leaves it; a latch is a weld, 'locked: {{{joint}: "
                                     f"<value>}}')", q, v, t)
                 if kind == "range":
-                    joint, side, limit = events.range_stop(q)
+                    joint, side, limit = events.nearest_stop(obj, q)
                     return _Outcome(Status.JOINT_RANGE, f"mode '{mode}': joint '{joint}' "
                                     f"reached its URDF {'upper' if side > 0 else 'lower'} "
                                     f"limit {limit:g} at t = {t:.6f} s", q, v, t)
@@ -267,12 +270,27 @@ class Simulator:
         for j in events.limits + events.stops:
             if g_old[j] <= 0.0:                      # already below a limit at the start
                 return Status.OK, "", t, y, events.fired(j)
-        for j in events.ranges:                      # at a stop, only moving away from it
-            if g_old[j] < 0.0 or (g_old[j] == 0.0 and not r_old[j] > 0.0):
+        for j in events.ranges:                      # past a stop (beyond STOP_TOLERANCE)
+            if g_old[j] < 0.0:
                 return Status.OK, "", t, y, events.fired(j)
         motors_old = (y.reshape(2, nq) @ motor_cols).tolist()   # the motors' theta, theta_dot
-        checks = events.checks
+        checks, ranges = events.checks, events.range_checks
         isfinite = np.isfinite
+        dense = t_old = t_new = None
+
+        def crossing(j: int, lo: float, dip: bool):
+            """Event j's first crossing in [lo, t_new] on the step's dense output: inside it
+            (``dip``: positive at both ends) or at its end; None if there is none."""
+            nonlocal dense
+            if dense is None:
+                dense = solver.dense_output()
+            t_cross = t_new
+            if dip:
+                t_cross = events.interior_crossing(j, dense, t_old, t_new, tau)
+                if t_cross is None:
+                    return None
+            return events.locate(j, dense, lo, t_cross, tau)
+
         while solver.status == "running":
             t_old = solver.t
             message = solver.step()
@@ -284,20 +302,23 @@ class Simulator:
             for j, min_time in checks:
                 if g_old[j] <= 0.0 or t_new - t0 < min_time:
                     continue
-                t_cross = t_new
-                if g_new[j] > 0.0:                   # no crossing at the step's ends: a dip?
-                    if j not in r_new or not may_dip(g_old[j], g_new[j], r_old[j], r_new[j],
-                                                     t_new - t_old):
-                        continue
-                    if dense is None:
-                        dense = solver.dense_output()
-                    t_cross = events.interior_crossing(j, dense, t_old, t_new, tau)
-                    if t_cross is None:
-                        continue
-                if dense is None:
-                    dense = solver.dense_output()
-                t_root = events.locate(j, dense, max(t_old, t0 + min_time), t_cross, tau)
+                dip = g_new[j] > 0.0                 # no crossing at the step's ends: a dip?
+                if dip and (j not in r_new or not may_dip(g_old[j], g_new[j], r_old[j],
+                                                          r_new[j], t_new - t_old)):
+                    continue
+                t_root = crossing(j, max(t_old, t0 + min_time), dip)
                 if t_root is not None and (best is None or t_root < best[0]):
+                    best = (t_root, j)
+            for j, until in ranges:                  # each stop alone; on it (0) counts
+                if g_old[j] < 0.0 or t_old - t0 >= until:
+                    continue
+                dip = g_new[j] > 0.0
+                if dip and not (r_old[j] < 0.0 < r_new[j] and may_dip(
+                        g_old[j], g_new[j], r_old[j], r_new[j], t_new - t_old)):
+                    continue
+                t_root = crossing(j, t_old, dip)
+                if t_root is not None and t_root - t0 < until and (best is None or
+                                                                   t_root < best[0]):
                     best = (t_root, j)
             if best is not None:
                 t_ev, j = best
@@ -397,7 +418,7 @@ class _Events:
         frame_id = sim.system.robot.frame_id
         self.sim, self.dyn, self.kin = sim, dyn, sim.kinematics
         self.events = []        # ("guard", tr) | ("limit", (f, m)) | ("stop", (j, side, k))
-        #                         | ("range", None): the nearest of the joints' stops
+        #                         | ("range", k): joint k's stops (range_terms[k])
         self.min_times = []
         self.frames, offsets = [], []
         self.frame_of = {}                          # event index -> row of frames
@@ -426,17 +447,19 @@ class _Events:
                 self.events.append(("stop", (joint, side, k)))
                 self.min_times.append(0.0)
         # the URDF's position limits, where neither a lock nor a joint_limit guard holds them
-        ranges = sim.system.joint_stops_in(dyn.mode.name) if sim.joint_stops else ()
-        self.ranges = [len(self.events)] if ranges else []    # one event: the nearest stop
-        if ranges:
-            self.events.append(("range", None))
+        # (a stop a joint_limit guard ends the mode on, until the guard's min_time), last:
+        # one event per joint, its distance to the nearer of its stops (the two are a range
+        # apart, so the nearer does not change within an integrator step)
+        self.range_terms = _range_terms(sim.system, dyn.mode.name) if sim.joint_stops else []
+        self.ranges = list(range(len(self.events), len(self.events) + len(self.range_terms)))
+        for k in range(len(self.range_terms)):
+            self.events.append(("range", k))
             self.min_times.append(0.0)
-        self.range_stops = [(joint, side, limit) for joint, _, side, limit in ranges]
-        self.range_terms = [(index, float(side), limit) for _, index, side, limit in ranges]
+        self.range_checks = [(j, term[4]) for j, term in zip(self.ranges, self.range_terms)]
         self.stops = [j for j, ev in enumerate(self.events) if ev[0] == "stop"]
         self.limits = [j for j, ev in enumerate(self.events) if ev[0] == "limit"]
         self.margin_frames = [(j, self.events[j][1][0]) for j in self.limits]
-        self.checks = list(enumerate(self.min_times))
+        self.checks = [(j, m) for j, m in enumerate(self.min_times) if j not in self.ranges]
         guards = [j for j in self.generic if self.events[j][0] == "guard"]
         self.rated = [j for j in guards if self.events[j][1].guard.has_rate]
         self.switch_guards = [j for j in guards if self.events[j][1].guard.depends_on_torque]
@@ -459,34 +482,35 @@ class _Events:
                                                  sim.normal_world)
         return (heights - self.offsets).tolist(), rates
 
-    def _with_generic(self, rows: list, q, v, tau, after_step: bool, gap=None) -> list:
+    def _with_generic(self, rows: list, q, v, tau, after_step: bool, gaps=None) -> list:
         """All event values in event order: the frame rows with the other guards' values and
-        the distance to the nearest joint stop (``gap``: its :meth:`_range_gap`, if known)."""
-        if not self.generic and not self.ranges:
-            return rows
+        the joints' distances to their stops, the last events (``gaps``, if known)."""
+        if self.ranges and gaps is None:
+            gaps = self._range_gaps(q.tolist())
+        if not self.generic:
+            return rows + gaps if self.ranges else rows   # the frames' rows come first
         out = [0.0] * len(self.events)
         for j, row in self.frame_of.items():
             out[j] = rows[row]
         for j in self.generic:
             out[j] = self._generic_value(j, q, v, tau, after_step)
-        for j in self.ranges:
-            out[j] = (gap or self._range_gap(q))[0]
+        if self.ranges:
+            out[self.ranges[0]:] = gaps
         return out
 
-    def _range_gap(self, q) -> tuple[float, int]:
-        """(distance to the nearest joint stop at q, rad or m, side (limit - q); which stop).
-        Plain floats: a handful of stops, evaluated at every accepted step."""
-        qs = q.tolist()
-        best, which = np.inf, 0
-        for k, (index, side, limit) in enumerate(self.range_terms):
-            gap = side * (limit - qs[index])
-            if gap < best:
-                best, which = gap, k
-        return best, which
+    def _range_gaps(self, qs: list) -> list:
+        """Each range event's value: the distance (rad or m) to the nearer stop, from q, plus
+        STOP_TOLERANCE (a joint that a reset leaves a rounding error past its stop is on it)."""
+        gaps = []
+        for _, index, lo, hi, _ in self.range_terms:
+            x = qs[index]
+            gaps.append((x - lo if x - lo < hi - x else hi - x) + STOP_TOLERANCE)
+        return gaps
 
-    def range_stop(self, q) -> tuple:
-        """(joint, side, limit) of the stop nearest at q."""
-        return self.range_stops[self._range_gap(q)[1]]
+    def nearest_stop(self, k: int, q) -> tuple:
+        """(joint, side, limit) of joint k's stop nearer at q."""
+        joint, index, lo, hi, _ = self.range_terms[k]
+        return (joint, -1, lo) if q[index] - lo < hi - q[index] else (joint, 1, hi)
 
     def _generic_value(self, j: int, q, v, tau, after_step: bool = False) -> float:
         kind, obj = self.events[j]
@@ -508,12 +532,18 @@ class _Events:
         rates = {j: frame_rates[row] for j, row in self.frame_of.items()}
         for j in self.rated:
             rates[j] = self.guard(j).rate(self.kin, self.dyn, q, v, tau)
-        gap = None
-        for j in self.ranges:
-            gap = self._range_gap(q)
-            index, side, _ = self.range_terms[gap[1]]
-            rates[j] = -side * float(v[index])
-        return self._with_generic(heights, q, v, tau, after_step, gap), rates
+        gaps = None
+        if self.ranges:
+            qs, vs, gaps = q.tolist(), v.tolist(), []
+            for j, (_, index, lo, hi, _) in zip(self.ranges, self.range_terms):
+                below, above = qs[index] - lo, hi - qs[index]
+                if below < above:
+                    gaps.append(below + STOP_TOLERANCE)
+                    rates[j] = vs[index]
+                else:
+                    gaps.append(above + STOP_TOLERANCE)
+                    rates[j] = -vs[index]
+        return self._with_generic(heights, q, v, tau, after_step, gaps), rates
 
     def value(self, j: int, y: np.ndarray, tau: np.ndarray) -> float:
         """Value of event ``j`` alone at y = [q, v] (the same float as in :meth:`values`)."""
@@ -522,7 +552,9 @@ class _Events:
         if row is not None:
             return self._heights(y[:nq])[row]
         if self.events[j][0] == "range":
-            return self._range_gap(y[:nq])[0]
+            _, index, lo, hi, _ = self.range_terms[j - self.ranges[0]]
+            x = float(y[index])
+            return min(x - lo, hi - x) + STOP_TOLERANCE
         return self._generic_value(j, y[:nq], y[nq:], tau)
 
     def rate(self, j: int, y: np.ndarray, tau: np.ndarray) -> float:
@@ -530,8 +562,9 @@ class _Events:
         nq = self.sim.nq
         row = self.frame_of.get(j)
         if row is None and self.events[j][0] == "range":
-            index, side, _ = self.range_terms[self._range_gap(y[:nq])[1]]
-            return -side * float(y[nq + index])
+            _, index, lo, hi, _ = self.range_terms[j - self.ranges[0]]
+            x, v = float(y[index]), float(y[nq + index])
+            return v if x - lo < hi - x else -v
         if row is None:
             return self.guard(j).rate(self.kin, self.dyn, y[:nq], y[nq:], tau)
         sim = self.sim
@@ -582,6 +615,22 @@ class _Events:
         margins = record.min_margin
         for j, frame in self.margin_frames:
             margins[frame] = min(margins.get(frame, np.inf), values[j])
+
+
+def _range_terms(system: HybridSystem, mode: str) -> list:
+    """(joint, index in q, lower, upper, until) per joint with a stop ``mode`` must keep it
+    from (-inf / inf: no stop on that side; until: s into the mode, inf for always): the free
+    stops of a joint together, a stop a joint_limit guard ends the mode on apart, until the
+    guard's min_time."""
+    terms, free = [], {}
+    for joint, index, side, limit in system.joint_stops_in(mode):
+        free.setdefault((joint, index), [-np.inf, np.inf])[(side + 1) // 2] = limit
+    for (joint, index), (lo, hi) in free.items():
+        terms.append((joint, index, lo, hi, np.inf))
+    for joint, index, side, limit, until in system.guarded_stops_in(mode):
+        terms.append((joint, index, limit if side < 0 else -np.inf,
+                      limit if side > 0 else np.inf, until))
+    return terms
 
 
 def simulate(system: HybridSystem, x0: np.ndarray, u: np.ndarray, steps: int = 1, *,
