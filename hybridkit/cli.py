@@ -30,6 +30,15 @@ from .viz.cli import add_play_parser
 __all__ = ["main"]
 
 
+def _joint_stops(robot) -> dict:
+    """{joint: {"lower": rad or m, "upper": ...}} of the URDF limits that are stops
+    (:meth:`hybridkit.model.robot.Robot.joint_stops`)."""
+    stops = {}
+    for joint, _, side, limit in robot.joint_stops():
+        stops.setdefault(joint, {})["upper" if side > 0 else "lower"] = limit
+    return stops
+
+
 def _validate(args: argparse.Namespace) -> int:
     from .model.spec import load_graph
 
@@ -42,6 +51,7 @@ def _validate(args: argparse.Namespace) -> int:
         "total_mass_kg": robot.total_mass,
         "dof": robot.nv,
         "joints": list(robot.joint_names),
+        "joint_stops": _joint_stops(robot),
         "slope_deg": system.terrain.slope_deg,
         "modes": {name: {"contact": m.contact,
                          "max_duration_s": m.max_duration,
@@ -68,6 +78,8 @@ def _validate(args: argparse.Namespace) -> int:
     print(f"{system.path}: valid mode graph '{system.name}'")
     print(f"  robot      {robot.name} ({robot.urdf_path}), {robot.nv} dof, {robot.total_mass:g} kg")
     print(f"  joints     {', '.join(robot.joint_names)}")
+    print("  stops      " + (", ".join(f"{joint} [{stop.get('lower', '-')}, {stop.get('upper', '-')}]"
+                                       for joint, stop in summary["joint_stops"].items()) or "none"))
     print(f"  terrain    slope {system.terrain.slope_deg:g} deg")
     for name, mode in summary["modes"].items():
         exits = "; ".join(f"{t['event']} -> {'+'.join(t['resets']) or 'no reset'} -> {t['target']}"

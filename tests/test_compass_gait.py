@@ -80,6 +80,8 @@ def test_validate(capsys):
     assert main(["validate", str(GRAPH), "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["dof"] == 4 and out["motors"] == [] and out["springs"] == []
+    assert out["joint_stops"] == {"hip_1": {"lower": -3.1416, "upper": 3.1416},
+                                  "hip_2": {"lower": -3.1416, "upper": 3.1416}}   # not the sliders
     assert out["section"]["state"] == ["hip_1", "hip_2", "dhip_1", "dhip_2"]
     assert out["controls"]["n_controls"] == 0 and out["step_cycle"] == ["stance"]
 
