@@ -446,6 +446,7 @@ def _pmap(system):
 
 def _gait_check(args: argparse.Namespace) -> int:
     from .gait.file import load_gait
+    from .gait.joint_speeds import fastest_joints
     from .gait.metrics import event_margins, gait_metrics, real_eigenvalues_above_one, tdfc_verdict
     from .gait.penetration import below_terrain
     from .simulation.trajectory import gait_trajectory
@@ -458,7 +459,11 @@ def _gait_check(args: argparse.Namespace) -> int:
     out["real_eigenvalues_above_one"] = real_eigenvalues_above_one(eig)
     out["tdfc"] = tdfc_verdict(eig)
     out["margins"] = event_margins(pmap, gait.x, gait.u[:pmap.n_controls])
-    out["below_terrain"] = [vars(e) for e in below_terrain(gait_trajectory(gait, gait.period))]
+    trajectory = gait_trajectory(gait, gait.period)
+    out["below_terrain"] = [vars(e) for e in below_terrain(trajectory)]
+    speeds = fastest_joints(trajectory)
+    out["joint_speeds"] = {s.joint: {"max": s.speed, "urdf_velocity": s.limit, "time": s.time,
+                                     "mode": s.mode, "step": s.step} for s in speeds}
     ok = metrics.residual <= 1e-6
     if args.update and ok:
         _update_metrics(gait, metrics.file_block(), " ".join(args.command_line))
@@ -484,6 +489,16 @@ def _gait_check(args: argparse.Namespace) -> int:
         parts.append("least height above limit " + ", ".join(
             f"{f} {h:.4f} m" for f, h in margins["least_height"].items()))
         print("  margins: " + "; ".join(parts))
+        robot = gait.system.robot
+        units = {s.joint: "m/s" if robot.is_prismatic(s.joint) else "rad/s" for s in speeds}
+        print("  joint speeds (largest |dq|): " + ", ".join(
+            f"{s.joint} {s.speed:.2f} {units[s.joint]}" for s in speeds))
+        for s in speeds:
+            if s.beyond:
+                print(f"  warning: {s.joint} reaches {s.speed:.2f} {units[s.joint]} at t = "
+                      f"{s.time:.4f} s ({s.mode}, step {s.step}), beyond its URDF velocity "
+                      f"limit {s.limit:g} {units[s.joint]}: the motors are ideal torque "
+                      "sources, and nothing holds it")
         for e in out["below_terrain"]:
             depth = (f"{e['depth'] * 1e3:.3g} mm" if e["depth"] >= 1e-3
                      else f"{e['depth'] * 1e6:.3g} um")

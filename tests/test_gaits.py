@@ -55,6 +55,37 @@ def test_gait_check_json(gait, capsys):
     assert out["residual"] <= 1e-8
 
 
+def test_gait_check_reports_joint_speeds_beyond_the_urdf_limit(capsys):
+    """The Table 3 gait's swing knee reaches 69.6 rad/s in flight, beyond the URDF's 50: gait
+    check says so (the motors are ideal torque sources; nothing holds the limit). The reported
+    largest speed is an extremum of the flow (the knee's acceleration vanishes there) and at
+    least every recorded sample's; the default gait's joints stay within their limits."""
+    from hybridkit.simulation.dynamics import ModeDynamics
+    from hybridkit.simulation.trajectory import gait_trajectory, states_at
+
+    path = ROOT / "gaits" / "running_level_table3.json"
+    assert main(["gait", "check", str(path)]) == 0
+    text = capsys.readouterr().out
+    assert "warning: knee_2 reaches 69.6" in text and "beyond its URDF velocity limit 50 rad/s" in text
+    assert text.count("warning:") == 1
+    assert main(["gait", "check", str(path), "--json"]) == 0
+    knee = json.loads(capsys.readouterr().out)["joint_speeds"]["knee_2"]
+    gait = load_gait(path)
+    index = gait.system.robot.coordinate("knee_2")
+    traj = gait_trajectory(gait, 1)
+    flight = next(seg for step in traj.steps for seg in step.segments if seg.mode == "flight")
+    assert knee["mode"] == "flight" and knee["urdf_velocity"] == 50.0
+    assert knee["max"] >= np.max(np.abs(flight.v[:, index])) > 50.0
+    q, v = states_at(gait.system, flight, [knee["time"]])
+    dyn = ModeDynamics(gait.system, "flight")
+    torques, _ = gait.system.phase_torques("flight", gait.u)
+    acceleration = dyn.flow(dyn.motor_matrix @ torques[0])(0.0, np.concatenate((q[0], v[0])))
+    assert abs(v[0][index]) == pytest.approx(knee["max"], rel=1e-12)
+    assert abs(acceleration[len(q[0]) + index]) < 1e-3 * knee["max"] / 0.01   # << speed / 10 ms
+    assert main(["gait", "check", str(ROOT / "gaits" / "running_level.json")]) == 0
+    assert "warning" not in capsys.readouterr().out
+
+
 @pytest.mark.slow
 def test_cold_solve_finds_a_gait(tmp_path):
     out = tmp_path / "gait.json"
