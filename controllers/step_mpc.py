@@ -110,8 +110,9 @@ class StepMPC(Controller):
     ground; default g), ``backtracks`` (halvings of a step that fails), ``fallback`` (a
     linear controller spec: a name in controllers/ or a path), ``deadline`` (s of wall time
     per step, null: none: no SQP iteration starts once it has passed, one under way finishes,
-    and the best checked plan so far is applied, else the fallback law; each step reports ``deadline_hit``; the shipped
-    spec has none, so that runs are the same on any machine).
+    and the best checked plan so far is applied, else the fallback law; each step reports
+    ``deadline_hit``, whether it stopped one; the shipped spec has none, so that runs are the
+    same on any machine).
     """
 
     NEEDS_MAP = True
@@ -192,6 +193,7 @@ class StepMPC(Controller):
     # -- the control law --------------------------------------------------------------
     def control(self, k, x):
         clock = _Clock()
+        self._deadline_cut = False
         x = np.asarray(x, dtype=float)
         self._weight_now = self._terminal_scale(x)
         stages = self._stages(self._initial_plan(x, clock), clock)
@@ -210,10 +212,11 @@ class StepMPC(Controller):
         return deadline is not None and clock.elapsed() >= deadline
 
     def _deadline_report(self, clock) -> dict:
-        """{"deadline_hit": ...} when the spec sets a deadline, else nothing."""
+        """{"deadline_hit": whether the deadline stopped an iteration from starting} when the
+        spec sets a deadline, else nothing."""
         if self.params.get("deadline") is None:
             return {}
-        return {"deadline_hit": self._past_deadline(clock)}
+        return {"deadline_hit": self._deadline_cut}
 
     def _iterate(self, x, stages, clock):
         """((plan, first step's result) or None, QP iterations): ``iterations`` SQP
@@ -223,7 +226,8 @@ class StepMPC(Controller):
         recovery = self.params.get("recovery", 6)
         found, done = None, 0
         while done < budget + (recovery if not np.array_equal(stages[0].x, x) else 0):
-            if done and self._past_deadline(clock):
+            if self._past_deadline(clock):
+                self._deadline_cut = True
                 break
             step = self._solve(x, stages, clock)
             done += 1

@@ -30,6 +30,10 @@ from .viz.cli import add_play_parser
 __all__ = ["main"]
 
 
+def _limit_text(limit) -> str:
+    return "-" if limit is None else f"{limit:g}"
+
+
 def _joint_stops(robot) -> dict:
     """{joint: {"lower": rad or m, "upper": ...}} of the URDF limits that are stops
     (:meth:`hybridkit.model.robot.Robot.joint_stops`)."""
@@ -78,8 +82,10 @@ def _validate(args: argparse.Namespace) -> int:
     print(f"{system.path}: valid mode graph '{system.name}'")
     print(f"  robot      {robot.name} ({robot.urdf_path}), {robot.nv} dof, {robot.total_mass:g} kg")
     print(f"  joints     {', '.join(robot.joint_names)}")
-    print("  stops      " + (", ".join(f"{joint} [{stop.get('lower', '-')}, {stop.get('upper', '-')}]"
-                                       for joint, stop in summary["joint_stops"].items()) or "none"))
+    print("  stops      " + (", ".join(
+        f"{joint} [{_limit_text(stop.get('lower'))}, {_limit_text(stop.get('upper'))}] "
+        f"{'m' if robot.is_prismatic(joint) else 'rad'}"
+        for joint, stop in summary["joint_stops"].items()) or "none"))
     print(f"  terrain    slope {system.terrain.slope_deg:g} deg")
     for name, mode in summary["modes"].items():
         exits = "; ".join(f"{t['event']} -> {'+'.join(t['resets']) or 'no reset'} -> {t['target']}"
@@ -163,7 +169,8 @@ def _mode_durations(system, least, most) -> tuple[tuple, tuple]:
 def _warm_start_chain(warm) -> list[str]:
     """The commands that made a warm-start gait, oldest first: its own provenance's chain, then
     its command (a continuation's intermediate rungs may be temporary files; the final gait
-    keeps how each was made). A file without a recorded command ends the chain there."""
+    keeps how each was made). A rung without a recorded command (a gait ``reproduce`` wrote)
+    and entries that are not strings are left out."""
     provenance = warm.data.get("provenance")
     provenance = provenance if isinstance(provenance, dict) else {}
     chain = provenance.get("warm_start_chain")
@@ -522,7 +529,11 @@ def _update_metrics(gait, metrics: dict, command: str) -> None:
 
     data = dict(gait.data)
     data["metrics"] = metrics
-    data["provenance"] = {**data.get("provenance", {}), "metrics_updated": {
+    provenance = data.get("provenance", {})
+    if not isinstance(provenance, dict):
+        raise SpecError(gait.path, "provenance", "expected a mapping (what made the gait), got "
+                        f"{type(provenance).__name__}; --update keeps it and adds to it")
+    data["provenance"] = {**provenance, "metrics_updated": {
         "hybridkit": __version__, "command": command,
         "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")}}
     write_json_atomic(gait.path, data)

@@ -127,6 +127,21 @@ def test_a_continuation_keeps_the_commands_of_its_rungs(tmp_path, capsys):
     assert provenance[2]["warm_start_chain"] == commands[:2]
 
 
+def test_max_duration_bounds_the_solved_stance(tmp_path, capsys):
+    """--max-duration stance=S reaches the NLP: above the walker's 0.7345 s step the gait is
+    found and records the bound; below it, at this slope, there is no such gait."""
+    base = ["gait", "solve", str(GRAPH), "--slope", "-3.008", "--warm-start",
+            str(ROOT / "gaits" / "compass_gait.json")]
+    out = tmp_path / "g.json"
+    assert main([*base, "--max-duration", "stance=0.74", "-o", str(out)]) == 0
+    data = json.loads(out.read_text())
+    assert data["provenance"]["constraints"]["max_durations"] == {"stance": 0.74}
+    assert 0.734 < data["metrics"]["stance_time"] <= 0.74
+    assert main([*base, "--max-duration", "stance=0.72", "-o", str(tmp_path / "no.json")]) == 1
+    assert not (tmp_path / "no.json").exists()
+    capsys.readouterr()
+
+
 def test_eigenvalues_match_textbook_jacobian(gait):
     phi = gait.system.terrain.slope_rad
     exact = linearize(PoincareMap(gait.system), gait.x, gait.u).A

@@ -137,6 +137,12 @@ def test_gait_check_update_rewrites_only_the_metrics(tmp_path, capsys):
     before = path.read_text()
     assert main(["gait", "check", str(path), "--update"]) == 1
     assert path.read_text() == before
+    odd = dict(stale, provenance=[1, 2])                 # hand-edited: refused, file kept
+    path.write_text(json.dumps(odd))
+    before = path.read_text()
+    assert main(["gait", "check", str(path), "--update"]) == 2
+    assert f"{path}: provenance: expected a mapping" in capsys.readouterr().err
+    assert path.read_text() == before
 
 
 def test_event_margins_are_the_events_own_kinematics():

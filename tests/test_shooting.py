@@ -155,6 +155,15 @@ def test_phase_end_stays_inside_its_torque_interval(running):
     assert (lb[shooting.it[0]], ub[shooting.it[0]]) == pytest.approx(
         (0.061, system.modes["stance"].max_duration))
     assert shooting.bounds(None)[0][shooting.it[0]] == GaitConstraints().min_duration
+    # --max-duration stance=0.0605, a stance just past the switch at 0.06 s: the phase ends in
+    # the interval below the bound, off its switches; --min-duration stays what it was
+    capped = MultipleShooting(PoincareMap(system), GaitConstraints(
+        speed=10.0, mode_min_durations=(("stance", 0.03),), mode_max_durations=(("stance", 0.0605),)))
+    lb, ub = capped.bounds(z0)
+    assert (lb[capped.it[0]], ub[capped.it[0]]) == pytest.approx((0.041, 0.059))
+    z0[capped.it[0]] = 0.035                         # inside [0.02, 0.04]: the floor holds
+    lb, ub = capped.bounds(z0)
+    assert (lb[capped.it[0]], ub[capped.it[0]]) == pytest.approx((0.03, 0.039))
 
 
 def test_mode_min_duration_bounds_that_phase_only(running):
@@ -223,15 +232,34 @@ def test_constraints_from_a_gait_files_record():
     ("max_torques", ":hip_motor", "expected PHASE:MOTOR"),
     ("clearances", "stance:", "expected MODE:FRAME"),
     ("clearances", "stance:foot_2", "expected a number, got 'high'"),
+    ("max_durations", "flight", "expected a number, got 'high'"),
+    ("min_durations", "stance", "expected a number, got 'high'"),
 ])
 def test_a_hand_edited_constraint_block_is_refused_by_its_key(block, key, message):
-    """A recorded MODE:NAME block with a key that is not MODE:NAME, or a value that is not a
-    number, is refused naming the block and the key (not an unpacking error)."""
+    """A recorded MODE:NAME (or MODE) block with a key not of that form, or a value that is not
+    a number, is refused naming the block and the key (not an unpacking or a type error)."""
     value = "high" if "number" in message else 0.05
     with pytest.raises(ValueError) as info:
         GaitConstraints.from_record({"speed": 10.0, block: {key: value}})
     assert f"constraints.{block}" in str(info.value) and message in str(info.value)
     assert key in str(info.value)
+
+
+@pytest.mark.parametrize("record, message", [
+    ({"speed": 10.0, "clearances": ["stance:foot_2"]},
+     "constraints.clearances: expected a mapping of MODE:FRAME: number, got list"),
+    ({"speed": 10.0, "max_durations": [["flight", 0.1]]},
+     "constraints.max_durations: expected a mapping of MODE: number, got list"),
+    ({"speed": "fast"}, "constraints.speed: expected a number, got 'fast'"),
+    ({"speed": 10.0, "touchdown_impulse": True}, "constraints.touchdown_impulse: expected a number"),
+    (["speed"], "constraints: expected a mapping, got list"),
+])
+def test_a_hand_edited_constraint_record_is_refused_by_its_key(record, message):
+    """A recorded block that is not a mapping, or a setting that is not a number, is refused
+    naming it (a list block used to be dropped without a word, a string speed reached the
+    NLP)."""
+    with pytest.raises(ValueError, match=message.replace("(", r"\(")):
+        GaitConstraints.from_record(record)
 
 
 def test_robust_selection_screens_starts_without_branches():

@@ -113,20 +113,25 @@ def test_every_controller_reports_its_compute_time(gait_map):
     assert "fallback" not in run.steps[0]
 
 
-def test_a_deadline_stops_the_iterations_between_two(gait_map):
-    """With a deadline of 0 s no second SQP iteration starts: every step applies the first
-    iteration's checked plan, as the real-time iteration (``iterations: 1``) does, and says
-    the deadline was hit; without one the shipped spec iterates further and reports none."""
+def test_a_deadline_stops_the_iterations(gait_map):
+    """A deadline of 0 s lets no SQP iteration start: every step applies the fallback law
+    (DLQR), exactly as a DLQR run does, and says the deadline was hit. A deadline no step
+    reaches changes nothing: the shipped spec's controls, none hit; without one, no report."""
     gait, pmap = gait_map
     late = run_closed_loop(gait, designed(gait_map, deadline=0.0), -0.05, 3, pmap=pmap)
-    real_time = run_closed_loop(gait, designed(gait_map, iterations=1), -0.05, 3, pmap=pmap)
-    shipped = run_closed_loop(gait, designed(gait_map), -0.05, 3, pmap=pmap)
+    law, _ = load_controller(ROOT / "controllers" / "dlqr.yaml")
+    fallback = run_closed_loop(gait, design_controller(law, gait, pmap), -0.05, 3, pmap=pmap)
     acted = [s for s in late.steps if s["u"] is not None]
-    assert acted and all(s["iterations"] == 1 and s["deadline_hit"] for s in acted)
-    assert all(s["fallback"] is None for s in acted)
-    for a, b in zip(late.steps, real_time.steps):
+    assert len(acted) == 3 and len(late.steps) == len(fallback.steps)
+    assert all(s["iterations"] == 0 and s["deadline_hit"] and s["fallback"] == "dlqr" for s in acted)
+    for a, b in zip(late.steps, fallback.steps):
         np.testing.assert_array_equal(a["u"], b["u"])
-    assert all("deadline_hit" not in s for s in shipped.steps)
+    shipped = run_closed_loop(gait, designed(gait_map), -0.05, 3, pmap=pmap)
+    ample = run_closed_loop(gait, designed(gait_map, deadline=1e3), -0.05, 3, pmap=pmap)
+    assert len(ample.steps) == len(shipped.steps)
+    for a, b in zip(ample.steps, shipped.steps):
+        np.testing.assert_array_equal(a["u"], b["u"])
+        assert "deadline_hit" not in b and (a["u"] is None or a["deadline_hit"] is False)
     assert max(s["iterations"] for s in shipped.steps if s["u"] is not None) > 1
 
 

@@ -34,7 +34,8 @@ class JointSpeed:
 
     @property
     def beyond(self) -> bool:
-        return self.speed > self.limit
+        """Past a URDF velocity limit (one of 0 or less is none: unset)."""
+        return self.limit > 0.0 and self.speed > self.limit
 
 
 def fastest_joints(traj: Trajectory) -> list[JointSpeed]:

@@ -152,27 +152,38 @@ class GaitConstraints:
     def from_record(cls, record: dict) -> "GaitConstraints":
         """The constraints a gait file's ``provenance.constraints`` records (the inverse of
         :meth:`to_record`); keys this version does not know are left out."""
+        if not isinstance(record, dict):
+            raise ValueError(f"constraints: expected a mapping, got {type(record).__name__}")
         fields = {name: field for field, name in RECORD_NAMES.items()}
         values = {fields.get(k, k): v for k, v in record.items()}
-        for name in ("mode_min_durations", "mode_max_durations"):
-            if isinstance(values.get(name), dict):
-                values[name] = tuple(values[name].items())
-        if isinstance(values.get("clearances"), dict):
-            values["frame_clearances"] = _mode_pairs(values.pop("clearances"), "clearances",
-                                                     "MODE:FRAME")
-        if isinstance(values.get("max_torques"), dict):
-            values["motor_max_torques"] = _mode_pairs(values.pop("max_torques"), "max_torques",
-                                                      "PHASE:MOTOR")
+        for field in (*RECORDED_FIELDS, "max_cot"):
+            value = values.get(field)
+            if field != "mode_min_durations" and value is not None and (
+                    isinstance(value, bool) or not isinstance(value, (int, float))):
+                raise ValueError(f"constraints.{RECORD_NAMES.get(field, field)}: expected a "
+                                 f"number, got {value!r}")
+        for field in ("mode_min_durations", "mode_max_durations"):
+            if field in values:
+                values[field] = tuple((mode, seconds) for mode, _, seconds in _mode_pairs(
+                    values[field], RECORD_NAMES[field], "MODE", split=False))
+        for name, field, form in (("clearances", "frame_clearances", "MODE:FRAME"),
+                                  ("max_torques", "motor_max_torques", "PHASE:MOTOR")):
+            if name in values:
+                values[field] = _mode_pairs(values.pop(name), name, form)
         return cls(**{k: v for k, v in values.items() if k in cls.__dataclass_fields__})
 
 
-def _mode_pairs(record: dict, name: str, form: str) -> tuple:
-    """(mode, name, value) triples of a recorded {"MODE:NAME": value} block; ValueError naming
-    the key when a key has no ":" or a value is not a number."""
+def _mode_pairs(block, name: str, form: str, split: bool = True) -> tuple:
+    """(mode, name, value) triples of a recorded {"MODE:NAME": value} block (``split``; else
+    {"MODE": value}, name None); ValueError naming the block and the key when the block is
+    not a mapping, a key is not of that form or a value is not a number."""
+    if not isinstance(block, dict):
+        raise ValueError(f"constraints.{name}: expected a mapping of {form}: number, got "
+                         f"{type(block).__name__}")
     triples = []
-    for key, value in record.items():
-        mode, sep, item = str(key).partition(":")
-        if not (sep and mode and item):
+    for key, value in block.items():
+        mode, sep, item = str(key).partition(":") if split else (str(key), ":", None)
+        if not (sep and mode and (item or not split)):
             raise ValueError(f"constraints.{name}: key {key!r}: expected {form}")
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ValueError(f"constraints.{name}.{key}: expected a number, got {value!r}")
@@ -210,15 +221,17 @@ def check_frame_clearances(system, triples) -> None:
             raise ValueError(f"{mode}:{frame}={metres:g}: expected a margin >= 0 m")
 
 
-def check_mode_max_durations(system, pairs, least=()) -> None:
-    """As :func:`check_mode_min_durations`, for the upper bounds; a mode also in ``least``
-    (the (mode, seconds) lower bounds) must be bounded above by more than below."""
+def check_mode_max_durations(system, pairs, least=(), floor: float | None = None) -> None:
+    """As :func:`check_mode_min_durations`, for the upper bounds; each must be above its
+    mode's least duration: its ``least`` pair (mode, seconds) or every phase's ``floor``
+    (GaitConstraints.min_duration)."""
     check_mode_min_durations(system, pairs)
     lower = dict(least)
+    floor = GaitConstraints.min_duration if floor is None else floor
     for mode, seconds in pairs:
-        if mode in lower and not seconds > lower[mode]:
+        if not seconds > max(lower.get(mode, floor), floor):
             raise ValueError(f"{mode}={seconds:g} s: expected more than its least duration "
-                             f"({lower[mode]:g} s)")
+                             f"({max(lower.get(mode, floor), floor):g} s)")
 
 
 def check_mode_min_durations(system, pairs) -> None:
@@ -267,7 +280,7 @@ class MultipleShooting:
             raise ValueError(f"GaitConstraints.mode_min_durations: {exc}") from None
         try:
             check_mode_max_durations(self.system, constraints.mode_max_durations,
-                                     constraints.mode_min_durations)
+                                     constraints.mode_min_durations, constraints.min_duration)
         except ValueError as exc:
             raise ValueError(f"GaitConstraints.mode_max_durations: {exc}") from None
         try:
@@ -407,24 +420,23 @@ class MultipleShooting:
         for it in [self.it] + [leg[0] for b in self.branches for leg in b[2]]:
             for j, mode in enumerate(self.cycle):
                 lb[it[j]], ub[it[j]] = self.spec.min_duration, self.system.modes[mode].max_duration
-        least = dict(self.spec.mode_min_durations)
+        least, most = dict(self.spec.mode_min_durations), dict(self.spec.mode_max_durations)
         for j, mode in enumerate(self.cycle):          # the gait's own phases, not the branches'
             lb[self.it[j]] = max(lb[self.it[j]], least.get(mode, 0.0))
+            ub[self.it[j]] = min(ub[self.it[j]], most.get(mode, np.inf))
         margin = self.spec.switch_margin
         for j, mode in enumerate(self.cycle if z0 is not None and margin is not None else ()):
             phase, _ = self.system.phase(mode)
             if phase is None or phase.dt is None or z0[self.it[j]] >= phase.intervals * phase.dt:
                 continue
             k = min(int(np.floor(z0[self.it[j]] / phase.dt)), phase.intervals - 1)
-            if k > 0:
-                lb[self.it[j]] = max(lb[self.it[j]], k * phase.dt + margin)
-            if k < phase.intervals - 1:
-                ub[self.it[j]] = min(ub[self.it[j]], (k + 1) * phase.dt - margin)
-        most = dict(self.spec.mode_max_durations)
-        for j, mode in enumerate(self.cycle):          # the gait's own phases, not the branches'
-            if mode in most:
-                ub[self.it[j]] = min(ub[self.it[j]], most[mode])
-                lb[self.it[j]] = min(lb[self.it[j]], ub[self.it[j]])   # a switch's margin yields
+            if mode in most:      # z0 past --max-duration's interval: end in that interval
+                k = min(k, max(int(np.floor((most[mode] - margin) / phase.dt)), 0))
+            low = max(lb[self.it[j]], k * phase.dt + margin) if k > 0 else lb[self.it[j]]
+            high = (min(ub[self.it[j]], (k + 1) * phase.dt - margin)
+                    if k < phase.intervals - 1 else ub[self.it[j]])
+            if low < high:        # else the duration bounds leave no room off the switches
+                lb[self.it[j]], ub[self.it[j]] = low, high
         lb[self.iw] = 0.0
         return lb, ub
 

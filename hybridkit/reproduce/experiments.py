@@ -227,7 +227,10 @@ def _gait_solve(params, files, folder, executor=None) -> dict:
     except ValueError as exc:
         raise SpecError(files["gait"], "provenance", str(exc)) from None
     start = time.perf_counter()
-    fp = solve_gait(system, constraints, initial=(shipped.x, shipped.u), progress=lambda m: None)
+    try:                                     # the recorded constraints checked against the robot
+        fp = solve_gait(system, constraints, initial=(shipped.x, shipped.u), progress=lambda m: None)
+    except ValueError as exc:
+        raise SpecError(files["gait"], "provenance.constraints", str(exc)) from None
     seconds = time.perf_counter() - start
     name = f"gaits/{files['gait'].name}"
     verdict = _robust(system, fp, prov.get("robust")) if fp.success else fp.message
