@@ -16,11 +16,19 @@ __all__ = ["SETTLED", "random_start"]
 
 SETTLED = 1e-4
 """Relative distance to periodic, ||P(x) - x|| / ||x||, of a settled passive start."""
+START_RATE = 12.0
+"""Largest section rate of a random start (rad/s or m/s), unless the URDF's limit is lower."""
+START_TORQUE = 60.0
+"""Largest torque of a random start (N m or N), unless the motor's effort is lower."""
 
 
 def random_start(pmap: PoincareMap, rng: np.random.Generator, speed: float | None,
                  tries: int = 4000, pool: int = 24, settle: int = 0):
     """A random touchdown state and torques for which one simulated step completes.
+
+    Angles are drawn within 1 rad (or m) of :func:`rest_posture`, rates within START_RATE and
+    torques within START_TORQUE, each capped by the robot's own limits (its URDF velocity
+    limits and motor efforts): a small robot's draws stay within what it can do.
 
     Of the first ``pool`` such candidates (with the section speed within 60 % of the target)
     the one closest to periodic is returned: least ||P(x, u) - x|| / ||x|| plus the relative
@@ -32,11 +40,13 @@ def random_start(pmap: PoincareMap, rng: np.random.Generator, speed: float | Non
     system = pmap.system
     n = system.n_state
     k = n // 2
+    rate = np.minimum(START_RATE, section_velocity_limits(system))       # rad/s or m/s
+    torque = np.minimum(START_TORQUE, system.control_efforts())           # N m or N
     best, found = None, 0
     for _ in range(tries):
         x = np.concatenate((rng.uniform(-1.0, 1.0, k) + rest_posture(system),
-                            rng.uniform(-12.0, 12.0, k)))
-        u = rng.uniform(-60.0, 60.0, system.n_controls)
+                            rng.uniform(-rate, rate)))
+        u = rng.uniform(-torque, torque)
         if speed is not None and abs(pmap.speed(x) - speed) > 0.6 * abs(speed):
             continue
         r = pmap(x, u)
@@ -60,6 +70,15 @@ def random_start(pmap: PoincareMap, rng: np.random.Generator, speed: float | Non
     if best is None:
         raise SimulationError(f"{system.path}: no random start completed a step in {tries} tries")
     return best[1], best[2]
+
+
+def section_velocity_limits(system: HybridSystem) -> np.ndarray:
+    """The URDF velocity limit of each section coordinate (rad/s or m/s; one of 0 or less,
+    unset, is no limit)."""
+    robot = system.robot
+    limits = np.array([robot.model.velocityLimit[robot.coordinate(joint)]
+                       for joint in system.section.coordinates], dtype=float)
+    return np.where(limits > 0.0, limits, np.inf)
 
 
 def rest_posture(system: HybridSystem) -> np.ndarray:
