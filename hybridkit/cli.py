@@ -223,7 +223,7 @@ def _gait_solve(args: argparse.Namespace) -> int:
         motor_max_torques=_mode_triples(             # checked against the control phases
             system, "--max-torque-of", "PHASE:MOTOR=NM", args.max_torque_of,
             lambda triples: system.control_efforts(motor_max_torques=triples)),
-        max_cot=args.max_cot)
+        max_cot=args.max_cot, urdf_velocity=args.urdf_velocity)
     initial = None if warm is None else (warm.x, _resample_controls(warm, system))
     if args.period > 1 and args.robust:
         raise SpecError(system.path, "--period", "the robustness check is for period-one gaits; "
@@ -336,6 +336,7 @@ def _unheld_by_period(args) -> list[str]:
              ("--min-duration", args.min_duration), ("--max-duration", args.max_duration),
              ("--max-torque", args.max_torque is not None),
              ("--max-torque-of", args.max_torque_of), ("--max-cot", args.max_cot is not None),
+             ("--urdf-velocity", args.urdf_velocity),
              ("--time-limit", args.time_limit is not None), ("--verbose", args.verbose))
     return [flag for flag, is_given in given if is_given]
 
@@ -689,6 +690,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--max-duration", type=mode_seconds, action="append", metavar="MODE=S",
                    help="the gait's MODE phase lasts at most S seconds (repeatable; e.g. "
                    "flight=0.104, the paper's flight time)")
+    p.add_argument("--urdf-velocity", action="store_true",
+                   help="hold every joint within its URDF velocity limit (the motors are ideal "
+                   "torque sources and hold none otherwise; gait check reports the speeds)")
     p.add_argument("--max-torque", type=positive_float, metavar="NM",
                    help="tighter bound on every motor torque (N m; default: URDF efforts)")
     p.add_argument("--max-torque-of", type=name_torque, action="append", metavar="PHASE:MOTOR=NM",

@@ -629,7 +629,7 @@ def test_max_torque_of_twice_is_refused(capsys):
 @pytest.mark.parametrize("option", [["--clearance", "0.05"], ["--max-torque", "200"],
                                     ["--max-torque-of", "flight:knee_1_motor=300"],
                                     ["--touchdown-impulse", "20"], ["--min-duration", "stance=0.05"],
-                                    ["--max-duration", "flight=0.15"]],
+                                    ["--max-duration", "flight=0.15"], ["--urdf-velocity"]],
                          ids=lambda o: o[0])
 def test_period_refuses_the_constraints_newton_does_not_hold(capsys, option):
     """--period 2 is Newton's method on the two-step map: an NLP constraint given with it would

@@ -5,6 +5,7 @@ when the knee is beyond its stop only between two accepted integrator steps. A s
 motion stays clear of changes nothing, and ``gait solve`` holds a stop its first solve
 crossed."""
 
+import json
 import shutil
 from pathlib import Path
 
@@ -194,6 +195,26 @@ def test_the_robust_branches_hold_the_stops_the_nominal_solve_held(tmp_path):
     labels = robust.evaluate(robust.initial_guess(default.x, default.u))["in_labels"]
     held = [label for label in labels if "knee_1" in label and "inside its URDF upper" in label]
     assert sum(f"knee_1 {STOP_MARGIN:g} inside" in label for label in held) == \
-        3 * (len(robust.fractions) - 1)                           # on it at s = 0 only
+        3 * len(robust.fractions)                                 # on it at s = 0 only
     steps = {label.split("flight")[0] for label in held}          # nominal, +2 %, -2 %
-    assert len(steps) == 3 and len(held) == 3 * len(robust.fractions)
+    assert len(steps) == 3 and len(held) == 3 * (len(robust.fractions) + 1)   # and each end
+
+
+def test_gait_solve_holds_the_urdf_velocity_limits_when_asked(tmp_path, capsys):
+    """The default gait's stance knee swings at 34.5 rad/s in flight. On a robot whose joints
+    are rated 30 rad/s, --urdf-velocity finds a gait within that (the knee's limit binding),
+    gait check finds nothing beyond it, and the file records the option."""
+    text = (ROOT / "urdf" / "kneed_biped.urdf").read_text().replace('velocity="50"', 'velocity="30"')
+    (tmp_path / "urdf").mkdir()
+    (tmp_path / "gaits").mkdir()
+    (tmp_path / "urdf" / "kneed_biped.urdf").write_text(text)
+    shutil.copy(ROOT / "gaits" / "running.yaml", tmp_path / "gaits" / "running.yaml")
+    out = tmp_path / "gait.json"
+    assert main(["gait", "solve", str(tmp_path / "gaits" / "running.yaml"), "--warm-start",
+                 str(ROOT / "gaits" / "running_level.json"), "--urdf-velocity", "-o", str(out)]) == 0
+    capsys.readouterr()
+    assert main(["gait", "check", str(out), "--json"]) == 0
+    speeds = json.loads(capsys.readouterr().out)["joint_speeds"]
+    assert all(s["max"] <= s["urdf_velocity"] for s in speeds.values())
+    assert speeds["knee_1"]["max"] > 29.9 and speeds["knee_1"]["urdf_velocity"] == 30.0
+    assert json.loads(out.read_text())["provenance"]["constraints"]["urdf_velocity"] is True

@@ -253,6 +253,7 @@ def test_a_hand_edited_constraint_block_is_refused_by_its_key(block, key, messag
     ({"speed": "fast"}, "constraints.speed: expected a number, got 'fast'"),
     ({"speed": 10.0, "touchdown_impulse": True}, "constraints.touchdown_impulse: expected a number"),
     (["speed"], "constraints: expected a mapping, got list"),
+    ({"speed": 10.0, "urdf_velocity": "yes"}, "constraints.urdf_velocity: expected true or false"),
 ])
 def test_a_hand_edited_constraint_record_is_refused_by_its_key(record, message):
     """A recorded block that is not a mapping, or a setting that is not a number, is refused

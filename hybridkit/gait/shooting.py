@@ -92,6 +92,9 @@ class GaitConstraints:
     whose lifted foot starts at zero acceleration scuffs it under the smallest correction.
     ``switch_margin`` (s): a gait whose phase ends that close to a torque switch is re-solved
     with the phase's end kept inside its interval (see ``near_switch`` and ``bounds``).
+    With ``urdf_velocity`` every joint is held within its URDF velocity limit (as a stop on
+    its rate, :meth:`MultipleShooting.refine_samples`); the motors, ideal torque sources,
+    hold none otherwise.
     ``max_cot`` bounds the cost of transport (eq. 15, on the work slacks, so the gait's own
     COT is at most that): a continuation that lowers it rung by rung trades COT against what
     the other rows hold (e.g. the robust branches), where minimising it would leave them.
@@ -121,6 +124,7 @@ class GaitConstraints:
     frame_clearances: tuple[tuple[str, str, float], ...] = ()
     max_cot: float | None = None
     motor_max_torques: tuple[tuple[str, str, float], ...] = ()
+    urdf_velocity: bool = False
 
     def clearance_of(self, mode: str, frame: str) -> float:
         """The clearance margin (m) of ``frame`` in ``mode``: its ``frame_clearances`` entry
@@ -141,7 +145,7 @@ class GaitConstraints:
         if self.motor_max_torques:                     # likewise
             record["max_torques"] = {f"{mode}:{motor}": nm
                                      for mode, motor, nm in self.motor_max_torques}
-        for flag in ("robust_within_effort", "robust_redesign"):   # likewise
+        for flag in ("robust_within_effort", "robust_redesign", "urdf_velocity"):   # likewise
             if getattr(self, flag):
                 record[flag] = True
         if self.max_cot is not None:                   # likewise
@@ -162,6 +166,10 @@ class GaitConstraints:
                     isinstance(value, bool) or not isinstance(value, (int, float))):
                 raise ValueError(f"constraints.{RECORD_NAMES.get(field, field)}: expected a "
                                  f"number, got {value!r}")
+        for flag in ("robust_within_effort", "robust_redesign", "urdf_velocity"):
+            if flag in values and not isinstance(values[flag], bool):
+                raise ValueError(f"constraints.{flag}: expected true or false, got "
+                                 f"{values[flag]!r}")
         for field in ("mode_min_durations", "mode_max_durations"):
             if field in values:
                 values[field] = tuple((mode, seconds) for mode, _, seconds in _mode_pairs(
@@ -256,6 +264,10 @@ STOP_MARGIN = 1e-3
 """How far inside a URDF joint stop (rad or m) the NLP holds a joint at its path samples: the
 motion between two samples may bulge past a sampled bound by about this much, and the
 event-driven re-simulation fails a step at the stop itself."""
+SPEED_MARGIN = 1e-3
+"""How far inside a URDF velocity limit, as a fraction of it, the NLP holds a joint's rate at
+its path samples (with ``urdf_velocity``): a rate's peak between two samples bulges past them
+by about this much (1 mrad/s did not do on a knee peaking at 30 rad/s)."""
 
 class MultipleShooting:
     """The NLP of a gait: objective COT, constraints as above, with exact Jacobians.
@@ -364,7 +376,7 @@ class MultipleShooting:
     def initial_guess(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
         """z from an event-driven simulation of one step (which must succeed). A step that
         only fails at a URDF joint stop is simulated through it, and the NLP holds the stops
-        the guess passes or comes within STOP_MARGIN of from the start (:meth:`refine_samples`)."""
+        the guess passes or comes within their margin of from the start (:meth:`refine_samples`)."""
         pmap = self.pmap
         result = pmap(x, u)
         if result.status is Status.JOINT_RANGE:
@@ -387,7 +399,7 @@ class MultipleShooting:
                 for idx, y in zip(iy, starts):
                     z[idx] = y
                 xb = perturbed.x_next if ok else x
-        if pmap is not self.pmap:
+        if pmap is not self.pmap or self.spec.urdf_velocity:
             self._hold_passed_stops(z)
         z[self.iw] = np.abs(u) * self.evaluate(z)["variation"] + 1e-9
         return z
@@ -659,11 +671,11 @@ class MultipleShooting:
                                    f"above {minimum + margin:.3g})")
                     ineq.append(h - minimum - margin)
                     dineq.append(np.concatenate((dh, np.zeros(nq))) @ dys)
-                for joint, index, side, limit in self.held_stops[mode]:
-                    inside = STOP_MARGIN if s > 0.0 else 0.0     # a phase may start on it
+                for joint, index, side, limit, margin in self.held_stops[mode]:
+                    inside = margin if s > 0.0 else 0.0          # a phase may start on it
                     rows.family = (f"{where}: {joint} {inside:g} inside its URDF "
                                    f"{'upper' if side > 0 else 'lower'} limit {limit:g} at "
-                                   f"{s:.1%} of the phase (rad or m)")
+                                   f"{s:.1%} of the phase (rad, m, or their rates)")
                     ineq.append(side * (limit - ys[index]) - inside)
                     dineq.append(-side * dys[index])
                 if dyn.contact_frame is not None:
@@ -682,6 +694,12 @@ class MultipleShooting:
                 rows.family = f"{where}: friction cone |T| <= {spec.friction:g} N (body weights)"
                 self._friction_rows(cone_samples, rows)
             y_end, dy_end = flow.y, chain(flow.dy)
+            for joint, index, side, limit, margin in self.held_stops[mode]:   # before the reset
+                rows.family = (f"{where}: {joint} {margin:g} inside its URDF "
+                               f"{'upper' if side > 0 else 'lower'} limit {limit:g} at the "
+                               f"phase's end (rad, m, or their rates)")
+                ineq.append(side * (limit - y_end[index]) - margin)
+                dineq.append(-side * dy_end[index])
             last = len(torques) - 1 if dt is None else min(
                 int(np.floor(durations[k] / dt - 1e-12)) if durations[k] > dt else 0, len(torques) - 1)
             rows.family = f"{where} -> {transition.target}: "
@@ -768,9 +786,9 @@ class MultipleShooting:
         ``grid``-point grid and adds the fraction of the deepest violation of each limited
         frame (a semi-infinite-programming exchange step) and, with a friction bound, the
         fractions of ``_friction_fractions``. A URDF joint stop
-        (:meth:`HybridSystem.joint_stops_in`) that z passes is held from then on at every
-        sample, with its deepest fraction added. Returns how many fractions and stops were
-        added.
+        (:meth:`HybridSystem.joint_stops_in`) that z passes, or with ``urdf_velocity`` a
+        velocity limit, is held from then on at every sample, with its deepest fraction added.
+        Returns how many fractions and limits were added.
         """
         x, u, durations, states, _ = self.unpack(z)
         q0, v0 = self.pmap.section_map.to_full(x)
@@ -799,7 +817,7 @@ class MultipleShooting:
                         worst = (slack, s)
                 if worst is not None:
                     added.add(round(worst[1], 6))
-            deepest, new = self._passed_stops(mode, flow.samples, dense)
+            deepest, new = self._passed_stops(mode, flow.samples, dense, flow.y)
             added |= set(deepest)
             stops += new
             previous_contact = self._released(k)
@@ -808,23 +826,43 @@ class MultipleShooting:
         self._cache_key = None
         return len(new) + stops
 
-    def _passed_stops(self, mode: str, samples, fractions) -> tuple[list[float], int]:
-        """Hold each URDF stop of ``mode`` that the phase's ``samples`` (at ``fractions``)
-        come within STOP_MARGIN of or pass: (the fractions of their deepest passes, how many
-        were not held before)."""
+    def _passed_stops(self, mode: str, samples, fractions, y_end) -> tuple[list[float], int]:
+        """Hold each limit of ``mode`` (:meth:`_limits_in`) that the phase's ``samples`` (at
+        ``fractions``) or its end state ``y_end`` come within its margin of or pass: (the
+        fractions of their deepest passes inside the phase, how many were not held before)."""
         deepest, new = [], 0
-        for stop in self.system.joint_stops_in(mode):
-            _, index, side, limit = stop
-            gaps = [side * (limit - ys[index]) - STOP_MARGIN for ys, _ in samples]
-            if min(gaps) < 0.0:
-                deepest.append(round(fractions[int(np.argmin(gaps))], 6))
+        for stop in self._limits_in(mode):
+            _, index, side, limit, margin = stop
+            gaps = [side * (limit - ys[index]) - margin for ys, _ in samples]
+            end = side * (limit - y_end[index]) - margin
+            if min(gaps + [end]) < 0.0:
+                if min(gaps) < end:                    # the end has its own row
+                    deepest.append(round(fractions[int(np.argmin(gaps))], 6))
                 if stop not in self.held_stops[mode]:
                     self.held_stops[mode] += (stop,)
                     new += 1
         return deepest, new
 
+    def _limits_in(self, mode: str) -> tuple:
+        """(name, index in y = [q, v], side, limit, margin) of what the NLP holds, margin
+        inside, when a sample nears or passes it: the mode's URDF stops
+        (:meth:`HybridSystem.joint_stops_in`, STOP_MARGIN) and, with ``urdf_velocity``, every
+        joint's URDF velocity limit (both signs, SPEED_MARGIN of it; dq named d<joint>)."""
+        limits = tuple(stop + (STOP_MARGIN,) for stop in self.system.joint_stops_in(mode))
+        if not self.spec.urdf_velocity:
+            return limits
+        robot, nq = self.system.robot, self.sim.nq
+        speeds = []
+        for joint in robot.joint_names:
+            index = robot.coordinate(joint)
+            top = float(robot.model.velocityLimit[index])
+            if top > 0.0:                              # 0 or less: unset, no limit
+                speeds += [(f"d{joint}", nq + index, 1, top, SPEED_MARGIN * top),
+                           (f"d{joint}", nq + index, -1, -top, SPEED_MARGIN * top)]
+        return limits + tuple(speeds)
+
     def _hold_passed_stops(self, z: np.ndarray) -> None:
-        """Hold the stops that z's phases pass or come within STOP_MARGIN of at the NLP's own
+        """Hold the limits that z's phases pass or come within their margin of at the NLP's own
         samples (a guess)."""
         x, u, durations, states, _ = self.unpack(z)
         q0, v0 = self.pmap.section_map.to_full(x)
@@ -835,7 +873,7 @@ class MultipleShooting:
                 dyn.set_anchor(np.zeros(3))
             torques, dt = self.system.phase_torques(mode, u)
             flow = phase_flow(dyn, y, torques, dt, durations[k], fractions=self.fractions)
-            self._passed_stops(mode, flow.samples, self.fractions)
+            self._passed_stops(mode, flow.samples, self.fractions, flow.y)
         self._cache_key = None
 
     # -- pieces -----------------------------------------------------------------------
