@@ -191,25 +191,24 @@ class HybridSystem:
         """The URDF stops (joint, index in q, side, limit) that a joint of ``mode`` must not
         reach (:meth:`Robot.joint_stops`): all but those of the joints the mode locks and
         those a ``joint_limit`` guard of the mode ends it on (a knee striking its stop)."""
-        guarded = self._guard_times(mode)
-        locked = {joint for joint, _, _ in self.modes[mode].locked}
-        return tuple(stop for stop in self.robot.joint_stops()
-                     if stop[0] not in locked and (stop[0], stop[2], stop[3]) not in guarded)
+        return tuple(stop for stop, guard_time in self._stops_in(mode) if guard_time is None)
 
     def guarded_stops_in(self, mode: str) -> tuple[tuple[str, int, int, float, float], ...]:
         """The stops a ``joint_limit`` guard ends ``mode`` on, which the joint must not pass
         before the guard counts crossings: (joint, index in q, side, limit, the guard's
         ``min_time`` in s), for guards with a positive ``min_time``."""
-        guarded = self._guard_times(mode)
-        locked = {joint for joint, _, _ in self.modes[mode].locked}
-        return tuple(stop + (guarded[stop[0], stop[2], stop[3]],)
-                     for stop in self.robot.joint_stops()
-                     if stop[0] not in locked and guarded.get((stop[0], stop[2], stop[3]), 0.0) > 0.0)
+        return tuple(stop + (guard_time,) for stop, guard_time in self._stops_in(mode)
+                     if guard_time)
 
-    def _guard_times(self, mode: str) -> dict:
-        """{(joint, side, limit): min_time} of the mode's joint_limit guards."""
-        return {(tr.guard.joint, tr.guard.side, tr.guard.limit): tr.guard.min_time
-                for tr in self.modes[mode].transitions if tr.guard.kind == "joint_limit"}
+    def _stops_in(self, mode: str) -> list:
+        """(stop, the min_time of the joint_limit guard that ends ``mode`` on it, or None) for
+        each URDF stop of a joint the mode does not lock."""
+        spec = self.modes[mode]
+        guard_times = {(tr.guard.joint, tr.guard.side, tr.guard.limit): tr.guard.min_time
+                       for tr in spec.transitions if tr.guard.kind == "joint_limit"}
+        locked = {joint for joint, _, _ in spec.locked}
+        return [(stop, guard_times.get((stop[0], stop[2], stop[3])))
+                for stop in self.robot.joint_stops() if stop[0] not in locked]
 
     def motor_matrix(self) -> np.ndarray:
         """B (nv x n_motors): generalised force of each motor in the order of ``motors``."""

@@ -446,20 +446,19 @@ class _Events:
                 self.generic.append(len(self.events))
                 self.events.append(("stop", (joint, side, k)))
                 self.min_times.append(0.0)
+        self.checks = list(enumerate(self.min_times))
         # the URDF's position limits, where neither a lock nor a joint_limit guard holds them
-        # (a stop a joint_limit guard ends the mode on, until the guard's min_time), last:
-        # one event per joint, its distance to the nearer of its stops (the two are a range
-        # apart, so the nearer does not change within an integrator step)
+        # (a stop a joint_limit guard ends the mode on, until the guard's min_time), last and
+        # checked in their own loop (``range_checks``): one event per joint, its distance to
+        # the nearer of its stops (the two are a range apart, so the nearer does not change
+        # within an integrator step)
         self.range_terms = _range_terms(sim.system, dyn.mode.name) if sim.joint_stops else []
         self.ranges = list(range(len(self.events), len(self.events) + len(self.range_terms)))
-        for k in range(len(self.range_terms)):
-            self.events.append(("range", k))
-            self.min_times.append(0.0)
+        self.events += [("range", k) for k in range(len(self.range_terms))]
         self.range_checks = [(j, term[4]) for j, term in zip(self.ranges, self.range_terms)]
         self.stops = [j for j, ev in enumerate(self.events) if ev[0] == "stop"]
         self.limits = [j for j, ev in enumerate(self.events) if ev[0] == "limit"]
         self.margin_frames = [(j, self.events[j][1][0]) for j in self.limits]
-        self.checks = [(j, m) for j, m in enumerate(self.min_times) if j not in self.ranges]
         guards = [j for j in self.generic if self.events[j][0] == "guard"]
         self.rated = [j for j in guards if self.events[j][1].guard.has_rate]
         self.switch_guards = [j for j in guards if self.events[j][1].guard.depends_on_torque]
@@ -499,18 +498,13 @@ class _Events:
         return out
 
     def _range_gaps(self, qs: list) -> list:
-        """Each range event's value: the distance (rad or m) to the nearer stop, from q, plus
-        STOP_TOLERANCE (a joint that a reset leaves a rounding error past its stop is on it)."""
-        gaps = []
-        for _, index, lo, hi, _ in self.range_terms:
-            x = qs[index]
-            gaps.append((x - lo if x - lo < hi - x else hi - x) + STOP_TOLERANCE)
-        return gaps
+        """Each range event's value (:func:`_nearer_stop`) from q."""
+        return [_nearer_stop(qs[index], lo, hi)[0] for _, index, lo, hi, _ in self.range_terms]
 
     def nearest_stop(self, k: int, q) -> tuple:
         """(joint, side, limit) of joint k's stop nearer at q."""
         joint, index, lo, hi, _ = self.range_terms[k]
-        return (joint, -1, lo) if q[index] - lo < hi - q[index] else (joint, 1, hi)
+        return (joint, -1, lo) if _nearer_stop(q[index], lo, hi)[1] > 0 else (joint, 1, hi)
 
     def _generic_value(self, j: int, q, v, tau, after_step: bool = False) -> float:
         kind, obj = self.events[j]
@@ -536,8 +530,8 @@ class _Events:
         if self.ranges:
             qs, vs, gaps = q.tolist(), v.tolist(), []
             for j, (_, index, lo, hi, _) in zip(self.ranges, self.range_terms):
-                below, above = qs[index] - lo, hi - qs[index]
-                if below < above:
+                below, above = qs[index] - lo, hi - qs[index]   # _nearer_stop, inlined: every
+                if below < above:                                 # accepted step runs this
                     gaps.append(below + STOP_TOLERANCE)
                     rates[j] = vs[index]
                 else:
@@ -553,8 +547,7 @@ class _Events:
             return self._heights(y[:nq])[row]
         if self.events[j][0] == "range":
             _, index, lo, hi, _ = self.range_terms[j - self.ranges[0]]
-            x = float(y[index])
-            return min(x - lo, hi - x) + STOP_TOLERANCE
+            return _nearer_stop(float(y[index]), lo, hi)[0]
         return self._generic_value(j, y[:nq], y[nq:], tau)
 
     def rate(self, j: int, y: np.ndarray, tau: np.ndarray) -> float:
@@ -563,8 +556,7 @@ class _Events:
         row = self.frame_of.get(j)
         if row is None and self.events[j][0] == "range":
             _, index, lo, hi, _ = self.range_terms[j - self.ranges[0]]
-            x, v = float(y[index]), float(y[nq + index])
-            return v if x - lo < hi - x else -v
+            return _nearer_stop(float(y[index]), lo, hi)[1] * float(y[nq + index])
         if row is None:
             return self.guard(j).rate(self.kin, self.dyn, y[:nq], y[nq:], tau)
         sim = self.sim
@@ -615,6 +607,14 @@ class _Events:
         margins = record.min_margin
         for j, frame in self.margin_frames:
             margins[frame] = min(margins.get(frame, np.inf), values[j])
+
+
+def _nearer_stop(x: float, lo: float, hi: float) -> tuple[float, float]:
+    """(distance from x to the nearer of its stops lo, hi plus STOP_TOLERANCE, which a reset's
+    rounding past a stop stays within; the sign s of that distance's rate, s dq): the value
+    and rate of a range event."""
+    below, above = x - lo, hi - x
+    return (below + STOP_TOLERANCE, 1.0) if below < above else (above + STOP_TOLERANCE, -1.0)
 
 
 def _range_terms(system: HybridSystem, mode: str) -> list:
