@@ -453,6 +453,8 @@ def _pmap(system):
 
 
 def _gait_check(args: argparse.Namespace) -> int:
+    import math
+
     from .gait.file import load_gait
     from .gait.joint_speeds import fastest_joints
     from .gait.metrics import event_margins, gait_metrics, real_eigenvalues_above_one, tdfc_verdict
@@ -470,8 +472,10 @@ def _gait_check(args: argparse.Namespace) -> int:
     trajectory = gait_trajectory(gait, gait.period)
     out["below_terrain"] = [vars(e) for e in below_terrain(trajectory)]
     speeds = fastest_joints(trajectory)
-    out["joint_speeds"] = {s.joint: {"max": s.speed, "urdf_velocity": s.limit, "time": s.time,
-                                     "mode": s.mode, "step": s.step} for s in speeds}
+    out["joint_speeds"] = {s.joint: {"max": s.speed, "urdf_velocity": s.limit if
+                                     math.isfinite(s.limit) else None,          # inf: none
+                                     "time": s.time, "mode": s.mode, "step": s.step}
+                           for s in speeds}
     ok = metrics.residual <= 1e-6
     if args.update and ok:
         _update_metrics(gait, metrics.file_block(), " ".join(args.command_line))

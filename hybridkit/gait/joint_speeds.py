@@ -23,7 +23,7 @@ __all__ = ["JointSpeed", "fastest_joints"]
 @dataclass(frozen=True)
 class JointSpeed:
     """``joint`` reached ``speed`` (rad/s or m/s) at ``time`` s in ``mode`` of step ``step``;
-    ``limit`` is its URDF velocity limit."""
+    ``limit`` is its URDF velocity limit (:meth:`Robot.velocity_limit`, inf: none)."""
 
     joint: str
     speed: float
@@ -34,8 +34,7 @@ class JointSpeed:
 
     @property
     def beyond(self) -> bool:
-        """Past a URDF velocity limit (one of 0 or less is none: unset)."""
-        return self.limit > 0.0 and self.speed > self.limit
+        return self.speed > self.limit
 
 
 def fastest_joints(traj: Trajectory) -> list[JointSpeed]:
@@ -62,6 +61,5 @@ def fastest_joints(traj: Trajectory) -> list[JointSpeed]:
                                       options={"xatol": 1e-10})
             if -refined.fun > speed:
                 speed, time = -float(refined.fun), float(refined.x)
-        out.append(JointSpeed(joint, speed, float(robot.model.velocityLimit[index]), time,
-                              seg.mode, k))
+        out.append(JointSpeed(joint, speed, robot.velocity_limit(joint), time, seg.mode, k))
     return out

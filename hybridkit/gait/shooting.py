@@ -671,13 +671,8 @@ class MultipleShooting:
                                    f"above {minimum + margin:.3g})")
                     ineq.append(h - minimum - margin)
                     dineq.append(np.concatenate((dh, np.zeros(nq))) @ dys)
-                for joint, index, side, limit, margin in self.held_stops[mode]:
-                    inside = margin if s > 0.0 else 0.0          # a phase may start on it
-                    rows.family = (f"{where}: {joint} {inside:g} inside its URDF "
-                                   f"{'upper' if side > 0 else 'lower'} limit {limit:g} at "
-                                   f"{s:.1%} of the phase (rad, m, or their rates)")
-                    ineq.append(side * (limit - ys[index]) - inside)
-                    dineq.append(-side * dys[index])
+                self._held_limit_rows(mode, ys, dys, rows, where, f"{s:.1%} of the phase",
+                                      margins=s > 0.0)          # a phase may start on a stop
                 if dyn.contact_frame is not None:
                     lam, dlam = self.kinematics.reaction(
                         dyn, ys, torques[interval], dys,
@@ -694,12 +689,7 @@ class MultipleShooting:
                 rows.family = f"{where}: friction cone |T| <= {spec.friction:g} N (body weights)"
                 self._friction_rows(cone_samples, rows)
             y_end, dy_end = flow.y, chain(flow.dy)
-            for joint, index, side, limit, margin in self.held_stops[mode]:   # before the reset
-                rows.family = (f"{where}: {joint} {margin:g} inside its URDF "
-                               f"{'upper' if side > 0 else 'lower'} limit {limit:g} at the "
-                               f"phase's end (rad, m, or their rates)")
-                ineq.append(side * (limit - y_end[index]) - margin)
-                dineq.append(-side * dy_end[index])
+            self._held_limit_rows(mode, y_end, dy_end, rows, where, "the phase's end")
             last = len(torques) - 1 if dt is None else min(
                 int(np.floor(durations[k] / dt - 1e-12)) if durations[k] > dt else 0, len(torques) - 1)
             rows.family = f"{where} -> {transition.target}: "
@@ -826,6 +816,18 @@ class MultipleShooting:
         self._cache_key = None
         return len(new) + stops
 
+    def _held_limit_rows(self, mode: str, y, dy, rows, where: str, at: str, *,
+                         margins: bool = True) -> None:
+        """Rows of the limits the NLP holds in ``mode`` (:attr:`held_stops`) at the state y
+        (derivative dy), each its margin inside (none with ``margins`` False)."""
+        for joint, index, side, limit, margin in self.held_stops[mode]:
+            inside = margin if margins else 0.0
+            rows.family = (f"{where}: {joint} {inside:g} inside its URDF "
+                           f"{'upper' if side > 0 else 'lower'} limit {limit:g} at {at} "
+                           f"(rad, m, or their rates)")
+            rows.ineq.append(side * (limit - y[index]) - inside)
+            rows.dineq.append(-side * dy[index])
+
     def _passed_stops(self, mode: str, samples, fractions, y_end) -> tuple[list[float], int]:
         """Hold each limit of ``mode`` (:meth:`_limits_in`) that the phase's ``samples`` (at
         ``fractions``) or its end state ``y_end`` come within its margin of or pass: (the
@@ -854,9 +856,8 @@ class MultipleShooting:
         robot, nq = self.system.robot, self.sim.nq
         speeds = []
         for joint in robot.joint_names:
-            index = robot.coordinate(joint)
-            top = float(robot.model.velocityLimit[index])
-            if top > 0.0:                              # 0 or less: unset, no limit
+            index, top = robot.coordinate(joint), robot.velocity_limit(joint)
+            if np.isfinite(top):
                 speeds += [(f"d{joint}", nq + index, 1, top, SPEED_MARGIN * top),
                            (f"d{joint}", nq + index, -1, -top, SPEED_MARGIN * top)]
         return limits + tuple(speeds)

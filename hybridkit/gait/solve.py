@@ -39,10 +39,6 @@ POLISH_VIOLATION = 1e-4
 FRICTION_TOLERANCE = 1e-3
 """A confirmed gait's friction ratio (hybridkit.gait.metrics) may exceed the bound by this much:
 the NLP holds the cone at samples, the metric between them."""
-SPEED_TOLERANCE = 0.0
-"""With ``urdf_velocity``, how far (a fraction) a confirmed gait's joint speed may exceed its
-URDF velocity limit between the path samples: none, the NLP holds STOP_MARGIN inside at them
-and refines the samples where the check finds more."""
 REFINEMENTS = 3
 """Times the path samples are refined (and the COT stage re-run) when a dense check finds a
 constraint broken between samples."""
@@ -585,9 +581,9 @@ def _confirm(pmap, shooting, z, constraints, status, iterations) -> FixedPoint:
         if ratio > constraints.friction + FRICTION_TOLERANCE:
             return _failed(pmap, x, u, f"{status}; friction ratio {ratio:.4f} above the bound "
                            f"{constraints.friction:g} between path samples", iterations)
-    if constraints.urdf_velocity and residual <= 1e-8:
-        fast = next((s for s in fastest_joints(simulate_steps(pmap.system, x, [u]))
-                     if s.speed > s.limit * (1 + SPEED_TOLERANCE) and s.limit > 0.0), None)
+    if constraints.urdf_velocity and residual <= 1e-8:   # none beyond, between the samples too
+        fast = next((s for s in fastest_joints(simulate_steps(pmap.system, x, [u])) if s.beyond),
+                    None)
         if fast is not None:
             return _failed(pmap, x, u, f"{status}; {fast.joint} reaches {fast.speed:.4g} "
                            f"(rad or m)/s between path samples, above its URDF velocity limit "

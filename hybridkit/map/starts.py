@@ -40,7 +40,8 @@ def random_start(pmap: PoincareMap, rng: np.random.Generator, speed: float | Non
     system = pmap.system
     n = system.n_state
     k = n // 2
-    rate = np.minimum(START_RATE, section_velocity_limits(system))       # rad/s or m/s
+    rate = np.minimum(START_RATE, [system.robot.velocity_limit(joint)   # rad/s or m/s
+                                   for joint in system.section.coordinates])
     torque = np.minimum(START_TORQUE, system.control_efforts())           # N m or N
     best, found = None, 0
     for _ in range(tries):
@@ -70,15 +71,6 @@ def random_start(pmap: PoincareMap, rng: np.random.Generator, speed: float | Non
     if best is None:
         raise SimulationError(f"{system.path}: no random start completed a step in {tries} tries")
     return best[1], best[2]
-
-
-def section_velocity_limits(system: HybridSystem) -> np.ndarray:
-    """The URDF velocity limit of each section coordinate (rad/s or m/s; one of 0 or less,
-    unset, is no limit)."""
-    robot = system.robot
-    limits = np.array([robot.model.velocityLimit[robot.coordinate(joint)]
-                       for joint in system.section.coordinates], dtype=float)
-    return np.where(limits > 0.0, limits, np.inf)
 
 
 def rest_posture(system: HybridSystem) -> np.ndarray:

@@ -160,6 +160,11 @@ class Robot:
                     stops.append((joint, index, side, limit))
         return tuple(stops)
 
+    def velocity_limit(self, joint: str) -> float:
+        """The joint's URDF velocity limit (rad/s or m/s); inf when it is 0 or less (unset)."""
+        limit = float(self.model.velocityLimit[self.coordinate(joint)])
+        return limit if limit > 0.0 else np.inf
+
     def coordinate(self, joint: str) -> int:
         """Index in q (and v) of a one-degree-of-freedom joint's coordinate."""
         if not self.model.existJointName(joint) or joint == "universe":
