@@ -3,13 +3,16 @@
 Named in a spec as ``saturated_control:SaturatedDLQR`` (see saturated_dlqr.yaml beside this
 file); hybridkit imports this module from the spec's folder, so no library change is needed::
 
-    hybridkit run gaits/running_level.json --controller examples/saturated_dlqr.yaml
+    hybridkit run gaits/running_level.json --controller examples/saturated_dlqr.yaml --perturb=-0.05 --steps 40
     hybridkit table3 gaits/running_level.json --controller examples/saturated_dlqr.yaml
 
 Clipping a plain DLQR law to +-limit fails on gaits whose u* sits at the limit (the shipped
 ones do): the clipped channels can push one way only. Here a channel with less than
 ``margin`` N m of headroom at u* is weighted by ``saturated_R`` instead of ``R``, so the design
 leans on the motors that have headroom, and every torque is then clipped to +-``limit``.
+From -5 % it settles at step 30 on the default gait; from +5 % the robot falls in its first
+steps (a touchdown asks the ground to pull), where the unclipped DLQR keeps running on
+torques beyond the efforts.
 """
 
 from __future__ import annotations
