@@ -21,10 +21,9 @@ import numpy as np
 
 from ..errors import SpecError
 from ..model.section import section_names, section_offset
-from .basin_cli import default_axes
 
-__all__ = ["BasinMap", "basin_map", "settled_fraction", "write_basin"]
-"""Most grid points per axis (101^2 runs per controller: hours on a few cores)."""
+__all__ = ["BasinMap", "basin_map", "default_axes", "settled_fraction", "write_basin"]
+
 BASIN_FORMAT = "hybridkit.basin/1"
 FAILURE_COLOURS = {"not_settled": (0.78, 0.78, 0.78), "diverged": (0.85, 0.33, 0.1),
                    "fell": (0.0, 0.0, 0.0)}
@@ -54,6 +53,12 @@ class BasinMap:
                 "start_offset": self.start_offset, "offsets": self.offsets, "steps": self.steps, "seconds": round(self.seconds, 2),
                 "controllers": [c | {"settled_fraction": settled_fraction(self.cells[c["name"]]),
                                      "cells": self.cells[c["name"]]} for c in self.controllers]}
+
+
+def default_axes(n_state: int) -> tuple[int, int]:
+    """The section coordinates a basin perturbs by default: the first and the last rate
+    (n/2 and n - 1; on the running biped 4 and 7, dhip_1 and dknee_2, its two largest)."""
+    return n_state // 2, n_state - 1
 
 
 def _designed(gait_path: str, spec_path: str):

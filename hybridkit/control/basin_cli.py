@@ -1,6 +1,7 @@
 """``hybridkit basin GAIT --controller SPEC ...``: the verb's options and its summary.
 
-The basin computation (:mod:`hybridkit.control.basin`) loads only when the verb runs.
+The basin computation (:mod:`hybridkit.control.basin`, NumPy and Pinocchio) loads only when
+the verb runs; this module imports from it, never the reverse.
 """
 
 from __future__ import annotations
@@ -8,17 +9,15 @@ from __future__ import annotations
 import sys
 
 from ..argtypes import int_at_least, int_in, name_value, positive_float
+from ..lazy import lazy_exports
 
 __all__ = ["MAX_GRID", "default_axes", "register"]
 
 MAX_GRID = 101
-"""Most grid points per axis."""
+"""Most grid points per axis (101^2 runs per controller: hours on a few cores)."""
 
-
-def default_axes(n_state: int) -> tuple[int, int]:
-    """The section coordinates a basin perturbs by default: the first and the last rate
-    (n/2 and n - 1; on the running biped 4 and 7, dhip_1 and dknee_2, its two largest)."""
-    return n_state // 2, n_state - 1
+# default_axes lives in the library (hybridkit.control.basin); kept importable from here
+__getattr__ = lazy_exports(__name__, {"hybridkit.control.basin": ("default_axes",)})[1]
 
 
 def _check_cli_files(args) -> None:

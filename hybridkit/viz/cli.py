@@ -10,15 +10,14 @@ from pathlib import Path
 from ..argtypes import float_in, int_in
 from ..errors import SpecError
 from ..files import check_outputs, dumps_strict
-
-DEFAULT_GAIT_STEPS = 4
-"""Periods of a gait file that ``play`` (and :func:`~hybridkit.viz.load_playback`) simulate
-without ``--steps``."""
+from ..lazy import lazy_exports
+from .defaults import DEFAULT_FPS, DEFAULT_GAIT_STEPS
 
 __all__ = ["add_play_parser", "write_run_html"]
 
-DEFAULT_FPS = 200.0
-"""Frames per second of simulated time."""
+# write_run_html lives in the library (hybridkit.viz.meshcat_player); kept importable from here
+__getattr__ = lazy_exports(__name__, {"hybridkit.viz.meshcat_player": ("write_run_html",)})[1]
+
 MAX_FPS = 1000.0
 MAX_FRAMES = 100_000
 """Most frames of one animation (about 2 minutes of simulated running at the default fps)."""
@@ -54,6 +53,7 @@ def _progress(message: str) -> None:
 def _play(args: argparse.Namespace) -> int:
     from ..gait.file import gait_inputs
     from ..simulation.trajectory import load_source, replay_warnings_to
+    from .meshcat_player import write_scene_html
     from .playback import load_playback
     from .scene import build_scene
 
@@ -78,7 +78,7 @@ def _play(args: argparse.Namespace) -> int:
                "rate": args.rate, "deviation": playback.deviation}
     if args.html:
         summary["html"] = str(args.html)
-        summary["html_bytes"] = _write_html(args.html, scene, args.rate)
+        summary["html_bytes"] = write_scene_html(args.html, scene, args.rate)
     else:
         summary["url"] = _play_live(scene, args)
     if args.json:
@@ -117,18 +117,3 @@ def _play_live(scene, args) -> str:
         except KeyboardInterrupt:
             _progress("stopped")
         return server.web_url
-
-
-def write_run_html(path, playback, rate: float = 1.0) -> int:
-    """Write the HTML animation of a playback (``hybridkit run --html``); its size in bytes."""
-    from .scene import build_scene
-
-    return _write_html(path, build_scene(playback, playback.frames(DEFAULT_FPS)), rate)
-
-
-def _write_html(path, scene, rate: float) -> int:
-    from .meshcat_player import write_html
-    try:
-        return write_html(path, scene, rate, title=Path(path).name)
-    except OSError as exc:
-        raise SpecError(path, "", f"cannot write the HTML file ({exc.strerror or exc})") from None

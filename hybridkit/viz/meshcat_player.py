@@ -18,11 +18,13 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import HybridkitError
+from ..errors import HybridkitError, SpecError
 from ..files import write_bytes_atomic
-from .scene import Scene
+from .defaults import DEFAULT_FPS
+from .scene import Scene, build_scene
 
-__all__ = ["LoopbackServer", "MeshcatPlayer", "animation_command", "html_document", "write_html"]
+__all__ = ["LoopbackServer", "MeshcatPlayer", "animation_command", "html_document", "write_html",
+           "write_run_html", "write_scene_html"]
 
 HTML_REPETITIONS = 1000
 """Times the exported animation loops (the viewer's Animations panel can restart it)."""
@@ -110,6 +112,22 @@ def write_html(path: str | Path, scene: Scene, rate: float = 1.0, *, title: str 
     text = html_document(scene, rate, title=title, play=play).encode("utf-8")
     write_bytes_atomic(path, text)
     return len(text)
+
+
+def write_scene_html(path: str | Path, scene: Scene, rate: float = 1.0) -> int:
+    """:func:`write_html` titled with the file's name (``play --html``); its size in bytes.
+    A file that cannot be written is a SpecError naming it."""
+    try:
+        return write_html(path, scene, rate, title=Path(path).name)
+    except OSError as exc:
+        raise SpecError(path, "", f"cannot write the HTML file ({exc.strerror or exc})") from None
+
+
+def write_run_html(path: str | Path, playback, rate: float = 1.0) -> int:
+    """Write the HTML animation of a :class:`~hybridkit.viz.playback.Playback` at
+    :data:`~hybridkit.viz.defaults.DEFAULT_FPS` (``hybridkit run --html``, the reproduction's
+    animations); its size in bytes."""
+    return write_scene_html(path, build_scene(playback, playback.frames(DEFAULT_FPS)), rate)
 
 
 class LoopbackServer:

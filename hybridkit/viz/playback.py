@@ -19,7 +19,7 @@ from ..errors import SimulationError, SpecError
 from ..model.graph import HybridSystem
 from ..results import Segment, TransitionRecord
 from ..simulation.trajectory import Trajectory, load_source, trajectory_of
-from .cli import DEFAULT_GAIT_STEPS
+from .defaults import DEFAULT_GAIT_STEPS
 
 __all__ = [
     "DEFAULT_GAIT_STEPS",
