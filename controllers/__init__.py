@@ -74,13 +74,16 @@ def controller_from(name: str, params: dict, *, file: str = "<spec>",
     return controller_class(name, file=file, search=search)(**params)
 
 
-def controller_inputs(spec_path: str | Path, controller: Controller) -> dict:
-    """{path: what} of a loaded spec and, for a user's class, its module's file."""
-    inputs = {Path(spec_path): "the controller spec"}
+def controller_inputs(spec_path: str | Path, controller: Controller,
+                      what: str = "the controller spec") -> dict:
+    """{path: what} of a loaded spec, for a user's class its module's file, and the files its
+    parameters refer to (:meth:`Controller.spec_inputs`, StepMPC's fallback spec)."""
+    inputs = {Path(spec_path): what}
     module = sys.modules.get(type(controller).__module__)
     if type(controller).__name__ not in BUILT_IN and getattr(module, "__file__", None):
-        inputs[Path(module.__file__)] = "the controller's module"
-    return inputs
+        inputs[Path(module.__file__)] = ("the controller's module" if what == "the controller spec"
+                                         else f"the module of {what}")
+    return inputs | controller.spec_inputs()
 
 
 def _make_importable(module: str, search) -> None:
@@ -109,6 +112,21 @@ def load_controller(path: str | Path, *, n_state: int | None = None,
     Unknown parameters (with the closest known name) and values outside their domain (also
     their sizes, when ``n_state`` and ``n_controls`` are given) are SpecErrors at their line.
     """
+    src, doc, params, cls = _read_spec(path)
+    try:
+        cls.validate(params, n_state, n_controls)
+    except ParameterError as exc:
+        raise src.error(("params", exc.key), exc.message) from None
+    try:
+        return cls(**params), doc
+    except Exception as exc:  # noqa: BLE001 - a user's class may refuse its params any way
+        raise src.error(("params",), f"{doc['class']} refused its parameters "
+                        f"({type(exc).__name__}: {capped(exc, 200)})") from exc
+
+
+def _read_spec(path: str | Path) -> tuple[YamlSource, dict, dict, type]:
+    """(source, spec dict, params, class) of a controller spec, its keys and class checked
+    (the class imported), its parameters not yet."""
     src = YamlSource.load(path)
     doc = src.data
     if not isinstance(doc, dict):
@@ -124,12 +142,4 @@ def load_controller(path: str | Path, *, n_state: int | None = None,
     if not isinstance(params, dict):
         raise src.error(("params",), "expected a mapping of parameters")
     cls = controller_class(doc["class"], file=src.file, search=controller_search(path))
-    try:
-        cls.validate(params, n_state, n_controls)
-    except ParameterError as exc:
-        raise src.error(("params", exc.key), exc.message) from None
-    try:
-        return cls(**params), doc
-    except Exception as exc:  # noqa: BLE001 - a user's class may refuse its params any way
-        raise src.error(("params",), f"{doc['class']} refused its parameters "
-                        f"({type(exc).__name__}: {capped(exc, 200)})") from exc
+    return src, doc, params, cls

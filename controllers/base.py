@@ -135,6 +135,11 @@ class Controller:
         from hybridkit.map.linearize import linearize
         return linearize(self.pmap, x, u)
 
+    def spec_inputs(self) -> dict:
+        """{path: what} of the files the spec's parameters refer to (inputs a command may not
+        overwrite); none by default."""
+        return {}
+
     def step_report(self) -> dict:
         """Keys the last :meth:`control` call adds to its run-file step entry (DESIGN.md
         section 6: finite numbers, strings, None); none by default."""

@@ -52,7 +52,7 @@ import casadi as ca
 import control
 import numpy as np
 
-from hybridkit.errors import SimulationError, quoted
+from hybridkit.errors import SimulationError, SpecError, quoted
 from hybridkit.events.base import NlpRows
 from hybridkit.gait.shooting import GaitConstraints
 from hybridkit.map.linearize import reset_jacobian
@@ -143,7 +143,7 @@ class StepMPC(Controller):
         if params.get("lift_acceleration") is not None:
             number(params, "lift_acceleration", None, low=0.0)
         number(params, "backtracks", 3, integer=True, low=0, high=31)
-        _fallback_path(params.get("fallback", "dlqr"))
+        _fallback_law(params.get("fallback", "dlqr"), n, m)
         if params.get("deadline") is not None:
             number(params, "deadline", None, low=0.0)
 
@@ -174,15 +174,17 @@ class StepMPC(Controller):
 
     def _fallback(self):
         """(name, designed controller) of the fallback spec."""
-        from . import load_controller
-
-        path = _fallback_path(self.params.get("fallback", "dlqr"))
-        law, _ = load_controller(path, n_state=len(self.x_star), n_controls=len(self.u_star))
-        if law.NEEDS_MAP:
-            raise ParameterError("fallback", f"expected a law that does not plan on the map, "
-                                 f"got {type(law).__name__} ({path})")
+        path, law = _fallback_law(self.params.get("fallback", "dlqr"), len(self.x_star),
+                                  len(self.u_star))
         law.attach(self.x_star, self.u_star, self.A, self.B)
         return path.stem, law
+
+    def spec_inputs(self) -> dict:
+        """The fallback spec and the files it refers to."""
+        from . import controller_inputs
+
+        path, law = _fallback_law(self.params.get("fallback", "dlqr"))
+        return controller_inputs(path, law, "the StepMPC fallback spec")
 
     def reset(self) -> None:
         super().reset()
@@ -544,6 +546,24 @@ def _control_box(effort, u, trust):
     limits from a u beyond them needs more."""
     low, high = -effort - u, effort - u
     return np.maximum(low, np.minimum(-trust, high)), np.minimum(high, np.maximum(trust, low))
+
+
+def _fallback_law(value, n: int | None = None, m: int | None = None) -> tuple[Path, Controller]:
+    """(path, loaded law) of the fallback spec, read and checked as any spec is (its sizes
+    against ``n`` states and ``m`` controls when given), a law that does not plan on the map;
+    ParameterError on ``fallback`` with the spec's own error."""
+    from . import _read_spec, load_controller
+
+    path = _fallback_path(value)
+    try:
+        cls = _read_spec(path)[3]
+        if cls.NEEDS_MAP:
+            raise ParameterError("fallback", f"expected a law that does not plan on the map, "
+                                 f"got {cls.__name__} ({path})")
+        law, _ = load_controller(path, n_state=n, n_controls=m)
+    except SpecError as exc:
+        raise ParameterError("fallback", f"the fallback spec is refused: {exc}") from exc
+    return path, law
 
 
 def _fallback_path(value) -> Path:

@@ -183,8 +183,9 @@ def check_outputs(inputs: dict, files=(), folders=()) -> None:
     ``files`` are (option, path) of the files to write; ``folders`` (option, folder, names)
     of folders written into, ``names`` the entries the command replaces there. Raises
     :class:`~hybridkit.errors.SpecError` starting with the output's path and naming the
-    option when an output is (or holds) an input, is a folder (for a file) or a file (for a
-    folder), lies under a file, or is named by two options.
+    option when an output is (or holds) an input or lies in an input folder (symbolic links
+    resolved), is a folder (for a file) or a file (for a folder), lies under a file, or is
+    named by two options.
     """
     known = {_real(p): what for p, what in inputs.items() if p is not None}
     targets = []
@@ -195,19 +196,30 @@ def check_outputs(inputs: dict, files=(), folders=()) -> None:
     for option, folder, names in folders:
         folder = Path(folder)
         _writable(option, folder, folder=True)
+        _outside_inputs(option, folder, known)
         targets += [(option, folder / name) for name in names]
     seen = {}
     for option, path in targets:
+        _outside_inputs(option, path, known)
         real = _real(path)
         for source, what in known.items():
-            if source == real or real in source.parents:
-                it = f"it is {what}" if source == real else f"it holds {what} ({source})"
-                raise SpecError(path, "", f"{option}: refused: {it}, an input of this "
-                                "command; choose another path")
+            if real in source.parents:
+                raise SpecError(path, "", f"{option}: refused: it holds {what} ({source}), an "
+                                "input of this command; choose another path")
         if real in seen:
             raise SpecError(path, "", f"{option}: refused: the file would be written twice "
                             f"(also by {seen[real]})")
         seen[real] = option
+
+
+def _outside_inputs(option: str, path: Path, known: dict) -> None:
+    """Refuse ``path`` when it is an input or lies in an input folder (``known``: resolved)."""
+    real = _real(path)
+    for source, what in known.items():
+        if source == real or source in real.parents:
+            it = f"it is {what}" if source == real else f"it lies in {what} ({source})"
+            raise SpecError(path, "", f"{option}: refused: {it}, an input of this command; "
+                            "choose another path")
 
 
 def _real(path) -> Path:

@@ -62,6 +62,10 @@ def snapshot(*paths) -> dict:
     return {p: Path(p).read_bytes() for p in paths}
 
 
+def no_work(*args, **kwargs):
+    raise AssertionError("work started before the input was refused")
+
+
 @pytest.fixture
 def work(tmp_path, monkeypatch):
     """A folder with copies of the gait, graph, URDF and controller specs (graph paths kept)."""
@@ -181,6 +185,20 @@ def test_outputs_never_destroy_inputs(work, capsys, case):
     assert not [p for p in work.rglob(".*") if p.is_file()]      # no temporaries left
 
 
+@pytest.mark.parametrize("where", ["gaits", "gaits/report", "link", "link/report"])
+def test_reproduce_never_writes_into_the_shipped_gaits(tmp_path, capsys, monkeypatch, where):
+    """``reproduce -o`` the shipped gaits folder, a folder in it, or either through a
+    symbolic link: refused before any work, nothing written there (issue 28)."""
+    (tmp_path / "link").symlink_to(ROOT / "gaits")
+    monkeypatch.setattr("hybridkit.reproduce.pipeline.reproduce", no_work)
+    target = (ROOT if where.startswith("gaits") else tmp_path) / where
+    before = sorted((ROOT / "gaits").iterdir())
+    it = "it is" if where in ("gaits", "link") else "it lies in"
+    refused(capsys, "reproduce", "-o", target, "--quick",
+            start=f"{target}: -o: refused: {it} the shipped gaits folder")
+    assert sorted((ROOT / "gaits").iterdir()) == before
+
+
 # -- controller specs and user modules ------------------------------------------------------
 SPECS = {
     "typo": ("class: PolePlacement\nparams: {raduis: 0.9}\n",
@@ -287,6 +305,70 @@ def test_non_finite_controls_end_the_run_in_one_line(tmp_path, capsys, monkeypat
     err = capsys.readouterr().err.splitlines()[-1]
     assert err.startswith("hybridkit: Mine.control at step 0: expected 6 finite controls")
     assert not (tmp_path / "r.json").exists()
+
+
+# id: (fallback file name, its text (None: no file), what the message says)
+FALLBACKS = {
+    "broken YAML": ("fb.yaml", "class: DLQR\nparams: {Q: [1, 1\n", "fb.yaml:3: not valid YAML"),
+    "missing": ("none.yaml", None, "no file none.yaml"),
+    "not UTF-8": ("fb.yaml", "class: DLQR\nparams: {R: \udcff}\n", "expected UTF-8 text"),
+    "unreadable": ("fb.yaml", "class: DLQR\nparams: {R: 1}\n",
+                   "fb.yaml: cannot be read (Permission denied)"),
+    "raises at import": ("fb.yaml", "class: fb_boom:Law\n",
+                         "fb.yaml: class: cannot import module 'fb_boom' (RuntimeError: boom)"),
+    "another robot": ("fb.yaml", "class: DLQR\nparams: {Q: [1, 1, 1, 0.1, 0.1, 0.1], R: 1}\n",
+                      "fb.yaml:2: params.Q: expected a number, 8 diagonal entries"),
+    "plans on the map": ("fb.yaml", "class: StepMPC\nparams: {fallback: fb.yaml}\n",
+                         "expected a law that does not plan on the map, got StepMPC"),
+}
+
+
+@pytest.mark.parametrize("case", FALLBACKS)
+def test_step_mpc_fallback_is_checked_with_the_spec(tmp_path, capsys, monkeypatch, case):
+    """A StepMPC ``fallback:`` spec is read and checked (against the gait's sizes) when the
+    StepMPC spec is, before any work: exit 2 naming the spec and params.fallback (issue 28)."""
+    monkeypatch.chdir(tmp_path)
+    name, text, message = FALLBACKS[case]
+    if text is not None:
+        (tmp_path / name).write_text(text, errors="surrogateescape")
+    (tmp_path / "fb_boom.py").write_text("raise RuntimeError('boom')\n")
+    if case == "unreadable":                      # chmod 000 does not stop root
+        read_bytes = Path.read_bytes
+
+        def refuse(self):
+            if self.name == name:
+                raise PermissionError(13, "Permission denied", str(self))
+            return read_bytes(self)
+        monkeypatch.setattr(Path, "read_bytes", refuse)
+    monkeypatch.setattr("hybridkit.control.closed_loop.design_controller", no_work)
+    mpc = spec(tmp_path, "mpc.yaml", f"class: StepMPC\nparams:\n  horizon: 2\n  fallback: {name}\n")
+    try:
+        refused(capsys, "run", GAIT, "--controller", mpc, "-o", tmp_path / "run.json",
+                start=f"{mpc}:4: params.fallback: ", contains=message)
+    finally:
+        sys.modules.pop("fb_boom", None)
+    assert not (tmp_path / "run.json").exists()
+
+
+def test_step_mpc_fallback_is_an_input(work, capsys, monkeypatch):
+    """``run -o`` may replace neither the StepMPC spec's fallback spec nor the module of
+    its class (issue 28)."""
+    monkeypatch.setattr("hybridkit.control.closed_loop.design_controller", no_work)
+    (work / "fb_law.py").write_text("from hybridkit.controllers import DLQR\n\n\n"
+                                    "class Law(DLQR):\n    pass\n")
+    user = spec(work, "user_fb.yaml", "class: fb_law:Law\nparams: {R: 1}\n")
+    dlqr = work / "controllers/dlqr.yaml"
+    before = snapshot(dlqr, user, work / "fb_law.py")
+    try:
+        for fallback, victim, what in ((dlqr, dlqr, "the StepMPC fallback spec"),
+                                       (user, work / "fb_law.py",
+                                        "the module of the StepMPC fallback spec")):
+            mpc = spec(work, "mpc.yaml", f"class: StepMPC\nparams: {{fallback: {fallback}}}\n")
+            refused(capsys, "run", GAIT, "--controller", mpc, "-o", victim,
+                    start=f"{victim}: -o: refused: it is {what}, an input of this command")
+    finally:
+        sys.modules.pop("fb_law", None)
+    assert snapshot(*before) == before
 
 
 # -- robots ---------------------------------------------------------------------------------

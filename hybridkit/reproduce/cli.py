@@ -13,7 +13,8 @@ __all__ = ["add_reproduce_parser"]
 
 
 def _shipped_inputs() -> dict:
-    """{folder: what} of the shipped files the experiments read."""
+    """{folder: what} of the shipped files the experiments read (the package's data folders
+    and, in a checkout, the repository's): ``-o`` may be none of them nor lie in one."""
     from .. import controllers
     from ..data import data_path
     from .experiments import ROOT
@@ -21,6 +22,9 @@ def _shipped_inputs() -> dict:
     inputs = {data_path("gaits", "running.yaml").parent: "the shipped gaits folder",
               data_path("urdf", "kneed_biped.urdf").parent: "the shipped URDF folder",
               Path(controllers.__file__).parent: "the shipped controllers folder"}
+    for kind, what in (("gaits", "the shipped gaits folder"), ("urdf", "the shipped URDF folder")):
+        if (ROOT / kind).is_dir():
+            inputs.setdefault(ROOT / kind, what)
     results = ROOT / "docs" / "results"
     if results.is_dir():
         inputs[results] = "the shipped results folder (sweep CSVs)"
