@@ -414,6 +414,28 @@ def test_a_joint_range_that_cannot_move_names_the_joint(work, capsys, new, value
                      "stops the joint cannot pass (both are 0 when not given); expected lower < upper")
 
 
+@pytest.mark.parametrize("old, new, key, position", [
+    ("locked: {knee_1: 0.0}", "locked: {knee_1: 1.0e+308}", "modes.unlocked.locked.knee_1",
+     "1e+308"),
+    ("locked: {knee_1: 0.0}", "locked: {knee_1: 1.0}", "modes.unlocked.locked.knee_1", "1"),
+    ("fixed: {knee_1: upper, knee_2: upper}", "fixed: {knee_1: upper, knee_2: -3}",
+     "section.fixed.knee_2", "-3"),
+], ids=["1e308", "beyond the upper stop 0", "fixed below the lower stop"])
+def test_a_weld_beyond_the_stops_is_refused(tmp_path, capsys, old, new, key, position):
+    """A joint locked (or fixed at the section) at a value beyond its URDF stops is refused
+    by validate, naming the key and the stops (issue 28)."""
+    for sub, name in (("gaits", "kneed_walker.yaml"), ("urdf", "kneed_walker.urdf")):
+        (tmp_path / sub).mkdir()
+        (tmp_path / sub / name).write_text((ROOT / sub / name).read_text())
+    graph = tmp_path / "gaits/kneed_walker.yaml"
+    assert old in graph.read_text()
+    graph.write_text(graph.read_text().replace(old, new, 1))
+    joint = key.rsplit(".", 1)[1]
+    refused(capsys, "validate", graph, start=graph,
+            contains=f": {key}: expected a position within the URDF stops of joint '{joint}', "
+                     f"[-2.5, 0] rad (a joint cannot be held beyond them), got {position} rad")
+
+
 def test_point_masses_and_rods_are_valid(capsys):
     """Zero principal moments (a point mass, a thin rod about its axis) are accepted: both
     shipped robots use them."""
@@ -449,12 +471,39 @@ def test_hostile_gait_files(tmp_path, capsys):
             refused(capsys, *argv, start=path, contains=message)
 
 
-def test_message_never_echoes_a_big_file(tmp_path, capsys):
-    """A gait whose graph is a big non-YAML file: one capped line, not the file."""
-    (tmp_path / "big.txt").write_text(("lorem ipsum " * 100 + "\n") * 2000)
-    path = gait_with(tmp_path, json.dumps(dict(GAIT_DATA, graph="big.txt")))
-    err = refused(capsys, "gait", "check", path, start=tmp_path / "big.txt")
-    assert len(err) < 600 and "more characters" in err
+# id: (file name, its text, what the message says)
+NOT_GRAPHS = {
+    "big text": ("big.txt", ("lorem ipsum hunter2 " * 100 + "\n") * 2000,
+                 "1: expected a mapping, got text (a YAML scalar)"),
+    "another YAML": ("system.yaml", "password: hunter2\nmodes: lorem\n",
+                     "1: missing key 'format'"),
+    "duplicate keys": ("system.yaml", "hunter2: 1\nhunter2: 2\n", "1: missing key 'format'"),
+    "another format": ("netplan.yaml", "format: lorem-2\npassword: hunter2\n",
+                       "1: format: expected 'hybridkit.graph/1', got the format of another kind "
+                       "of file"),
+    "a list": ("list.yaml", "- hunter2\n- lorem\n", "1: expected a mapping, got list"),
+    "not YAML": ("setup.cfg", "[lorem]\npassword = hunter2: x\n", "2: not valid YAML: "),
+    "a gait file": ("gait.json", json.dumps(GAIT_DATA),
+                    "1: format: expected 'hybridkit.graph/1', got 'hybridkit.gait/1'"),
+}
+
+
+@pytest.mark.parametrize("case", NOT_GRAPHS)
+def test_a_graph_that_is_not_one_quotes_none_of_it(tmp_path, capsys, case):
+    """A gait whose graph (reached through ../) is not a mode graph: one line naming that
+    file and what a mode graph is, quoting no line of a file of another format (issue 28)."""
+    name, text, message = NOT_GRAPHS[case]
+    (tmp_path / name).write_text(text)
+    (tmp_path / "gaits").mkdir()
+    path = tmp_path / "gaits" / "g.json"
+    path.write_text(json.dumps(dict(GAIT_DATA, graph=f"../{name}")))
+    graph = tmp_path / "gaits" / ".." / name
+    for argv in (["gait", "check", path], ["run", path, "--controller", DLQR]):
+        err = refused(capsys, *argv, start=f"{graph}:{message}")
+        if case != "a gait file":
+            assert "hunter2" not in err and "lorem" not in err
+            assert err.endswith("; a mode graph is a YAML mapping with "
+                                "'format: hybridkit.graph/1'\n")
 
 
 def test_deep_yaml_is_one_line(tmp_path, capsys):

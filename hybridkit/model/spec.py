@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import UrdfError
+from ..errors import UrdfError, quoted
 from ..events.base import Guard, Reset
 from ..events.registry import GUARD_KINDS, RESET_KINDS
 from .graph import ControlPhase, GaitDefaults, HybridSystem, Mode, Section, Transition
@@ -31,7 +31,7 @@ _MODE_KEYS = {"contact", "springs", "max_duration", "min_height", "transitions",
 
 def load_graph(path: str | Path) -> HybridSystem:
     """Read and validate a mode graph; the URDF is found relative to the graph file."""
-    src = YamlSource.load(path)
+    src = YamlSource.load(path, ("mode graph", GRAPH_FORMAT))
     return GraphReader(src).read()
 
 
@@ -92,10 +92,11 @@ class GraphReader:
 
     # -- the document -----------------------------------------------------------------
     def read(self) -> HybridSystem:
-        doc = self.mapping(self.src.data, (), _TOP_KEYS,
-                           {"format", "robot", "section", "controls", "modes"})
-        if doc["format"] != GRAPH_FORMAT:
-            raise self.src.error(("format",), f"expected '{GRAPH_FORMAT}', got {doc['format']!r}")
+        data = self.src.data                         # the format first: another file's keys
+        if isinstance(data, dict) and data.get("format", GRAPH_FORMAT) != GRAPH_FORMAT:
+            raise self.src.error(("format",), f"expected '{GRAPH_FORMAT}', got "
+                                 f"{quoted(data['format'])}")
+        doc = self.mapping(data, (), _TOP_KEYS, {"format", "robot", "section", "controls", "modes"})
         self.robot = self.read_robot(doc["robot"])
         gravity = self.number(doc.get("gravity", 9.81), ("gravity",), positive=True)
         terrain = self.read_terrain(doc.get("terrain", {}))
@@ -170,6 +171,19 @@ class GraphReader:
                                  f"limit), got {value!r}")
         return self.number(value, path), 0
 
+    def held_at(self, joint: str, value: Any, path: tuple) -> tuple[float, int]:
+        """:meth:`joint_stop` of a joint held there (a lock, a section's fixed joint): a
+        number must lie within the joint's URDF stops (a joint cannot be held beyond them)."""
+        position, side = self.joint_stop(joint, value, path)
+        stops = {s: limit for j, _, s, limit in self.robot.joint_stops() if j == joint}
+        lower, upper = stops.get(-1, -np.inf), stops.get(1, np.inf)
+        if not lower <= position <= upper:
+            unit = "m" if self.robot.is_prismatic(joint) else "rad"
+            raise self.src.error(path, f"expected a position within the URDF stops of joint "
+                                 f"'{joint}', [{lower:g}, {upper:g}] {unit} (a joint cannot be "
+                                 f"held beyond them), got {position:g} {unit}")
+        return position, side
+
     def heights(self, value: Any, path: tuple) -> tuple[tuple[str, float], ...]:
         """A mapping frame -> height above terrain in m."""
         if not isinstance(value, dict):
@@ -211,7 +225,7 @@ class GraphReader:
         locked = []
         for joint, stop in value.items():
             joint = self.joint(joint, path + (joint,))
-            locked.append((joint, *self.joint_stop(joint, stop, path + (joint,))))
+            locked.append((joint, *self.held_at(joint, stop, path + (joint,))))
         if locked and len(locked) == self.robot.nv:
             raise self.src.error(path, "expected at least one joint left free")
         return tuple(locked)
@@ -269,7 +283,7 @@ class GraphReader:
             if joint in coords:
                 raise self.src.error(path + ("fixed", joint), f"joint '{joint}' is a section "
                                      f"coordinate; expected a joint outside 'coordinates'")
-            fixed.append((joint, self.joint_stop(joint, value, path + ("fixed", joint))[0]))
+            fixed.append((joint, self.held_at(joint, value, path + ("fixed", joint))[0]))
         held = set(coords) | {j for j, _ in fixed}
         for spring in self.robot.springs:            # a spring on the base would pull the world
             for j, joint in enumerate(self.robot.joint_names):

@@ -12,6 +12,10 @@ from ..errors import SpecError, quoted
 __all__ = ["YamlSource", "key_path"]
 
 
+def _expected(what: str, fmt: str) -> str:
+    return f"a {what} is a YAML mapping with 'format: {fmt}'"
+
+
 def key_path(path: tuple) -> str:
     """``("modes", "stance", "transitions", 0)`` -> ``"modes.stance.transitions[0]"``."""
     out = ""
@@ -29,8 +33,11 @@ class YamlSource:
         self.lines = lines
 
     @classmethod
-    def load(cls, file: str | Path) -> "YamlSource":
+    def load(cls, file: str | Path, document: tuple[str, str] | None = None) -> "YamlSource":
+        """Parse ``file``; with ``document`` = (what, format), first refuse a file that is
+        not one (:meth:`check_document`), quoting none of it."""
         file = Path(file)
+        hint = "" if document is None else f"; {_expected(*document)}"
         try:
             raw = file.read_bytes()
         except FileNotFoundError:
@@ -40,12 +47,13 @@ class YamlSource:
         try:
             text = raw.decode("utf-8")
         except UnicodeDecodeError as exc:
-            raise SpecError(file, "", f"expected UTF-8 text, got the byte {raw[exc.start]:#04x}",
-                            raw.count(b"\n", 0, exc.start) + 1) from None
+            raise SpecError(file, "", f"expected UTF-8 text, got the byte {raw[exc.start]:#04x}"
+                            f"{hint}", raw.count(b"\n", 0, exc.start) + 1) from None
         try:
             node = yaml.compose(text, Loader=yaml.SafeLoader)
         except RecursionError:
-            raise SpecError(file, "", "not valid YAML for hybridkit: nested too deeply") from None
+            raise SpecError(file, "", f"not valid YAML for hybridkit: nested too deeply{hint}") \
+                from None
         except yaml.YAMLError as exc:
             mark = getattr(exc, "problem_mark", None)
             position = getattr(exc, "position", None)  # a ReaderError (bad character) has no mark
@@ -54,13 +62,36 @@ class YamlSource:
             problem = ", ".join(filter(None, (getattr(exc, "context", None),
                                               getattr(exc, "problem", None)))) \
                 or str(exc).splitlines()[0]
-            raise SpecError(file, "", f"not valid YAML: {problem}", line) from None
+            raise SpecError(file, "", f"not valid YAML: {problem}{hint}", line) from None
+        if document is not None:
+            cls.check_document(file, node, *document)
         lines: dict[tuple, int] = {}
         try:
             data = cls._convert(file, node, (), lines) if node is not None else None
         except RecursionError:
             raise SpecError(file, "", "not valid YAML for hybridkit: nested too deeply") from None
         return cls(file, data, lines)
+
+    @staticmethod
+    def check_document(file: Path, node: yaml.Node | None, what: str, fmt: str) -> None:
+        """Refuse a document that is not a ``what`` (a mapping whose ``format`` is ``fmt``):
+        not a mapping, without ``format``, or with a format string not of hybridkit's (one
+        not starting with ``hybridkit.``). The message quotes nothing of the file, which may
+        be anyone's (a hybridkit format string is checked, and quoted, by its reader)."""
+        expected = _expected(what, fmt)
+        line = None if node is None else node.start_mark.line + 1
+        if not isinstance(node, yaml.MappingNode):
+            got = ("nothing (null)" if node is None else "list"
+                   if isinstance(node, yaml.SequenceNode) else "text (a YAML scalar)")
+            raise SpecError(file, "", f"expected a mapping, got {got}; {expected}", line)
+        value = next((v for k, v in node.value
+                      if isinstance(k, yaml.ScalarNode) and k.value == "format"), None)
+        if value is None:
+            raise SpecError(file, "", f"missing key 'format'; {expected}", line)
+        if (isinstance(value, yaml.ScalarNode) and value.tag == yaml.resolver.BaseResolver
+                .DEFAULT_SCALAR_TAG and not value.value.startswith("hybridkit.")):
+            raise SpecError(file, "format", f"expected '{fmt}', got the format of another kind "
+                            f"of file; {expected}", value.start_mark.line + 1)
 
     @classmethod
     def _convert(cls, file: Path, node: yaml.Node, path: tuple, lines: dict,
