@@ -14,7 +14,7 @@ import time
 from pathlib import Path
 
 from hybridkit import GaitConstraints, PoincareMap, linearize, load_gait, solve_gait
-from hybridkit.cli import _resample_controls
+from hybridkit.gait.warm_start import resample_controls
 from hybridkit.model.graph import ControlPhase
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -31,7 +31,7 @@ def main():
     phases = tuple(ControlPhase(p.mode, n, (0.08 if p.mode == "stance" else 0.16) / n)
                    for p in gait.system.phases)
     system = gait.system.with_phases(phases)
-    u0 = _resample_controls(gait, system)
+    u0 = resample_controls(gait, system)
     pmap = PoincareMap(system)
     t0 = time.perf_counter()
     lin = linearize(pmap, gait.x, u0)

@@ -166,30 +166,16 @@ def _mode_durations(system, least, most) -> tuple[tuple, tuple]:
     return least, most
 
 
-def _warm_start_chain(warm) -> list[str]:
-    """The commands that made a warm-start gait, oldest first: its own provenance's chain, then
-    its command (a continuation's intermediate rungs may be temporary files; the final gait
-    keeps how each was made). A rung without a recorded command (a gait ``reproduce`` wrote)
-    and entries that are not strings are left out."""
-    provenance = warm.data.get("provenance")
-    provenance = provenance if isinstance(provenance, dict) else {}
-    chain = provenance.get("warm_start_chain")
-    chain = [c for c in chain if isinstance(c, str)] if isinstance(chain, list) else []
-    command = provenance.get("command")
-    return chain + [command] if isinstance(command, str) else chain
-
-
 def _gait_solve(args: argparse.Namespace) -> int:
     if args.verbose and args.json:
         raise SpecError(args.graph, "--verbose", "IPOPT writes its output to stdout, which "
                         "--json keeps for its one object; expected one of the two")
-    import casadi
     import numpy as np
 
-    from .gait.file import load_gait, save_gait
-    from .gait.metrics import gait_metrics
+    from .gait.file import load_gait
+    from .gait.job import GaitJob, solve_job
+    from .gait.robust import ROBUST_ROUNDS
     from .gait.shooting import GaitConstraints, check_frame_clearances
-    from .gait.solve import solve_gait
     from .model.spec import load_graph
 
     system = load_graph(args.graph)
@@ -224,7 +210,76 @@ def _gait_solve(args: argparse.Namespace) -> int:
             system, "--max-torque-of", "PHASE:MOTOR=NM", args.max_torque_of,
             lambda triples: system.control_efforts(motor_max_torques=triples)),
         max_cot=args.max_cot, urdf_velocity=args.urdf_velocity)
-    initial = None if warm is None else (warm.x, _resample_controls(warm, system))
+    _check_solve_options(args, system)
+    job = GaitJob(system, constraints, starts=args.starts, seed=args.seed, warm_start=warm,
+                  jitter=args.jitter, period=args.period, max_iter=args.max_iter,
+                  time_limit=args.time_limit, verbose=args.verbose,
+                  robust_controller=args.robust_controller,
+                  robust_rounds=ROBUST_ROUNDS if args.robust_rounds is None else args.robust_rounds,
+                  robust_from_warm_start=args.robust_from_warm_start,
+                  command=" ".join(args.command_line))
+    if args.robust and args.robust_redesign:       # a gain to redesign, before any work
+        from .gait.robust import robustness_check
+        robustness_check(system, args.robust, args.robust_controller, needs_gain=True)
+    outcome = solve_job(job, _progress)
+    fp = outcome.fixed_point
+    written = outcome.write(args.output) if args.output else None
+    summary = {"success": outcome.found,
+               "residual": fp.residual if np.isfinite(fp.residual) else None, "message": fp.message,
+               "cot": fp.cot if fp.result.ok else None, "seconds": fp.seconds,
+               "time_limit_reached": outcome.stopped_on_time_limit}
+    if outcome.violations:
+        summary["violations"] = [{"constraint": v.constraint, "amount": v.amount}
+                                 for v in outcome.violations]
+    if fp.rounds:
+        summary["robust_rounds"] = [r.to_json() for r in fp.rounds]
+    if not outcome.found:
+        summary["output"] = None if written is None else str(written)
+        print(dumps_strict(summary) if args.json else _not_found_text(outcome, args, written))
+        return 1
+    from .gait.metrics import gait_metrics, mode_durations_text
+    metrics = gait_metrics(_pmap(system), fp.x, fp.u, args.period)
+    summary["metrics"] = metrics.to_json()
+    if written is not None:
+        summary["output"] = str(written)
+    if args.json:
+        print(dumps_strict(summary))
+    else:
+        m = metrics
+        limit = (f" ({fp.message}: a gait within the constraints, perhaps not the least COT)"
+                 if outcome.stopped_on_time_limit else "")
+        print(f"fixed point found in {fp.seconds:.1f} s{limit}: residual {fp.residual:.2e}, COT "
+              f"{m.cot:.4f}, speed {m.speed:.3f} m/s, {mode_durations_text(system, fp.result)}, "
+              f"step {m.step_length:.4f} m, Froude "
+              f"{m.froude:.2f}, max |eig| {m.max_abs_eigenvalue:.3f}, friction "
+              f"{m.max_friction_ratio:.3f}" + (f"; written to {written}" if written else ""))
+        if args.period > 1:
+            print(_period_line(m))
+    return 0
+
+
+def _not_found_text(outcome, args, written) -> str:
+    """The line of a solve that wrote no gait to -o: why, and what was kept instead."""
+    fp = outcome.fixed_point
+    if outcome.violations:
+        worst = outcome.violations[0]
+        text = (f"no gait meets the constraints it would record: the solve's gait "
+                f"(residual {fp.residual:.2e}) breaks {len(outcome.violations)}, the worst "
+                f"{worst.constraint}, beyond by {worst.amount:.3g}")
+    else:
+        text = f"no fixed point found: best residual {fp.residual:.3e} ({fp.message})"
+    if outcome.stopped_on_time_limit and "time limit" not in text:
+        text += f" (the time limit of {args.time_limit:g} s per start was reached)"
+    if written is not None:
+        return (f"{text}; the periodic gait of "
+                + ("the nominal solve" if fp.kept_round == 0 else f"robust round {fp.kept_round}")
+                + f" (COT {outcome.kept.cot:.4f}), which does not meet --robust "
+                f"{args.robust:g}, written to {written}")
+    return f"{text}; {'nothing written' if args.output else 'no output requested'}"
+
+
+def _check_solve_options(args, system) -> None:
+    """The option combinations ``gait solve`` refuses (SpecError naming the option)."""
     if args.period > 1 and args.robust:
         raise SpecError(system.path, "--period", "the robustness check is for period-one gaits; "
                         "expected no --robust with --period > 1")
@@ -248,59 +303,6 @@ def _gait_solve(args: argparse.Namespace) -> int:
     if robust_only and not args.robust:
         raise SpecError(system.path, robust_only[0], "it sets --robust's closed-loop check and "
                         "branches, which do not run without it; expected --robust P with it")
-    accept, gain = (_robustness_check(system, args.robust, args.robust_controller,
-                                      needs_gain=args.robust_redesign)
-                    if args.robust else (None, None))
-    n_starts = args.starts if initial is None or args.jitter > 0 else 1
-    _progress(f"solving {system.path} at slope {system.terrain.slope_deg:g} deg, speed {speed} "
-              f"m/s, {system.n_controls} controls, {n_starts} start(s)")
-    if args.period > 1:
-        fp = _solve_period(system, args.period, speed, initial, args.seed)
-    else:
-        fp = solve_gait(system, constraints, starts=args.starts, seed=args.seed, initial=initial,
-                        progress=_progress, accept=accept, jitter=args.jitter,
-                        max_iter=args.max_iter, robust_gain=gain,
-                        robust_rounds=_robust_rounds(args), verbose=args.verbose,
-                        time_limit=args.time_limit,
-                        robust_from_start=args.robust_from_warm_start)
-    summary = {"success": fp.success,
-               "residual": fp.residual if np.isfinite(fp.residual) else None, "message": fp.message,
-               "cot": fp.cot if fp.result.ok else None, "seconds": fp.seconds}
-    if not fp.success:
-        text = (f"no fixed point found: best residual {fp.residual:.3e} ({fp.message}); "
-                f"{'nothing written' if args.output else 'no output requested'}")
-        print(dumps_strict(summary) if args.json else text)
-        return 1
-    metrics = gait_metrics(_pmap(system), fp.x, fp.u, args.period)
-    summary["metrics"] = metrics.to_json()
-    if args.output:
-        provenance = {"solver": f"IPOPT via CasADi {casadi.__version__}, multiple shooting, "
-                                f"exact Jacobians, limited-memory Hessian" if args.period == 1 else
-                                f"Newton's method on the {args.period}-step map, exact Jacobians",
-                      "command": " ".join(args.command_line),
-                      **({"warm_start_chain": _warm_start_chain(warm)} if warm else {}),
-                      "seed": args.seed, "starts": fp.starts, "seconds": round(fp.seconds, 2),
-                      "constraints": (constraints.to_record() if args.period == 1
-                                      else {"speed": speed}),
-                      "robust": None if not args.robust else {
-                          "perturb": args.robust, "rounds": _robust_rounds(args),
-                          "controller": args.robust_controller or "controllers/pole_placement.yaml",
-                          **({"from_warm_start": True} if args.robust_from_warm_start else {})}}
-        save_gait(args.output, system, fp.x, fp.u, metrics.file_block(), provenance,
-                  period=args.period)
-        summary["output"] = str(args.output)
-    if args.json:
-        print(dumps_strict(summary))
-    else:
-        m = metrics
-        print(f"fixed point found in {fp.seconds:.1f} s: residual {fp.residual:.2e}, COT "
-              f"{m.cot:.4f}, speed {m.speed:.3f} m/s, stance {m.stance_time:.4f} s, "
-              f"flight {m.flight_time:.4f} s, step {m.step_length:.4f} m, Froude "
-              f"{m.froude:.2f}, max |eig| {m.max_abs_eigenvalue:.3f}, friction "
-              f"{m.max_friction_ratio:.3f}" + (f"; written to {args.output}" if args.output else ""))
-        if args.period > 1:
-            print(_period_line(m))
-    return 0
 
 
 def _check_solve_outputs(args, system, warm) -> None:
@@ -341,110 +343,10 @@ def _unheld_by_period(args) -> list[str]:
     return [flag for flag, is_given in given if is_given]
 
 
-def _solve_period(system, period: int, speed, initial, seed: int):
-    """``--period p`` > 1: Newton's method on the p-step map, from a start that has followed
-    the map (a stable period-p gait draws it in): the warm start's, or a random one."""
-    import numpy as np
-
-    from .map.periodic import SETTLE_STEPS, follow, periodic_start, solve_periodic
-
-    pmap = _pmap(system)
-    if initial is None:
-        x, u = periodic_start(pmap, np.random.default_rng(seed), period, speed)
-    else:
-        x, u = initial
-        x = next((s for s in (follow(pmap, x, u, SETTLE_STEPS),) if s is not None), x)
-        u = np.tile(u, period)
-    _progress(f"period {period}: Newton's method from a start that followed the map "
-              f"{SETTLE_STEPS} steps")
-    return solve_periodic(pmap, x, u, period, speed=speed)
-
-
 def _period_line(metrics) -> str:
     return "  steps " + "; ".join(f"{k + 1}: stance {s['stance_time']:.4f} s, flight "
                                   f"{s['flight_time']:.4f} s, length {s['step_length']:.4f} m"
                                   for k, s in enumerate(metrics.steps))
-
-
-ROBUST_STEPS = 50
-"""Steps within which the robustness controller must settle (Table 3's horizon)."""
-ROBUST_ROUNDS = 4
-"""Default ``--robust-rounds``: re-solves with the closed-loop branches per start."""
-
-
-def _robust_rounds(args) -> int:
-    """``--robust-rounds``, default ROBUST_ROUNDS."""
-    return ROBUST_ROUNDS if args.robust_rounds is None else args.robust_rounds
-
-
-def _robustness_check(system, perturb: float, spec: str | None, needs_gain: bool = False):
-    """(accept, gain) for ``--robust``: accept(fp) when the controller of ``spec`` (default
-    pole placement, poles in [0, 0.2]) settles within ROBUST_STEPS from x* (1 + p) and
-    x* (1 - p) on the full model; gain(x, u) its state-feedback gain K designed at (x, u),
-    which the solve's closed-loop branches use (None for a controller without one; with
-    ``needs_gain`` such a controller is an error)."""
-    from pathlib import Path
-
-    from . import controllers
-    from .control.closed_loop import run_closed_loop
-    from .controllers import load_controller
-    from .controllers.base import StateFeedback
-    from .gait.file import Gait
-    from .map.linearize import linearize
-
-    spec = spec or str(Path(controllers.__file__).parent / "pole_placement.yaml")
-    if needs_gain and not isinstance(load_controller(spec)[0], StateFeedback):
-        raise SpecError(spec, "class", "--robust-redesign redesigns a state-feedback gain K; "
-                        "expected a StateFeedback controller (PolePlacement, DLQR, LinearOGY)")
-    pmap = _pmap(system)
-    linearised = {}                  # a round's gain is designed where the last check was
-
-    def designed(x, u):
-        key = (x.tobytes(), u.tobytes())
-        if key not in linearised:
-            linearised.clear()
-            linearised[key] = linearize(pmap, x, u)
-        controller, _ = load_controller(spec)
-        lin = linearised[key]
-        controller.attach(x, u, lin.A, lin.B)
-        return controller
-
-    def accept(fp):
-        gait = Gait(path=None, system=system, x=fp.x, u=fp.u, period=1, data={})
-        try:
-            controller = designed(fp.x, fp.u)
-        except ValueError as exc:
-            return False, f"design failed ({exc})"
-        outcomes = []
-        for sign in (1.0, -1.0):
-            run = run_closed_loop(gait, controller, sign * perturb, ROBUST_STEPS, pmap=pmap)
-            outcomes.append(f"{sign * perturb:+.0%}: {run.status}"
-                            + (f" at {run.settled_at}" if run.settled_at is not None else "")
-                            + (f" in step {run.steps[-1]['k']} ({run.steps[-1]['message']})"
-                               if "message" in run.steps[-1] else ""))
-            if run.status != "settled":
-                return False, "; ".join(outcomes)
-        return True, "; ".join(outcomes)
-
-    def gain(x, u):
-        return getattr(designed(x, u), "K", None)
-    return accept, gain
-
-
-def _resample_controls(gait, system):
-    """Controls of ``gait`` on the control phases of ``system`` (interval by interval, the
-    torque active at each new interval's start)."""
-    import numpy as np
-    out = []
-    n_m = len(system.motors)
-    for phase in system.phases:
-        old, sl = gait.system.phase(phase.mode)
-        old_u = gait.u[sl].reshape(old.intervals, n_m)
-        for k in range(phase.intervals):
-            t = 0.0 if phase.dt is None else k * phase.dt
-            j = 0 if old.dt is None else min(int(t / old.dt + 1e-9), old.intervals - 1)
-            out.append(old_u[j])
-    return np.concatenate(out) if out else np.zeros(0)
 
 
 def _pmap(system):
@@ -457,7 +359,8 @@ def _gait_check(args: argparse.Namespace) -> int:
 
     from .gait.file import load_gait
     from .gait.joint_speeds import fastest_joints
-    from .gait.metrics import event_margins, gait_metrics, real_eigenvalues_above_one, tdfc_verdict
+    from .gait.metrics import (event_margins, gait_metrics, mode_durations_text,
+                               real_eigenvalues_above_one, tdfc_verdict)
     from .gait.penetration import below_terrain
     from .simulation.trajectory import gait_trajectory
 
@@ -487,8 +390,8 @@ def _gait_check(args: argparse.Namespace) -> int:
               + (f", period {gait.period})" if gait.period > 1 else ")"))
         if gait.period > 1:
             print(_period_line(metrics))
-        print(f"  COT {out['cot']:.4f}, speed {out['speed']:.4f} m/s, stance {out['stance_time']:.4f} s, "
-              f"flight {out['flight_time']:.4f} s")
+        print(f"  COT {out['cot']:.4f}, speed {out['speed']:.4f} m/s, "
+              f"{mode_durations_text(gait.system, pmap(gait.x, gait.u[:pmap.n_controls]))}")
         print(f"  step length {out['step_length']:.4f} m, Froude {out['froude']:.3f}")
         print(f"  friction |T|/N max {out['max_friction_ratio']:.3f}, at impact "
               f"{out['impulse_friction_ratio']:.3f}")
@@ -580,7 +483,7 @@ def _run(args: argparse.Namespace) -> int:
     if args.output:
         write_json_atomic(args.output, data)
     if args.html:
-        from .viz.cli import write_run_html
+        from .viz.meshcat_player import write_run_html
         from .viz.playback import playback_from_records
         size = write_run_html(args.html, playback_from_records(args.gait, gait.system, result.records,
                                                                data["steps"][-1]["status"]))

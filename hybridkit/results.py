@@ -12,7 +12,7 @@ if TYPE_CHECKING:
     from .map.poincare import PoincareResult
 
 __all__ = ["Status", "RunStatus", "StepOutcome", "Segment", "TransitionRecord", "HybridTrajectory",
-           "FixedPoint"]
+           "FixedPoint", "RobustRound"]
 
 
 class Status(str, Enum):
@@ -138,8 +138,30 @@ class HybridTrajectory:
 
 
 @dataclass(frozen=True)
+class RobustRound:
+    """One robust round of a gait solve (:func:`hybridkit.gait.solve.solve_gait`): whether its
+    NLP, closed-loop branches included, ``solved`` to a confirmed gait, whether the
+    robustness controller then ``accepted`` it (None: not checked), what it said, its COT."""
+
+    round: int
+    solved: bool
+    accepted: bool | None
+    message: str
+    cot: float | None
+
+    def to_json(self) -> dict:
+        return {"round": self.round, "solved": self.solved, "accepted": self.accepted,
+                "message": self.message, "cot": self.cot}
+
+
+@dataclass(frozen=True)
 class FixedPoint:
-    """A solved gait. ``result`` is the event-driven re-simulation of (x, u)."""
+    """A solved gait. ``result`` is the event-driven re-simulation of (x, u).
+
+    With robust rounds, ``rounds`` records each of them (:class:`RobustRound`). A robust solve
+    that did not reach a gait the controller accepts keeps, as ``kept``, the last periodic gait
+    it found within the nominal constraints (``kept_round``: the round that made it, 0 the
+    nominal solve before the rounds), so that no gait a long solve found is lost."""
 
     x: np.ndarray
     u: np.ndarray
@@ -151,6 +173,9 @@ class FixedPoint:
     seconds: float = 0.0
     starts: int = 0
     history: tuple = field(default=())
+    rounds: tuple = field(default=())
+    kept: "FixedPoint | None" = None
+    kept_round: int | None = None
 
     @property
     def cot(self) -> float:

@@ -162,6 +162,14 @@ class GaitMetrics:
         return out
 
 
+def mode_durations_text(system, result) -> str:
+    """The step's time in each mode of the graph's cycle, as printed by ``gait solve`` and
+    ``gait check`` (e.g. "stance 0.0565 s, flight 0.1196 s"; a walker's "stance 0.7345 s"):
+    the graph's own modes, not a flight time of a graph that has none."""
+    return ", ".join(f"{mode} {result.durations[mode]:.4f} s" for mode in system.step_cycle()
+                     if mode in result.durations)
+
+
 def gait_metrics(pmap: PoincareMap, x: np.ndarray, u: np.ndarray,
                  period: int = 1) -> GaitMetrics:
     """The metrics of a gait (DESIGN.md section 3), recomputed.

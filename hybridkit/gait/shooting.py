@@ -309,7 +309,7 @@ class MultipleShooting:
         self._state_names = list(joints) + [f"d{j}" for j in joints]     # y = [q, v]
         units = ["m" if robot.is_prismatic(j) else "rad" for j in joints]
         self._state_units = units + [f"{RATE_UNIT:g} {unit}/s" for unit in units]
-        self._control_names = [f"{motor} ({phase.mode} interval {k + 1})"
+        self.control_names = [f"{motor} ({phase.mode} interval {k + 1})"
                                for phase in self.system.phases for k in range(phase.intervals)
                                for motor in self.system.motors]     # in the order of u
         try:                                                                 # N m per control
@@ -577,7 +577,7 @@ class MultipleShooting:
     def _effort_rows(self, u, du, rows, context: str) -> None:
         """|u_i| <= effort_i as two rows per control, in fractions of the effort."""
         effort = self.effort
-        for i, name in enumerate(self._control_names):
+        for i, name in enumerate(self.control_names):
             if not np.isfinite(effort[i]):
                 continue
             rows.family = (f"{context}feedback torque of {name} within its effort "

@@ -25,20 +25,18 @@ from ..map.newton import damped_newton
 from ..map.poincare import PoincareMap
 from ..map.starts import random_start
 from ..model.graph import HybridSystem
-from ..results import FixedPoint
+from ..results import FixedPoint, RobustRound
 from ..simulation.simulate import Tolerances
 from ..simulation.trajectory import simulate_steps
 from .joint_speeds import fastest_joints
 from .metrics import friction_ratios
 from .shooting import GaitConstraints, MultipleShooting
+from .verify import FRICTION_TOLERANCE, PERIODIC_RESIDUAL, bound_violations
 
 __all__ = ["solve_gait", "polish_fixed_point"]
 
 POLISH_VIOLATION = 1e-4
 """Largest constraint violation (scaled units) of an IPOPT point that Newton polishing may fix."""
-FRICTION_TOLERANCE = 1e-3
-"""A confirmed gait's friction ratio (hybridkit.gait.metrics) may exceed the bound by this much:
-the NLP holds the cone at samples, the metric between them."""
 REFINEMENTS = 3
 """Times the path samples are refined (and the COT stage re-run) when a dense check finds a
 constraint broken between samples."""
@@ -315,6 +313,7 @@ def solve_gait(system: HybridSystem, constraints: GaitConstraints = GaitConstrai
     rng = np.random.default_rng(seed)
     t_start = time.perf_counter()
     best: FixedPoint | None = None
+    kept = None              # (gait, round, rounds) of the lowest-COT gait kept by a start
     history = []
     if initial is None:
         candidates = [None] * starts
@@ -345,7 +344,10 @@ def solve_gait(system: HybridSystem, constraints: GaitConstraints = GaitConstrai
             accepted, verdict = accept(fp)
             if not accepted:
                 fp = FixedPoint(fp.x, fp.u, fp.residual, fp.result, False,
-                                f"{fp.message}; rejected: {verdict}", fp.iterations)
+                                f"{fp.message}; rejected: {verdict}", fp.iterations,
+                                kept=fp, kept_round=0)
+        if fp.kept is not None and (kept is None or fp.kept.cot < kept[0].cot):
+            kept = (fp.kept, fp.kept_round, fp.rounds)
         history.append((fp.success, fp.residual, fp.cot))
         progress(f"start {k + 1}/{len(candidates)}: {fp.message}; residual {fp.residual:.2e}, "
                  f"COT {fp.cot:.4f}, {fp.iterations} iterations"
@@ -358,8 +360,12 @@ def solve_gait(system: HybridSystem, constraints: GaitConstraints = GaitConstrai
             break                    # no controls, no objective: nothing to compare starts by
     if best is None:
         raise SimulationError(f"{system.path}: no start could be simulated")
+    if best.success or kept is None:
+        kept = (None, None, best.rounds)
     return FixedPoint(best.x, best.u, best.residual, best.result, best.success, best.message,
-                      best.iterations, time.perf_counter() - t_start, len(candidates), tuple(history))
+                      best.iterations, time.perf_counter() - t_start, len(candidates),
+                      tuple(history), rounds=best.rounds if best.success else kept[2],
+                      kept=kept[0], kept_round=kept[1])
 
 
 def _confirmed_start(pmap, shooting, z0, constraints, progress) -> FixedPoint | None:
@@ -394,8 +400,17 @@ def _robustify(pmap, constraints, fp, robust_gain, rounds, max_iter, accept, mon
     gait moves the gain, and holding every gain met so far stops the two from cycling. With
     ``constraints.robust_redesign`` there are no rounds: one solve whose branches use the gain
     designed at every iterate, ``robust_gain(x, u)``. ``held_stops``: the URDF joint stops the
-    nominal solve held (:attr:`MultipleShooting.held_stops`); every round holds them too."""
-    verdict, gains = "", []
+    nominal solve held (:attr:`MultipleShooting.held_stops`); every round holds them too.
+
+    Each round is recorded (:class:`~hybridkit.results.RobustRound`). When no round's gait is
+    accepted, the result is unsuccessful and keeps (``kept``) the last periodic gait found:
+    a round's, else ``fp``, the nominal gait the rounds started from."""
+    verdict, gains, record = "", [], []
+    kept, kept_round = fp, 0
+
+    def unfinished(message, iterations):
+        return FixedPoint(fp.x, fp.u, fp.residual, fp.result, False, message, iterations,
+                          rounds=tuple(record), kept=kept, kept_round=kept_round)
     progress = monitor.progress
     redesign = constraints.robust_redesign
     if redesign and robust_gain is None:
@@ -405,8 +420,12 @@ def _robustify(pmap, constraints, fp, robust_gain, rounds, max_iter, accept, mon
             shooting = MultipleShooting(pmap, constraints, redesigned_gain=robust_gain,
                                         held_stops=held_stops)
         else:
-            if robust_gain is not None:
-                gains.append(robust_gain(fp.x, fp.u))
+            try:                                        # a design may fail at a new gait
+                gains += [robust_gain(fp.x, fp.u)] if robust_gain is not None else []
+            except (ValueError, SimulationError) as exc:
+                record.append(RobustRound(round_, False, None, f"design failed: {exc}", None))
+                return unfinished(f"robust round {round_}: the robustness controller's "
+                                  f"design failed ({exc})", fp.iterations), verdict
             shooting = MultipleShooting(pmap, constraints, gains, held_stops=held_stops)
         held_stops = shooting.held_stops                # the rounds keep what they hold
         progress(f"  robust round {round_}: {len(shooting.branches)} closed-loop branches of "
@@ -415,25 +434,30 @@ def _robustify(pmap, constraints, fp, robust_gain, rounds, max_iter, accept, mon
         try:
             z0 = shooting.initial_guess(fp.x, fp.u)
         except SimulationError as exc:
-            return _failed(pmap, fp.x, fp.u, f"robust round {round_}: {exc}"), verdict
+            record.append(RobustRound(round_, False, None, str(exc), None))
+            return unfinished(f"robust round {round_}: {exc}", fp.iterations), verdict
         robust = _solve_from(pmap, shooting, _CasadiProblem(shooting), z0, constraints, max_iter,
                              monitor)
         if not robust.success:
-            return FixedPoint(robust.x, robust.u, robust.residual, robust.result, False,
-                              f"robust round {round_}: {robust.message}",
+            periodic = robust.result.ok and robust.residual <= PERIODIC_RESIDUAL
+            record.append(RobustRound(round_, False, None, robust.message,
+                                      robust.cot if periodic else None))
+            return unfinished(f"robust round {round_}: {robust.message}",
                               fp.iterations + robust.iterations), verdict
         fp = FixedPoint(robust.x, robust.u, robust.residual, robust.result, True,
                         robust.message, fp.iterations + robust.iterations)
+        kept, kept_round = fp, round_
         if accept is None:
-            return fp, verdict
+            record.append(RobustRound(round_, True, None, robust.message, fp.cot))
+            return replace(fp, rounds=tuple(record)), verdict
         accepted, verdict = accept(fp)
+        record.append(RobustRound(round_, True, accepted, verdict, fp.cot))
         progress(f"  robust round {round_}: COT {fp.cot:.4f}; {verdict}")
         if accepted:
-            return fp, verdict
+            return replace(fp, rounds=tuple(record)), verdict
     rounds_done = "one robust solve under the redesigned gain" if redesign else \
-        f"{rounds} robust rounds"
-    return FixedPoint(fp.x, fp.u, fp.residual, fp.result, False,
-                      f"{fp.message}; rejected after {rounds_done}: {verdict}",
+        f"{len(record)} robust rounds"
+    return unfinished(f"{fp.message}; rejected after {rounds_done}: {verdict}",
                       fp.iterations), verdict
 
 
@@ -460,10 +484,10 @@ def _solve_from(pmap, shooting, problem, z0, constraints, max_iter, monitor) -> 
                                               max_iter, iterations, monitor, "COT stage")
     if best.success and shooting.near_switch(z_best):   # an event at a torque switch: move off
         z_kept, status, more = _ipopt(shooting, problem, z_best, max_iter, monitor,
-                                      "off a torque switch", keep_intervals=True)
+                                      "re-solve off a torque switch", keep_intervals=True)
         iterations += more
-        kept = _confirm(pmap, shooting, z_kept, constraints, f"{status} (off a torque switch)",
-                        iterations)
+        kept = _confirm(pmap, shooting, z_kept, constraints, status if more == 0 else
+                        f"{status} (re-solved off a torque switch)", iterations)
         if kept.success:
             return kept
     if best.success and best.cot <= feasible.cot * (1.0 + 1e-9):     # ties go to the COT stage
@@ -548,6 +572,8 @@ def _ipopt(shooting, problem, z0, max_iter, monitor: SolveMonitor, stage: str,
         return z0, f"IPOPT stopped in the {stage}: {exc}", 0
     stats = solver.stats()
     status, z = stats.get("return_status", "?"), np.array(sol["x"]).ravel() * scale
+    if status == "Maximum_WallTime_Exceeded":
+        status = f"time limit of {monitor.time_limit:g} s reached in the {stage}"
     iterations = stats.get("iter_count", 0)
     if status != "Solve_Succeeded" and problem.best_feasible is not None and not (
             _violation(shooting, z) <= FEASIBLE_VIOLATION
@@ -571,6 +597,9 @@ def _confirm(pmap, shooting, z, constraints, status, iterations) -> FixedPoint:
             worst = str(exc)
         return _failed(pmap, x, u, f"{status}; constraint violation {violation:.2e}, worst: "
                        f"{worst}", iterations)
+    outside = bound_violations(shooting, z)           # e.g. a warm start IPOPT never moved
+    if outside:
+        return _failed(pmap, x, u, f"{status}; {outside[0]}", iterations)
     x, u = polish_fixed_point(pmap, x, u, constraints.speed)
     result = pmap(x, u)
     if not result.ok:

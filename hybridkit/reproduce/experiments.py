@@ -390,7 +390,7 @@ def _closed_loop(params, files, folder, executor=None) -> dict:
     from ..figures import effort_plot, phase_portrait, save_figure
     from ..gait.file import load_gait, write_json_atomic
     from ..simulation.trajectory import Source
-    from ..viz.cli import write_run_html
+    from ..viz.meshcat_player import write_run_html
     from ..viz.playback import playback_from_records
 
     gait = load_gait(files["gait"])
