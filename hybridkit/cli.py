@@ -381,7 +381,9 @@ def _gait_check(args: argparse.Namespace) -> int:
                            for s in speeds}
     ok = metrics.residual <= 1e-6
     if args.update and ok:
-        _update_metrics(gait, metrics.file_block(), " ".join(args.command_line))
+        from .gait.file import update_metrics
+        update_metrics(gait, metrics.file_block(), " ".join(args.command_line))
+        _progress(f"metrics of {gait.path} updated")
     if args.json:
         print(dumps_strict(out))
     else:
@@ -424,28 +426,6 @@ def _gait_check(args: argparse.Namespace) -> int:
               f"{out['real_eigenvalues_above_one']}; TDFC: "
               f"{'excluded' if out['tdfc']['excluded'] else 'not excluded'} ({out['tdfc']['reason']})")
     return 0 if ok else 1
-
-
-def _update_metrics(gait, metrics: dict, command: str) -> None:
-    """``gait check --update``: the file's metrics recomputed by this version (e.g. after a
-    metric's definition was corrected), x, u and the solve's provenance unchanged, the
-    update recorded in ``provenance.metrics_updated``; written atomically."""
-    import datetime
-
-    from . import __version__
-    from .gait.file import write_json_atomic
-
-    data = dict(gait.data)
-    data["metrics"] = metrics
-    provenance = data.get("provenance", {})
-    if not isinstance(provenance, dict):
-        raise SpecError(gait.path, "provenance", "expected a mapping (what made the gait), got "
-                        f"{type(provenance).__name__}; --update keeps it and adds to it")
-    data["provenance"] = {**provenance, "metrics_updated": {
-        "hybridkit": __version__, "command": command,
-        "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")}}
-    write_json_atomic(gait.path, data)
-    _progress(f"metrics of {gait.path} updated")
 
 
 def _run(args: argparse.Namespace) -> int:

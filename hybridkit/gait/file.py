@@ -21,7 +21,7 @@ from ..model.graph import ControlPhase, HybridSystem
 from ..model.spec import load_graph
 
 __all__ = ["GAIT_FORMAT", "Gait", "load_gait", "save_gait", "control_block", "gait_inputs",
-           "graph_inputs", "write_json_atomic"]
+           "graph_inputs", "update_metrics", "write_json_atomic"]
 
 GAIT_FORMAT = "hybridkit.gait/1"
 
@@ -144,3 +144,21 @@ def save_gait(path: str | Path, system: HybridSystem, x, u, metrics: dict, prove
     }
     write_json_atomic(path, data)
     return data
+
+
+def update_metrics(gait: Gait, metrics: dict, command: str) -> None:
+    """``gait check --update``: the file's metrics recomputed by this version (e.g. after a
+    metric's definition was corrected), x, u and the solve's provenance unchanged, the
+    update recorded in ``provenance.metrics_updated``; written atomically."""
+    from .. import __version__
+
+    data = dict(gait.data)
+    data["metrics"] = metrics
+    provenance = data.get("provenance", {})
+    if not isinstance(provenance, dict):
+        raise SpecError(gait.path, "provenance", "expected a mapping (what made the gait), got "
+                        f"{type(provenance).__name__}; --update keeps it and adds to it")
+    data["provenance"] = {**provenance, "metrics_updated": {
+        "hybridkit": __version__, "command": command,
+        "date": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")}}
+    write_json_atomic(gait.path, data)
