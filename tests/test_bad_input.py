@@ -26,6 +26,8 @@ from hybridkit.errors import HybridkitError
 from hybridkit.files import atomic_open, read_json_object, write_json_atomic
 from hybridkit.gait.file import load_gait
 from hybridkit.model.spec import load_graph
+from hybridkit.results import Status
+from hybridkit.simulation import simulate
 from hybridkit.simulation.trajectory import load_source
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -442,6 +444,50 @@ def test_point_masses_and_rods_are_valid(capsys):
     assert main(["validate", str(GRAPH)]) == 0
     assert main(["validate", str(ROOT / "gaits" / "compass_gait.yaml")]) == 0
     capsys.readouterr()
+
+
+# -- starts no step can take, and steps that end ---------------------------------------------
+@pytest.mark.parametrize("offset, message", [
+    ("dhip_1=1e300", "dhip_1 = 1e+300: expected an offset within +-1000 rad/s"),
+    ("dknee_2=-1001", "dknee_2 = -1001: expected an offset within +-1000 rad/s"),
+    ("hip_1=7", "hip_1 = 7: expected an offset within +-6.2832 rad, the range between the "
+                "joint's URDF stops [-3.1416, 3.1416] rad"),
+    ("knee_2=-1e308", "knee_2 = -1e+308: expected an offset within +-6.2832 rad"),
+], ids=["rate 1e300", "rate -1001", "angle 7", "angle -1e308"])
+def test_offsets_no_start_can_take_are_refused(tmp_path, capsys, offset, message):
+    """``run --offset`` beyond a rate no leg joint reaches, or an angle offset beyond the
+    joint's range between its stops: exit 2, nothing run or written (issue 28; a rate of
+    1e300 ran for minutes)."""
+    refused(capsys, "run", GAIT, "--controller", DLQR, "--offset", offset, "-o",
+            tmp_path / "run.json", start=f"{GAIT}: --offset: {message}")
+    assert not (tmp_path / "run.json").exists()
+
+
+@pytest.mark.filterwarnings("ignore:overflow:RuntimeWarning")
+def test_a_huge_start_is_a_failed_step_not_a_hang(capsys):
+    """A finite start whose derivative overflows (a rate of 1e300 rad/s) fails its step at
+    once (the integrator's step size was NaN, its loop of rejected steps endless); a huge
+    --perturb falls at step 0."""
+    gait = load_gait(GAIT)
+    sim = simulate.Simulator(gait.system)
+    x = gait.x.copy()
+    x[4] = 1e300
+    end = sim.step(*sim.section_map.to_full(x), gait.u, 0.0, simulate.StepRecord())
+    assert end.status is Status.INTEGRATION and "not a number" in end.message
+    assert exit_code(["run", GAIT, "--controller", DLQR, "--perturb", "1e300"]) == 1
+    assert capsys.readouterr().out.startswith("fell")
+
+
+def test_a_step_has_a_bounded_number_of_integrator_steps(monkeypatch):
+    """Past MAX_INTEGRATOR_STEPS accepted steps a step fails (integration_failed): any finite
+    start ends in bounded time. The shipped gaits take at most about 200."""
+    gait = load_gait(GAIT)
+    sim = simulate.Simulator(gait.system)
+    assert sim.run(gait.x, gait.u).status is Status.OK
+    monkeypatch.setattr(simulate, "MAX_INTEGRATOR_STEPS", 10)
+    run = sim.run(gait.x, gait.u)
+    assert run.status is Status.INTEGRATION
+    assert "more than 10 integrator steps in one step" in run.message
 
 
 # -- hostile files --------------------------------------------------------------------------

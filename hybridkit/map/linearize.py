@@ -22,6 +22,7 @@ import numpy as np
 from ..errors import SimulationError
 from ..simulation.dynamics import ModeDynamics, frame_position
 from ..simulation.integrator import LeanDOP853
+from ..simulation.simulate import MAX_INTEGRATOR_STEPS
 from .poincare import PoincareMap, PoincareResult
 
 __all__ = ["LinearMap", "linearize", "reset_jacobian"]
@@ -137,9 +138,14 @@ def _flow_sensitivity(dyn: ModeDynamics, y: np.ndarray, phi: np.ndarray, torque:
     rhs = dyn.variational_flow(dyn.motor_matrix @ torque, shape, cols)
     solver = LeanDOP853(rhs, 0.0, np.concatenate((y, phi.ravel())), duration,
                     rtol=tolerances.rtol, atol=tolerances.atol)
-    while solver.status == "running":
+    for _ in range(MAX_INTEGRATOR_STEPS):           # bounded, as the step's own integration
         solver.step()
         if solver.status == "failed":
             raise SimulationError("sensitivity integration failed")
+        if solver.status != "running":
+            break
+    else:
+        raise SimulationError(f"sensitivity integration failed: more than "
+                              f"{MAX_INTEGRATOR_STEPS} integrator steps in one phase interval")
     z = solver.y
     return z[:2 * nq], z[2 * nq:].reshape(shape)

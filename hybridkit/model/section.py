@@ -14,9 +14,10 @@ import pinocchio as pin
 
 from ..errors import SimulationError
 from .graph import HybridSystem
+from .robot import NO_STOP
 from .terrain import PLANE_AXES
 
-__all__ = ["SectionMap", "section_names", "section_offset"]
+__all__ = ["MAX_RATE_OFFSET", "SectionMap", "offset_bound", "section_names", "section_offset"]
 
 
 def section_names(system) -> list[str]:
@@ -25,9 +26,15 @@ def section_names(system) -> list[str]:
     return coords + [f"d{c}" for c in coords]
 
 
+MAX_RATE_OFFSET = 1000.0
+"""rad/s (m/s for a slider): the largest rate offset of a start. No leg joint turns that fast:
+the NLP holds section rates within 60 rad/s, the fastest shipped gait's knee peaks at 109."""
+
+
 def section_offset(system, pairs) -> np.ndarray:
     """The offset vector of (name, value) pairs in section coordinates (rad, rad/s or m,
-    m/s; unnamed ones 0). ValueError for an unknown or repeated name."""
+    m/s; unnamed ones 0). ValueError for an unknown or repeated name, or an offset no start
+    can take (:func:`offset_bound`)."""
     names = section_names(system)
     offset = np.zeros(len(names))
     seen = set()
@@ -38,8 +45,32 @@ def section_offset(system, pairs) -> np.ndarray:
         if name in seen:
             raise ValueError(f"{name} given twice")
         seen.add(name)
+        bound, why = offset_bound(system, name)
+        if not abs(value) <= bound:
+            raise ValueError(f"{name} = {value:g}: expected an offset within +-{bound:g} "
+                             f"{why}")
         offset[names.index(name)] = value
     return offset
+
+
+def offset_bound(system, name: str) -> tuple[float, str]:
+    """(largest |offset|, its unit and reason) of section coordinate ``name``: a joint's
+    range between its URDF stops (beyond it every start is past a stop; a full turn for an
+    angle without stops, NO_STOP for a slider without), a rate's MAX_RATE_OFFSET."""
+    robot = system.robot
+    rate = name not in system.section.coordinates
+    joint = name[1:] if rate else name
+    unit = "m" if robot.is_prismatic(joint) else "rad"
+    if rate:
+        return MAX_RATE_OFFSET, f"{unit}/s (no leg joint moves faster)"
+    stops = {side: limit for j, _, side, limit in robot.joint_stops() if j == joint}
+    if len(stops) == 2:
+        return stops[1] - stops[-1], (f"{unit}, the range between the joint's URDF stops "
+                                      f"[{stops[-1]:g}, {stops[1]:g}] {unit} (a larger one puts "
+                                      "every start past a stop)")
+    if unit == "rad":
+        return 2 * np.pi, "rad (a full turn)"
+    return NO_STOP, "m (a slider without stops)"
 
 
 class SectionMap:

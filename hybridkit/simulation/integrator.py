@@ -32,6 +32,9 @@ largest change of the step size per step."""
 
 TOO_SMALL_STEP = "Required step size is less than spacing between numbers."
 """scipy's message when the step size falls below ten spacings of the time."""
+NAN_STEP = "the step size is not a number (the right-hand side overflowed)"
+"""The message when it is NaN (a start whose derivative is not finite): scipy's loop of
+rejected steps never ends then."""
 
 
 class LeanDOP853:
@@ -153,6 +156,8 @@ class LeanDOP853:
         while True:
             if h_abs < min_step:
                 return False, TOO_SMALL_STEP
+            if h_abs != h_abs:
+                return False, NAN_STEP
             h = h_abs * direction
             t_new = t + h
             if direction * (t_new - t_bound) > 0:

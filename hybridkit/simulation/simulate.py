@@ -55,6 +55,12 @@ def may_dip(g_old: float, g_new: float, r_old: float, r_new: float, dt: float) -
     return max(g_old, g_new) <= DIP_REACH * speed * dt
 
 
+MAX_INTEGRATOR_STEPS = 20_000
+"""Accepted integrator steps one step of the robot may take (the shipped gaits take at most
+about 200): beyond, the step fails (``integration_failed``), so that any finite start ends in
+bounded time (a rate of 1e300 rad/s crawls at steps of 1e-300 s and would never end)."""
+
+
 @dataclass(frozen=True)
 class Tolerances:
     """Relative and absolute tolerances of the integrator (the project ships 1e-11)."""
@@ -111,6 +117,7 @@ class Simulator:
         self.nq = self.model.nq
         self.normal_world = self.kinematics.normal_world
         self._mode_events: dict[str, _Events] = {}
+        self._steps_left = MAX_INTEGRATOR_STEPS     # of the step under way (:meth:`step`)
 
     # -- geometry ---------------------------------------------------------------------
     def position(self, frame: str, q: np.ndarray) -> np.ndarray:
@@ -168,6 +175,7 @@ class Simulator:
             return StepOutcome(Status.INTEGRATION, "non-finite controls or start state "
                                f"(u = {np.array2string(u, precision=4, threshold=12)})", q, v, t)
         mode = self.system.section.mode
+        self._steps_left = MAX_INTEGRATOR_STEPS
         while True:
             out = self.phase(mode, q, v, t, u, record, segments)
             record.durations[mode] = record.durations.get(mode, 0.0) + out.t - t
@@ -292,6 +300,11 @@ class Simulator:
             return events.locate(j, dense, lo, t_cross, tau)
 
         while solver.status == "running":
+            if self._steps_left <= 0:
+                return (Status.INTEGRATION, f"more than {MAX_INTEGRATOR_STEPS} integrator steps "
+                        f"in one step (at t = {solver.t:.6g} s): a state or controls too large "
+                        "to integrate", solver.t, solver.y, None)
+            self._steps_left -= 1
             t_old = solver.t
             message = solver.step()
             if solver.status == "failed" or not isfinite(solver.y).all():
