@@ -813,3 +813,32 @@ def test_period_refuses_the_constraints_newton_does_not_hold(capsys, option):
     be recorded in the provenance and not met; it is refused, naming the option."""
     refused(capsys, "gait", "solve", GRAPH, "--period", "2", *option, start=str(GRAPH),
             contains=f"{option[0]}: --period > 1 solves the p-step map by Newton's method")
+
+
+# -- a warm start of another robot or size (issue 28 item 3) ---------------------------------
+@pytest.mark.parametrize("graph, warm, named", [
+    ("running.yaml", "hopper_2ms.json", "robot 'hopper'"),          # another robot
+    ("hopper.yaml", "running_level.json", "robot 'kneed_biped'"),
+    ("kneed_walker.yaml", "compass_gait.json", "robot 'compass_gait'")])
+def test_a_warm_start_of_another_robot_is_refused(tmp_path, capsys, monkeypatch, graph, warm,
+                                                  named):
+    """It was exit 1, 'unexpected error: ValueError: cannot reshape array of size 2 into
+    shape (1,3)'; now the warm start's file is named, with its robot and the expected one,
+    before any work and with nothing written."""
+    import hybridkit.gait.solve as solve
+    monkeypatch.setattr(solve, "solve_gait", no_work)
+    out = tmp_path / "out.json"
+    err = refused(capsys, "gait", "solve", ROOT / "gaits" / graph, "--warm-start",
+                  ROOT / "gaits" / warm, "-o", out, start=ROOT / "gaits" / warm,
+                  contains=named)
+    assert "graph: the warm start is a gait of" in err and not out.exists()
+
+
+def test_a_warm_start_with_another_state_size_is_refused(tmp_path, capsys):
+    data = copy.deepcopy(GAIT_DATA)
+    data["graph"] = str(ROOT / "gaits" / "running.yaml")
+    data["x"] = data["x"][:6] + [0.0] * 4              # a 10-state section
+    warm = tmp_path / "warm.json"
+    warm.write_text(json.dumps(data))
+    refused(capsys, "gait", "solve", ROOT / "gaits" / "running.yaml", "--warm-start", warm,
+            start=warm, contains="x: expected")
