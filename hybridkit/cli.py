@@ -457,6 +457,8 @@ def _run(args: argparse.Namespace) -> int:
               + f" with {type(controller).__name__}")
     result = run_closed_loop(gait, controller, args.perturb, args.steps, offset=offset,
                              record=bool(args.html))
+    if result.start is not None and result.start.frames:
+        _progress(f"x(0) {result.start.describe()}")
     data = result.to_json(str(args.gait), {"class": spec["class"], "params": spec.get("params", {}),
                                            "design": controller.describe()}, args.perturb,
                           offsets)

@@ -8,7 +8,7 @@ with ||x(k) - x*|| <= 0.01 (eq. 36) after which the error stays there.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -16,6 +16,7 @@ from ..errors import SimulationError
 from ..gait.file import Gait
 from ..map.linearize import linearize
 from ..map.poincare import PoincareMap
+from ..map.section_surface import SectionStart, on_section_surface
 from ..results import RunStatus, Status
 from ..simulation.simulate import StepRecord
 
@@ -37,6 +38,7 @@ class RunResult:
     settled_at: int | None
     status: RunStatus
     records: tuple = ()
+    start: SectionStart | None = None
 
     @property
     def settled(self) -> bool:
@@ -50,6 +52,9 @@ class RunResult:
                 "perturb": perturb}
         if offset:
             data["offset"] = offset
+        if self.start is not None and self.start.frames:   # x(0) put back on the section
+            data["start_on_section"] = {"frames_on_ground": list(self.start.frames),
+                                        "correction_rad": self.start.correction}
         return data | {"steps": list(self.steps), "settled_at": self.settled_at,
                        "status": self.status.value}
 
@@ -129,7 +134,9 @@ def run_closed_loop(gait: Gait, controller, perturb, steps: int, *,
                     record: bool = False, stop_within: float | None = None) -> RunResult:
     """Run ``steps`` steps from x(0) = x* (1 + perturb) + offset under ``controller``
     (already designed); ``perturb`` relative (a number or one per coordinate), ``offset``
-    absolute (section units, :func:`~hybridkit.model.section.section_offset`). A step whose
+    absolute (section units, :func:`~hybridkit.model.section.section_offset`). x(0) is kept
+    on the section's surface (:func:`~hybridkit.map.section_surface.on_section_surface`: a
+    walker's swing foot, on the ground at x*, is put back on it; ``start`` says so). A step whose
     controls exceed a motor's URDF effort carries ``beyond_effort`` (:func:`beyond_effort`):
     they are applied unsaturated. With ``stop_within`` (e.g. :func:`settled_for_good`) the run
     ends at the first step whose error is at most that, and its steps end there (Table 3
@@ -138,6 +145,8 @@ def run_closed_loop(gait: Gait, controller, perturb, steps: int, *,
     sim = pmap.simulator
     x_star = gait.x
     x = x_star * (1.0 + perturb) + (0.0 if offset is None else np.asarray(offset, dtype=float))
+    start = on_section_surface(pmap, x_star, x)
+    x = start.x
     controller.reset()
     entries, records = [], []
     status = None
@@ -170,7 +179,7 @@ def run_closed_loop(gait: Gait, controller, perturb, steps: int, *,
             status = RunStatus.FELL
             break
         x = pmap.section_map.from_full(q, v)
-    return finished_run(entries, status, records)
+    return replace(finished_run(entries, status, records), start=start)
 
 
 def finished_run(entries: list[dict], status: RunStatus | None, records=()) -> RunResult:
