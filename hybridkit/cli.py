@@ -435,6 +435,11 @@ def _run(args: argparse.Namespace) -> int:
     from .model.section import section_offset
 
     gait = load_gait(args.gait)
+    offsets = dict(args.offset or ())
+    try:                                              # refused before any work
+        offset = section_offset(gait.system, args.offset or ())
+    except ValueError as exc:
+        raise SpecError(args.gait, "--offset", str(exc)) from None
     controller, spec = load_controller(args.controller, n_state=len(gait.x),
                                        n_controls=len(gait.u))
     check_outputs(gait_inputs(gait) | controller_inputs(args.controller, controller),
@@ -447,11 +452,6 @@ def _run(args: argparse.Namespace) -> int:
     except ValueError as exc:                         # DesignError: the design is impossible
         print(f"{args.controller}: design failed: {capped(exc)}", file=sys.stderr)
         return 1
-    offsets = dict(args.offset or ())
-    try:
-        offset = section_offset(gait.system, args.offset or ())
-    except ValueError as exc:
-        raise SpecError(args.gait, "--offset", str(exc)) from None
     _progress(f"running {args.steps} steps from {args.perturb:+.1%}"
               + "".join(f", {k} {v:+g}" for k, v in offsets.items())
               + f" with {type(controller).__name__}")
@@ -521,6 +521,8 @@ SLOPE = float_in(-90.0, 90.0, low_open=True, high_open=True,
                  expected="a slope in signed degrees in (-90, 90)")
 PERTURBATION = float_in(0.0, 1.0, low_open=True, high_open=True,
                         expected="a relative perturbation in (0, 1)")
+RUN_PERTURBATION = float_in(-1.0, 1.0, expected="a relative perturbation in [-1, 1] "
+                            "(x* (1 + p): -1 is the zero state)")
 
 
 class Parser(argparse.ArgumentParser):
@@ -648,7 +650,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("run", help="closed-loop run on the full nonlinear hybrid model")
     p.add_argument("gait", help="gait file (JSON)")
     p.add_argument("--controller", required=True, help="controller spec (YAML)")
-    p.add_argument("--perturb", type=finite_float, default=0.05, help="x(0) = x* (1 + p) (default 0.05)")
+    p.add_argument("--perturb", type=RUN_PERTURBATION, default=0.05,
+                   help="x(0) = x* (1 + p), p in [-1, 1] (default 0.05)")
     p.add_argument("--offset", type=name_value, action="append", metavar="NAME=VALUE",
                    help="plus an absolute offset of x(0) in a section coordinate (rad, rad/s, m "
                    "or m/s; e.g. dhip_1=0.5 or knee_1=-0.01); repeatable")

@@ -454,10 +454,12 @@ def test_point_masses_and_rods_are_valid(capsys):
                 "joint's URDF stops [-3.1416, 3.1416] rad"),
     ("knee_2=-1e308", "knee_2 = -1e+308: expected an offset within +-6.2832 rad"),
 ], ids=["rate 1e300", "rate -1001", "angle 7", "angle -1e308"])
-def test_offsets_no_start_can_take_are_refused(tmp_path, capsys, offset, message):
+def test_offsets_no_start_can_take_are_refused(tmp_path, capsys, monkeypatch, offset, message):
     """``run --offset`` beyond a rate no leg joint reaches, or an angle offset beyond the
-    joint's range between its stops: exit 2, nothing run or written (issue 28; a rate of
-    1e300 ran for minutes)."""
+    joint's range between its stops: exit 2 before any work (the controller is not even
+    designed), nothing run or written (issue 28; a rate of 1e300 ran for minutes)."""
+    import hybridkit.control.closed_loop as closed_loop
+    monkeypatch.setattr(closed_loop, "design_controller", no_work)
     refused(capsys, "run", GAIT, "--controller", DLQR, "--offset", offset, "-o",
             tmp_path / "run.json", start=f"{GAIT}: --offset: {message}")
     assert not (tmp_path / "run.json").exists()
@@ -466,16 +468,21 @@ def test_offsets_no_start_can_take_are_refused(tmp_path, capsys, offset, message
 @pytest.mark.filterwarnings("ignore:overflow:RuntimeWarning")
 def test_a_huge_start_is_a_failed_step_not_a_hang(capsys):
     """A finite start whose derivative overflows (a rate of 1e300 rad/s) fails its step at
-    once (the integrator's step size was NaN, its loop of rejected steps endless); a huge
-    --perturb falls at step 0."""
+    once (the integrator's step size was NaN, its loop of rejected steps endless); a run from
+    a huge perturbation falls at step 0, and the command line refuses --perturb beyond +-1."""
     gait = load_gait(GAIT)
     sim = simulate.Simulator(gait.system)
     x = gait.x.copy()
     x[4] = 1e300
     end = sim.step(*sim.section_map.to_full(x), gait.u, 0.0, simulate.StepRecord())
     assert end.status is Status.INTEGRATION and "not a number" in end.message
-    assert exit_code(["run", GAIT, "--controller", DLQR, "--perturb", "1e300"]) == 1
-    assert capsys.readouterr().out.startswith("fell")
+    from hybridkit.control.closed_loop import design_controller, run_closed_loop
+    controller, _ = load_controller(DLQR)
+    design_controller(controller, gait)
+    run = run_closed_loop(gait, controller, 1e300, 5)
+    assert run.status.value == "fell" and len(run.steps) == 1
+    refused(capsys, "run", GAIT, "--controller", DLQR, "--perturb=1e300",
+            contains="expected a relative perturbation in [-1, 1]")
 
 
 def test_a_step_has_a_bounded_number_of_integrator_steps(monkeypatch):
