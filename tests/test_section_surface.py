@@ -50,3 +50,40 @@ def test_the_run_says_so(tmp_path, capsys):
     pmap = PoincareMap(load_gait(ROOT / "gaits" / "compass_gait.json").system)
     q, _ = pmap.section_map.to_full(np.array(run["steps"][0]["x"]))
     assert abs(pmap.simulator.kinematics.height("foot_2", q)) < 1e-12
+
+
+def test_random_starts_of_a_walker_lie_on_the_surface():
+    """A cold start's draws on the five-link walker: the swing foot on the ground, behind
+    the stance foot by at least the touchdown's min_ahead, leaving the ground."""
+    from hybridkit import load_graph
+    from hybridkit.map.section_surface import (LIFT_SPEED, behind_anchor, grounded_frames,
+                                               onto_section_surface)
+
+    system = load_graph(ROOT / "gaits" / "five_link_walker.yaml")
+    pmap = PoincareMap(system)
+    assert grounded_frames(system) == ("foot_2",)
+    kin, section = pmap.simulator.kinematics, pmap.section_map
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        x = np.concatenate((rng.uniform(-0.5, 0.5, 5), rng.uniform(-3.0, 3.0, 5)))
+        start = onto_section_surface(pmap, x)
+        q, v = section.to_full(start.x)
+        height, gradient = kin.height_gradient("foot_2", q)
+        assert abs(height) < 1e-12 and gradient @ v >= LIFT_SPEED - 1e-9
+        assert behind_anchor(pmap, start.x) == (kin.ahead("foot_1", "foot_2", q) >= 0.05)
+
+
+def test_failed_random_starts_are_broken_down_by_status():
+    from hybridkit import SimulationError, load_graph
+    from hybridkit.map.starts import random_start
+    import pytest
+
+    system = load_graph(ROOT / "gaits" / "five_link_walker.yaml")
+    with pytest.raises(SimulationError) as failed:
+        random_start(PoincareMap(system), np.random.default_rng(0), 0.7, tries=30)
+    message = str(failed.value)
+    assert "no random start completed a step in 30 tries: " in message
+    import re
+    shares = [float(n) for n in re.findall(r"\b(\d+) %", message.split(";")[0])]
+    assert abs(sum(shares) - 100) <= len(shares)                  # rounded percentages
+    assert "gait guess" in message or "--speed" in message         # what to change

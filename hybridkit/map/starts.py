@@ -6,11 +6,15 @@ passive walker the start is first followed along the map until it settles.
 
 from __future__ import annotations
 
+from collections import Counter
+
 import numpy as np
 
 from ..errors import SimulationError
 from ..model.graph import HybridSystem
 from .poincare import PoincareMap
+from .section_surface import (behind_anchor, grounded_frames, onto_section_surface,
+                              relabelled)
 
 __all__ = ["SETTLED", "random_start"]
 
@@ -28,7 +32,11 @@ def random_start(pmap: PoincareMap, rng: np.random.Generator, speed: float | Non
 
     Angles are drawn within 1 rad (or m) of :func:`rest_posture`, rates within START_RATE and
     torques within START_TORQUE, each capped by the robot's own limits (its URDF velocity
-    limits and motor efforts): a small robot's draws stay within what it can do.
+    limits and motor efforts): a small robot's draws stay within what it can do. Each draw is
+    put on the section's surface (:func:`~hybridkit.map.section_surface.onto_section_surface`:
+    a walker's swing foot on the ground, leaving it, its rates first scaled to the asked
+    speed, which is linear in them). When no draw completes a step, the
+    SimulationError breaks the failures down by status and says what to change.
 
     Of the first ``pool`` such candidates (with the section speed within 60 % of the target)
     the one closest to periodic is returned: least ||P(x, u) - x|| / ||x|| plus the relative
@@ -44,14 +52,27 @@ def random_start(pmap: PoincareMap, rng: np.random.Generator, speed: float | Non
                                    for joint in system.section.coordinates])
     torque = np.minimum(START_TORQUE, system.control_efforts())           # N m or N
     best, found = None, 0
+    failures = Counter()
+    on_surface = bool(grounded_frames(system))
     for _ in range(tries):
         x = np.concatenate((rng.uniform(-1.0, 1.0, k) + rest_posture(system),
                             rng.uniform(-rate, rate)))
         u = rng.uniform(-torque, torque)
+        if on_surface:             # the rates scaled to the speed, then the foot leaving
+            x = onto_section_surface(pmap, _at_speed(pmap, x, speed)).x
+            if not behind_anchor(pmap, x):           # the legs the other way round
+                x = onto_section_surface(pmap, _at_speed(pmap, relabelled(pmap, x), speed)).x
+            if not behind_anchor(pmap, x):
+                failures["swing_foot_ahead"] += 1
+                continue
         if speed is not None and abs(pmap.speed(x) - speed) > 0.6 * abs(speed):
+            failures["speed"] += 1
             continue
         r = pmap(x, u)
         if not (r.ok and min(r.min_margin.values(), default=1.0) > 0.0):
+            failures[r.status.value if not r.ok else "margin"] += 1
+            if not r.ok:
+                failures.update([f"{r.status.value}:{r.message}"])
             continue
         for _ in range(settle):
             r_next = pmap(r.x_next, u)
@@ -69,8 +90,51 @@ def random_start(pmap: PoincareMap, rng: np.random.Generator, speed: float | Non
         if found >= pool:
             break
     if best is None:
-        raise SimulationError(f"{system.path}: no random start completed a step in {tries} tries")
+        raise SimulationError(f"{system.path}: no random start completed a step in {tries} "
+                              f"tries: {failure_breakdown(failures, tries, speed)}")
     return best[1], best[2]
+
+
+def _at_speed(pmap: PoincareMap, x: np.ndarray, speed: float | None) -> np.ndarray:
+    """x with its rates scaled so that the section speed is ``speed`` (at most 10 times up
+    or down; unchanged without a speed or where the draw moves the other way)."""
+    if speed is None:
+        return x
+    now = pmap.speed(x)
+    factor = speed / now if now * speed > 0 else 1.0
+    k = len(x) // 2
+    return np.concatenate((x[:k], x[k:] * min(max(factor, 0.1), 10.0)))
+
+
+ADVICE = {
+    "speed": "the draws' section speed is more than 60 % from the asked speed: change --speed "
+             "(or the graph's gait.speed)",
+    "joint_range": "the draws pass a joint's URDF stop: start from a guess (`hybridkit gait "
+                   "guess`) or widen the stop",
+    "height_limit": "a frame falls below its min_height (a fall or a scuff): lower the mode's "
+                    "min_height or start from a guess (`hybridkit gait guess`)",
+    "timeout": "no guard fires within a mode's max_duration: raise it or start from a guess",
+    "no_contact_force": "the stance foot is not pressed on the ground at the section: start from "
+                        "a guess (`hybridkit gait guess`)",
+    "swing_foot_ahead": "the draws' grounded foot lands ahead of the anchor, not behind it "
+                        "as the touchdown left it: start from a guess (`hybridkit gait guess`)",
+    "margin": "steps complete but a frame touches its least height: lower min_height",
+}
+"""What to change when most random draws fail with this status."""
+
+
+def failure_breakdown(failures: Counter, tries: int, speed) -> str:
+    """'joint_range 55 %, height_limit 39 %, ...; most: <message>; <advice>' of a failed draw."""
+    statuses = {s: n for s, n in failures.items() if ":" not in s}
+    parts = [f"{s} {100 * n / tries:.0f} %" for s, n in sorted(statuses.items(),
+                                                              key=lambda kv: -kv[1])]
+    if not statuses:
+        return "no draw was simulated"
+    top = max(statuses, key=statuses.get)
+    examples = [(n, s.partition(":")[2]) for s, n in failures.items() if s.startswith(top + ":")]
+    example = f" (most often: {max(examples)[1]})" if examples else ""
+    return (", ".join(parts) + example + "; " + ADVICE.get(top, "start from a guess "
+                                                           "(`hybridkit gait guess`)"))
 
 
 def rest_posture(system: HybridSystem) -> np.ndarray:
