@@ -86,4 +86,4 @@ def test_failed_random_starts_are_broken_down_by_status():
     import re
     shares = [float(n) for n in re.findall(r"\b(\d+) %", message.split(";")[0])]
     assert abs(sum(shares) - 100) <= len(shares)                  # rounded percentages
-    assert "gait guess" in message or "--speed" in message         # what to change
+    assert "posture_guess" in message or "--speed" in message      # what to change

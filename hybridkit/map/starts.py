@@ -91,7 +91,7 @@ def random_start(pmap: PoincareMap, rng: np.random.Generator, speed: float | Non
             break
     if best is None:
         raise SimulationError(f"{system.path}: no random start completed a step in {tries} "
-                              f"tries: {failure_breakdown(failures, tries, speed)}")
+                              f"tries: {failure_breakdown(failures, tries)}")
     return best[1], best[2]
 
 
@@ -106,24 +106,23 @@ def _at_speed(pmap: PoincareMap, x: np.ndarray, speed: float | None) -> np.ndarr
     return np.concatenate((x[:k], x[k:] * min(max(factor, 0.1), 10.0)))
 
 
+GUESS = "start from a guess (hybridkit.gait.guess.posture_guess)"
 ADVICE = {
     "speed": "the draws' section speed is more than 60 % from the asked speed: change --speed "
              "(or the graph's gait.speed)",
-    "joint_range": "the draws pass a joint's URDF stop: start from a guess (`hybridkit gait "
-                   "guess`) or widen the stop",
-    "height_limit": "a frame falls below its min_height (a fall or a scuff): lower the mode's "
-                    "min_height or start from a guess (`hybridkit gait guess`)",
-    "timeout": "no guard fires within a mode's max_duration: raise it or start from a guess",
-    "no_contact_force": "the stance foot is not pressed on the ground at the section: start from "
-                        "a guess (`hybridkit gait guess`)",
-    "swing_foot_ahead": "the draws' grounded foot lands ahead of the anchor, not behind it "
-                        "as the touchdown left it: start from a guess (`hybridkit gait guess`)",
+    "joint_range": f"the draws pass a joint's URDF stop: {GUESS}, or widen the stop",
+    "height_limit": f"a frame falls below its min_height (a fall or a scuff): lower the mode's "
+                    f"min_height, or {GUESS}",
+    "timeout": f"no guard fires within a mode's max_duration: raise it, or {GUESS}",
+    "no_contact_force": f"the stance foot is not pressed on the ground at the section: {GUESS}",
+    "swing_foot_ahead": f"the draws' grounded foot is ahead of the anchor, not behind it as the "
+                        f"touchdown left it: {GUESS}",
     "margin": "steps complete but a frame touches its least height: lower min_height",
 }
 """What to change when most random draws fail with this status."""
 
 
-def failure_breakdown(failures: Counter, tries: int, speed) -> str:
+def failure_breakdown(failures: Counter, tries: int) -> str:
     """'joint_range 55 %, height_limit 39 %, ...; most: <message>; <advice>' of a failed draw."""
     statuses = {s: n for s, n in failures.items() if ":" not in s}
     parts = [f"{s} {100 * n / tries:.0f} %" for s, n in sorted(statuses.items(),
@@ -133,8 +132,7 @@ def failure_breakdown(failures: Counter, tries: int, speed) -> str:
     top = max(statuses, key=statuses.get)
     examples = [(n, s.partition(":")[2]) for s, n in failures.items() if s.startswith(top + ":")]
     example = f" (most often: {max(examples)[1]})" if examples else ""
-    return (", ".join(parts) + example + "; " + ADVICE.get(top, "start from a guess "
-                                                           "(`hybridkit gait guess`)"))
+    return ", ".join(parts) + example + "; " + ADVICE.get(top, GUESS)
 
 
 def rest_posture(system: HybridSystem) -> np.ndarray:
