@@ -21,6 +21,8 @@ import importlib
 import importlib.util
 import os
 import sys
+from contextlib import contextmanager
+from contextvars import ContextVar
 from pathlib import Path
 
 from hybridkit.errors import SpecError, capped, quoted
@@ -42,6 +44,20 @@ __all__ = ["Controller", "StateFeedback", "DesignError", "ParameterError", "Pole
 BUILT_IN = {cls.__name__: cls for cls in (PolePlacement, DLQR, LinearOGY, NonlinearOGY,
                                            DelayedFeedback, StepMPC, OpenLoop)}
 SPEC_FORMAT = "hybridkit.controller/1"
+_SPEC_FOLDER: ContextVar[Path | None] = ContextVar("spec_folder", default=None)
+"""The folder of the spec whose parameters are being checked and given to its class (by
+:func:`load_controller`, :func:`controller_from` with ``search``), for parameters that name a
+file relative to it (StepMPC's ``fallback``); None outside."""
+
+
+@contextmanager
+def _in_spec_folder(folder):
+    """:data:`_SPEC_FOLDER` set to ``folder`` (a path or None) inside the block."""
+    token = _SPEC_FOLDER.set(None if folder is None else Path(folder))
+    try:
+        yield
+    finally:
+        _SPEC_FOLDER.reset(token)
 
 
 def controller_class(name: str, *, file: str = "<spec>", search: tuple[str, ...] = ()) -> type:
@@ -70,8 +86,11 @@ def controller_class(name: str, *, file: str = "<spec>", search: tuple[str, ...]
 
 def controller_from(name: str, params: dict, *, file: str = "<spec>",
                     search: tuple[str, ...] = ()) -> Controller:
-    """Instantiate :func:`controller_class` with ``params``."""
-    return controller_class(name, file=file, search=search)(**params)
+    """Instantiate :func:`controller_class` with ``params``; ``search``'s first folder (the
+    spec's, :func:`controller_search`) is the one its file parameters are relative to."""
+    cls = controller_class(name, file=file, search=search)
+    with _in_spec_folder(search[0] if search else None):
+        return cls(**params)
 
 
 def controller_inputs(spec_path: str | Path, controller: Controller,
@@ -111,17 +130,19 @@ def load_controller(path: str | Path, *, n_state: int | None = None,
 
     Unknown parameters (with the closest known name) and values outside their domain (also
     their sizes, when ``n_state`` and ``n_controls`` are given) are SpecErrors at their line.
+    A parameter naming a file (StepMPC's ``fallback``) is relative to the spec's folder.
     """
     src, doc, params, cls = _read_spec(path)
-    try:
-        cls.validate(params, n_state, n_controls)
-    except ParameterError as exc:
-        raise src.error(("params", exc.key), exc.message) from None
-    try:
-        return cls(**params), doc
-    except Exception as exc:  # noqa: BLE001 - a user's class may refuse its params any way
-        raise src.error(("params",), f"{doc['class']} refused its parameters "
-                        f"({type(exc).__name__}: {capped(exc, 200)})") from exc
+    with _in_spec_folder(Path(os.path.abspath(path)).parent):  # file parameters: relative to it
+        try:
+            cls.validate(params, n_state, n_controls)
+        except ParameterError as exc:
+            raise src.error(("params", exc.key), exc.message) from None
+        try:
+            return cls(**params), doc
+        except Exception as exc:  # noqa: BLE001 - a user's class may refuse its params any way
+            raise src.error(("params",), f"{doc['class']} refused its parameters "
+                            f"({type(exc).__name__}: {capped(exc, 200)})") from exc
 
 
 def _read_spec(path: str | Path) -> tuple[YamlSource, dict, dict, type]:

@@ -37,9 +37,18 @@ step fails at every guess (shifted, fallback law, u*) is planned on the linearis
 fixed point instead, the QP carrying the offset to x. For the first stage that is a
 recovery: while its checked step fails, up to ``recovery`` more iterations move its point
 half way (else a quarter, an eighth) towards x(k), where a step under the last QP's controls
-succeeds. When no checked step is found, the step applies the ``fallback`` law (a linear
-controller spec, by default ``controllers/dlqr.yaml``) and reports it; a fall under it is
-still a fall (the run simulates whatever is applied).
+succeeds. When no checked step is found, the step applies the ``fallback`` law and reports
+it; a fall under it is still a fall (the run simulates whatever is applied).
+
+``fallback`` names a linear controller spec (a name in controllers/, ``dlqr``, or a YAML path
+relative to the StepMPC spec's folder). Without one, the fallback is a DLQR designed on the
+same (A, B) for the robot at hand, its weights by Bryson's rule from the gait and the motors
+(:func:`default_fallback_weights`): Q = diag(1 / s_i^2), s_i = max(|x*_i|, the mean |x*| of
+its half of x: the coordinates, else the rates), and R = diag(1 / (``FALLBACK_EFFORT_SHARE``
+effort_j)^2) with the efforts StepMPC plans within (``max_torque`` included). A deviation of
+the state's own size weighs as much as a tenth of a motor's effort: on the biped that gives
+Q within 0.5-0.8 on the angles and 0.012 on the rates, as the hand-set controllers/dlqr.yaml;
+at the full effort (Bryson's share 1) the loop is slower and the running gait falls from +5 %.
 """
 
 from __future__ import annotations
@@ -70,6 +79,11 @@ TOWARDS = (0.5, 0.25, 0.125)
 """Recovery: shares of the way from the first stage's point to x tried in turn."""
 REGULARISATION = 1e-9
 """Added to the QP Hessian's diagonal (the slacks enter linearly)."""
+FALLBACK_EFFORT_SHARE = 0.1
+"""The default fallback's control scale: this share of each control's effort limit (Bryson's
+rule, module docstring)."""
+DEFAULT_FALLBACK = "default_dlqr"
+"""The name the run file's ``fallback`` gives the default fallback law."""
 
 
 @dataclass(frozen=True)
@@ -108,8 +122,9 @@ class StepMPC(Controller):
     URDF's effort limits), ``margin_penalty`` (weight of the event margins' violation),
     ``lift_acceleration`` (m/s^2, the lifted foot's least acceleration away from the
     ground; default g), ``backtracks`` (halvings of a step that fails), ``fallback`` (a
-    linear controller spec: a name in controllers/ or a path), ``deadline`` (s of wall time
-    per step, null: none: no SQP iteration starts once it has passed, one under way finishes,
+    linear controller spec: a name in controllers/ or a path relative to the spec's folder;
+    none or null: a DLQR of the map by Bryson's rule, module docstring), ``deadline`` (s of
+    wall time per step, null: none: no SQP iteration starts once it has passed, one under way finishes,
     and the best checked plan so far is applied, else the fallback law; each step reports
     ``deadline_hit``, whether it stopped one; the shipped spec has none, so that runs are the
     same on any machine).
@@ -143,9 +158,24 @@ class StepMPC(Controller):
         if params.get("lift_acceleration") is not None:
             number(params, "lift_acceleration", None, low=0.0)
         number(params, "backtracks", 3, integer=True, low=0, high=31)
-        _fallback_law(params.get("fallback", "dlqr"), n, m)
+        if params.get("fallback") is not None:
+            _fallback_law(params["fallback"], n, m, folder=_spec_folder())
         if params.get("deadline") is not None:
             number(params, "deadline", None, low=0.0)
+
+    def __init__(self, **params):
+        super().__init__(**params)
+        self.spec_folder = _spec_folder()
+        """The folder a relative ``fallback`` path is read from: the spec's when loaded from
+        one (:func:`~hybridkit.controllers.load_controller`), else None (the current
+        directory)."""
+
+    def attach(self, x_star, u_star, A, B, *, pmap=None):
+        """:meth:`Controller.attach`, a relative ``fallback`` read from :attr:`spec_folder`."""
+        from . import _in_spec_folder
+
+        with _in_spec_folder(self.spec_folder):
+            return super().attach(x_star, u_star, A, B, pmap=pmap)
 
     # -- design -----------------------------------------------------------------------
     def design(self, A, B):
@@ -173,18 +203,41 @@ class StepMPC(Controller):
         self.reset()
 
     def _fallback(self):
-        """(name, designed controller) of the fallback spec."""
-        path, law = _fallback_law(self.params.get("fallback", "dlqr"), len(self.x_star),
-                                  len(self.u_star))
+        """(name, designed controller) of the fallback: the spec's (its file stem), else the
+        default DLQR (:data:`DEFAULT_FALLBACK`, :func:`default_fallback_weights`)."""
+        from .dlqr import DLQR
+
+        value = self.params.get("fallback")
+        if value is None:
+            q, r = default_fallback_weights(self.x_star, self.u_star, self.effort)
+            law = DLQR(Q=[float(a) for a in q], R=[float(a) for a in r])
+            try:
+                law.attach(self.x_star, self.u_star, self.A, self.B)
+            except DesignError as exc:
+                raise DesignError(f"StepMPC: the default fallback (a DLQR by Bryson's rule; "
+                                  f"name a linear spec as fallback:) failed: {exc}") from None
+            return DEFAULT_FALLBACK, law
+        path, law = _fallback_law(value, len(self.x_star), len(self.u_star),
+                                  folder=self.spec_folder)
         law.attach(self.x_star, self.u_star, self.A, self.B)
         return path.stem, law
 
     def spec_inputs(self) -> dict:
-        """The fallback spec and the files it refers to."""
+        """The fallback spec and the files it refers to (none for the default fallback)."""
         from . import controller_inputs
 
-        path, law = _fallback_law(self.params.get("fallback", "dlqr"))
+        if self.params.get("fallback") is None:
+            return {}
+        path, law = _fallback_law(self.params["fallback"], folder=self.spec_folder)
         return controller_inputs(path, law, "the StepMPC fallback spec")
+
+    def describe(self) -> dict:
+        """The base description and, once designed, the fallback law's (``name`` as the run
+        file's ``fallback`` gives it; the default's Q and R diagonals among its params)."""
+        out = super().describe()
+        if getattr(self, "fallback", None) is not None:
+            out["fallback"] = {"name": self.fallback_name} | self.fallback.describe()
+        return out
 
     def reset(self) -> None:
         super().reset()
@@ -548,13 +601,42 @@ def _control_box(effort, u, trust):
     return np.maximum(low, np.minimum(-trust, high)), np.minimum(high, np.maximum(trust, low))
 
 
-def _fallback_law(value, n: int | None = None, m: int | None = None) -> tuple[Path, Controller]:
-    """(path, loaded law) of the fallback spec, read and checked as any spec is (its sizes
-    against ``n`` states and ``m`` controls when given), a law that does not plan on the map;
-    ParameterError on ``fallback`` with the spec's own error."""
+def default_fallback_weights(x_star, u_star, effort) -> tuple[np.ndarray, np.ndarray]:
+    """(diag Q, diag R) of the default fallback DLQR by Bryson's rule (module docstring):
+    Q_i = 1 / s_i^2 with s_i = max(|x*_i|, the mean |x*| over x*'s half holding i: the section
+    coordinates, else their rates; 1 where that half is all zero); R_j = 1 / (FALLBACK_EFFORT_SHARE
+    effort_j)^2, for a control without an effort limit (inf) its scale as the states' from u*."""
+    x_star, u_star = np.abs(np.asarray(x_star, float)), np.abs(np.asarray(u_star, float))
+    effort = np.asarray(effort, float)
+    half = len(x_star) // 2
+    scale = np.concatenate([_magnitudes(part) for part in (x_star[:half], x_star[half:])])
+    control = np.where(np.isfinite(effort), FALLBACK_EFFORT_SHARE * effort, _magnitudes(u_star))
+    return 1.0 / scale ** 2, 1.0 / control ** 2
+
+
+def _magnitudes(values: np.ndarray) -> np.ndarray:
+    """Each of ``values`` (non-negative), at least their mean; 1 where all are zero."""
+    mean = float(np.mean(values)) if len(values) else 0.0
+    return np.maximum(values, mean) if mean > 0.0 else np.ones_like(values)
+
+
+def _spec_folder() -> Path | None:
+    """The folder of the spec being loaded (:func:`~hybridkit.controllers.load_controller`),
+    else None."""
+    from . import _SPEC_FOLDER
+
+    return _SPEC_FOLDER.get()
+
+
+def _fallback_law(value, n: int | None = None, m: int | None = None, *,
+                  folder: Path | None = None) -> tuple[Path, Controller]:
+    """(path, loaded law) of the fallback spec (:func:`_fallback_path`, relative to
+    ``folder``), read and checked as any spec is (its sizes against ``n`` states and ``m``
+    controls when given), a law that does not plan on the map; ParameterError on
+    ``fallback`` with the spec's own error."""
     from . import _read_spec, load_controller
 
-    path = _fallback_path(value)
+    path = _fallback_path(value, folder)
     try:
         cls = _read_spec(path)[3]
         if cls.NEEDS_MAP:
@@ -566,15 +648,22 @@ def _fallback_law(value, n: int | None = None, m: int | None = None) -> tuple[Pa
     return path, law
 
 
-def _fallback_path(value) -> Path:
-    """The fallback spec: a name of a spec in controllers/ (``dlqr``) or a path to one."""
+def _fallback_path(value, folder: Path | None = None) -> Path:
+    """The fallback spec: a name of a spec in controllers/ (``dlqr``: no .yaml/.yml suffix)
+    or a path to one, relative to ``folder`` (the StepMPC spec's; None: the current
+    directory)."""
     if not isinstance(value, str) or not value:
-        raise ParameterError("fallback", f"expected a controller spec name or path, got "
-                             f"{quoted(value)}")
+        raise ParameterError("fallback", f"expected a controller spec name or path (or null: "
+                             f"the default DLQR), got {quoted(value)}")
     path = Path(value)
     if path.suffix not in (".yaml", ".yml"):
         path = Path(__file__).parent / f"{value}.yaml"
+        missing = f"no file {value}.yaml in controllers/"
+    else:
+        path = path if folder is None else Path(folder) / path
+        missing = f"no file {value}" + ("" if folder is None or Path(value).is_absolute() else
+                                        f" (relative to the spec's folder {folder})")
     if not path.is_file():
         raise ParameterError("fallback", f"expected a controller spec (a name in controllers/ "
-                             f"or a YAML path), got {quoted(value)}: no file {path}")
+                             f"or a YAML path), got {quoted(value)}: {missing}")
     return path
