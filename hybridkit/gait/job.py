@@ -20,6 +20,7 @@ import numpy as np
 from ..model.graph import HybridSystem
 from ..results import FixedPoint
 from .file import Gait, save_gait
+from .problem import objective_label
 from .robust import DEFAULT_ROBUST_CONTROLLER, ROBUST_ROUNDS, robustness_check
 from .shooting import GaitConstraints
 from .verify import Violation, constraint_violations
@@ -80,6 +81,10 @@ class GaitJob:
                 "seed": self.seed, "starts": fp.starts, "seconds": round(fp.seconds, 2),
                 "constraints": (self.constraints.to_record() if self.period == 1
                                 else {"speed": self.constraints.speed}),
+                **({"objective": objective_label(self.constraints.objective,
+                                                 self.constraints.objective_weights,
+                                                 self.constraints.regularise)}
+                   if self.period == 1 else {}),
                 "robust": None if not self.robust else {
                     "perturb": self.constraints.robust_perturb, "rounds": self.robust_rounds,
                     "controller": self.robust_controller or DEFAULT_ROBUST_CONTROLLER,

@@ -26,6 +26,15 @@ from ..model.terrain import PLANE_AXES, to_plane
 from ..results import Status
 from ..simulation.dynamics import FRICTION_FLOOR
 from ..simulation.phase_flow import phase_flow
+from .problem import (
+    PROBLEM_SETTINGS,
+    STEP_BOUNDS,
+    _is_number,
+    active_times,
+    check_joint_bounds,
+    check_problem_settings,
+    check_stop_margin,
+)
 
 __all__ = ["GaitConstraints", "MultipleShooting"]
 
@@ -98,6 +107,25 @@ class GaitConstraints:
     ``max_cot`` bounds the cost of transport (eq. 15, on the work slacks, so the gait's own
     COT is at most that): a continuation that lowers it rung by rung trades COT against what
     the other rows hold (e.g. the robust branches), where minimising it would leave them.
+
+    The gait problem a graph declares (its ``gait:`` block, issue 29), each held on the
+    gait's own step (not the robust branches) and recorded only when used:
+    ``joint_bounds`` ((mode, joint, lo, hi), ...) holds a joint within [lo, hi] (rad or m)
+    at every path sample of that mode and at the phase's end (e.g. a torso pitch within
+    +-0.2 rad, a stance knee within [-1.2, -0.05] rad). ``stop_margin`` (rad or m) holds
+    every joint at least that far inside each of its URDF stops in every mode from the start
+    (at every sample after a phase's start, where a joint may rest on a stop, and at each
+    phase's end); without it a stop is held STOP_MARGIN inside once a sample nears it. The
+    step length (m, the anchor-to-anchor distance along the terrain) lies within
+    [``min_step_length``, ``max_step_length``] and the step duration (s, the sum of the phase
+    durations) within [``min_step_duration``, ``max_step_duration``] (None: unbounded).
+    ``objective`` is what the solve minimises (:data:`OBJECTIVES`): ``cot`` the cost of
+    transport (eq. 15), ``torque`` the integrated squared torque per distance, sum over the
+    torque intervals of tau^2 times the time the interval is active in its phase (the last
+    one holds until the phase ends) over the step length (N^2 m s), ``weighted``
+    COT_W * COT + TORQUE_W * that with ``objective_weights`` (COT_W, TORQUE_W); with
+    ``regularise`` W, W ||u||^2 / n_u (u in N m) is added to any of them. The feasibility
+    stage has no objective.
     """
 
     speed: float | None = None
@@ -125,6 +153,19 @@ class GaitConstraints:
     max_cot: float | None = None
     motor_max_torques: tuple[tuple[str, str, float], ...] = ()
     urdf_velocity: bool = False
+    joint_bounds: tuple[tuple[str, str, float, float], ...] = ()
+    stop_margin: float | None = None
+    min_step_length: float | None = None
+    max_step_length: float | None = None
+    min_step_duration: float | None = None
+    max_step_duration: float | None = None
+    objective: str = "cot"
+    objective_weights: tuple[float, float] | None = None
+    regularise: float | None = None
+
+    def __post_init__(self):
+        check_problem_settings({name: getattr(self, name) for name in PROBLEM_SETTINGS},
+                               "GaitConstraints.")
 
     def clearance_of(self, mode: str, frame: str) -> float:
         """The clearance margin (m) of ``frame`` in ``mode``: its ``frame_clearances`` entry
@@ -150,6 +191,16 @@ class GaitConstraints:
                 record[flag] = True
         if self.max_cot is not None:                   # likewise
             record["max_cot"] = self.max_cot
+        if self.joint_bounds:                          # the declared problem, likewise
+            record["joint_bounds"] = {f"{mode}:{joint}": [lo, hi]
+                                      for mode, joint, lo, hi in self.joint_bounds}
+        for name in STEP_BOUNDS + ("stop_margin", "regularise"):
+            if getattr(self, name) is not None:
+                record[name] = getattr(self, name)
+        if self.objective != "cot":
+            record["objective"] = self.objective
+        if self.objective_weights is not None:
+            record["objective_weights"] = list(self.objective_weights)
         return record
 
     @classmethod
@@ -178,7 +229,32 @@ class GaitConstraints:
                                   ("max_torques", "motor_max_torques", "PHASE:MOTOR")):
             if name in values:
                 values[field] = _mode_pairs(values.pop(name), name, form)
+        if "joint_bounds" in values:
+            values["joint_bounds"] = _joint_ranges(values["joint_bounds"])
+        if isinstance(values.get("objective_weights"), list):
+            values["objective_weights"] = tuple(values["objective_weights"])
+        check_problem_settings({name: values.get(name, GaitConstraints.__dataclass_fields__[
+            name].default) for name in PROBLEM_SETTINGS}, "constraints.")
         return cls(**{k: v for k, v in values.items() if k in cls.__dataclass_fields__})
+
+
+def _joint_ranges(block) -> tuple:
+    """(mode, joint, lo, hi) of a recorded {"MODE:JOINT": [lo, hi]} block; ValueError naming
+    the block and the key otherwise."""
+    if not isinstance(block, dict):
+        raise ValueError(f"constraints.joint_bounds: expected a mapping of MODE:JOINT: [LO, HI], "
+                         f"got {type(block).__name__}")
+    quads = []
+    for key, value in block.items():
+        mode, sep, joint = str(key).partition(":")
+        if not (sep and mode and joint):
+            raise ValueError(f"constraints.joint_bounds: key {key!r}: expected MODE:JOINT")
+        if not (isinstance(value, (list, tuple)) and len(value) == 2 and all(
+                _is_number(v) for v in value)):
+            raise ValueError(f"constraints.joint_bounds.{key}: expected [LO, HI], two numbers, "
+                             f"got {value!r}")
+        quads.append((mode, joint, float(value[0]), float(value[1])))
+    return tuple(quads)
 
 
 def _mode_pairs(block, name: str, form: str, split: bool = True) -> tuple:
@@ -264,13 +340,16 @@ STOP_MARGIN = 1e-3
 """How far inside a URDF joint stop (rad or m) the NLP holds a joint at its path samples: the
 motion between two samples may bulge past a sampled bound by about this much, and the
 event-driven re-simulation fails a step at the stop itself."""
+
+
 SPEED_MARGIN = 1e-3
 """How far inside a URDF velocity limit, as a fraction of it, the NLP holds a joint's rate at
 its path samples (with ``urdf_velocity``): a rate's peak between two samples bulges past them
 by about this much (1 mrad/s did not do on a knee peaking at 30 rad/s)."""
 
 class MultipleShooting:
-    """The NLP of a gait: objective COT, constraints as above, with exact Jacobians.
+    """The NLP of a gait: objective COT (or another, ``GaitConstraints.objective``),
+    constraints as above, with exact Jacobians.
 
     ``robust_gains``: the branches' frozen gains K (n_u x n). ``redesigned_gain(x, u) -> K``
     (with ``constraints.robust_redesign``): the gain designed at the iterate, one pair of
@@ -299,6 +378,12 @@ class MultipleShooting:
             check_frame_clearances(self.system, constraints.frame_clearances)
         except ValueError as exc:
             raise ValueError(f"GaitConstraints.frame_clearances: {exc}") from None
+        for name, check in (("joint_bounds", check_joint_bounds),
+                            ("stop_margin", check_stop_margin)):
+            try:
+                check(self.system, getattr(constraints, name))
+            except ValueError as exc:
+                raise ValueError(f"GaitConstraints.{name}: {exc}") from None
         for previous, mode in zip(self.cycle, self.cycle[1:]):
             if self.system.modes[mode].contact is not None and not contact_continues(
                     self.system, previous, self.system.modes[previous].transitions[0]):
@@ -356,11 +441,25 @@ class MultipleShooting:
         uniform = np.linspace(0.0, 1.0, constraints.samples + 1)[:-1]
         ends = [RAMP * f for f in (1 / 16, 1 / 8, 1 / 4, 1 / 2)]      # where feet lift or land
         self.fractions = tuple(sorted(set(uniform) | set(ends) | {1 - e for e in ends}))
-        # URDF stops held at the samples: given (another NLP's), then added by refine_samples
+        # URDF stops held at the samples: given (another NLP's), then added by refine_samples;
+        # with stop_margin, every stop of every mode from the start
         self.held_stops = {mode: tuple((held_stops or {}).get(mode, ())) for mode in self.cycle}
+        if constraints.stop_margin is not None:
+            for mode in self.cycle:
+                self.held_stops[mode] += tuple(
+                    stop + (constraints.stop_margin,) for stop in self.system.joint_stops_in(mode)
+                    if stop + (constraints.stop_margin,) not in self.held_stops[mode])
+        self.joint_bounds = {mode: [] for mode in self.cycle}   # (joint, index in y, lo, hi)
+        for mode, joint, lo, hi in constraints.joint_bounds:
+            self.joint_bounds[mode].append((joint, robot.coordinate(joint), lo, hi))
         self._cache_key = None
         self._cache = None
         self.feasibility_only = False
+        # whether the work slacks enter the objective or a row (the COT); else they are fixed
+        # at zero, without rows (nothing would hold them from above)
+        weights = constraints.objective_weights
+        self.uses_work = (constraints.objective == "cot" or constraints.max_cot is not None
+                          or (constraints.objective == "weighted" and weights[0] > 0))
 
     # -- layout -----------------------------------------------------------------------
     def pack(self, x, u, durations, phase_states, slack) -> np.ndarray:
@@ -401,7 +500,7 @@ class MultipleShooting:
                 xb = perturbed.x_next if ok else x
         if pmap is not self.pmap or self.spec.urdf_velocity:
             self._hold_passed_stops(z)
-        z[self.iw] = np.abs(u) * self.evaluate(z)["variation"] + 1e-9
+        z[self.iw] = np.abs(u) * self.evaluate(z)["variation"] + 1e-9 if self.uses_work else 0.0
         return z
 
     def scales(self) -> np.ndarray:
@@ -450,6 +549,8 @@ class MultipleShooting:
             if low < high:        # else the duration bounds leave no room off the switches
                 lb[self.it[j]], ub[self.it[j]] = low, high
         lb[self.iw] = 0.0
+        if not self.uses_work:
+            ub[self.iw] = 0.0
         return lb, ub
 
     def near_switch(self, z: np.ndarray) -> bool:
@@ -536,6 +637,7 @@ class MultipleShooting:
             deq.append(row)
         length = float(np.linalg.norm(step))
         dlength = (step / length) @ dstep
+        self._step_rows(z, length, dlength, rows)
         work = float(np.sum(slack))
         f = work / (weight * length)
         df = -work / (weight * length ** 2) * dlength
@@ -544,12 +646,82 @@ class MultipleShooting:
             rows.family = f"cost of transport (at most {spec.max_cot:g})"
             ineq.append(spec.max_cot - f)
             dineq.append(-df)
+        if spec.objective != "cot" or spec.regularise is not None:
+            f, df = self._objective(z, f, df, length, dlength)
         if self.feasibility_only:
             f, df = 0.0, np.zeros(nz)
         return {"f": f, "df": df, "g_eq": np.array(eq), "dg_eq": np.array(deq),
                 "g_in": np.array(ineq), "dg_in": np.array(dineq).reshape(len(ineq), nz),
                 "eq_labels": eq.labels, "in_labels": ineq.labels,
                 "variation": variations, "step": step}
+
+    def _step_rows(self, z, length, dlength, rows) -> None:
+        """The step length (m) within [min_step_length, max_step_length] and the step
+        duration (s, the phases' durations summed) within [min_step_duration,
+        max_step_duration]: a row per bound given."""
+        spec = self.spec
+        dduration = np.zeros(self.nz)
+        dduration[self.it] = 1.0
+        for what, unit, value, dvalue, least, most in (
+                ("step length", "m", length, dlength, spec.min_step_length, spec.max_step_length),
+                ("step duration", "s", float(np.sum(z[self.it])), dduration,
+                 spec.min_step_duration, spec.max_step_duration)):
+            for side, bound in ((-1.0, least), (1.0, most)):
+                if bound is None:
+                    continue
+                rows.family = f"{what} {'at most' if side > 0 else 'at least'} {bound:g} ({unit})"
+                rows.ineq.append(side * (bound - value))
+                rows.dineq.append(-side * dvalue)
+
+    def _objective(self, z, cot, dcot, length, dlength):
+        """(f, df) of ``objective`` (and ``regularise``) at z, given the COT (cot, dcot) and
+        the step length (length, dlength); see :class:`GaitConstraints`."""
+        spec = self.spec
+        _, u, durations, _, _ = self.unpack(z)
+        if spec.objective == "cot":
+            f, df = cot, dcot.copy()
+        else:
+            value, dvalue_du, dvalue_dt = self.torque_integral(u, durations)
+            f = value / length
+            df = -f / length * dlength
+            df[self.iu] += dvalue_du / length
+            df[self.it] += dvalue_dt / length
+            if spec.objective == "weighted":
+                cot_w, torque_w = spec.objective_weights
+                f, df = cot_w * cot + torque_w * f, cot_w * dcot + torque_w * df
+        if spec.regularise is not None and self.nu:
+            f += spec.regularise * float(u @ u) / self.nu
+            df[self.iu] += 2.0 * spec.regularise * u / self.nu
+        return f, df
+
+    def torque_integral(self, u, durations):
+        """(sum over the torque intervals of |tau|^2 times the time each is active in its
+        phase (N^2 m^2 s), its gradient in u, its gradient in the phase durations): interval
+        i of a phase of duration T is active from i dt to min((i + 1) dt, T), the last one
+        until T (it holds), none past T (:func:`active_times`)."""
+        value, dvalue_du = 0.0, np.zeros(self.nu)
+        dvalue_dt = np.zeros(len(self.cycle))
+        n_motors = len(self.system.motors)
+        for k, mode in enumerate(self.cycle):
+            phase, sl = self.system.phase(mode)
+            if phase is None:
+                continue
+            active, dactive = active_times(phase.intervals, phase.dt, durations[k])
+            torques = u[sl].reshape(phase.intervals, n_motors)
+            squares = np.sum(torques ** 2, axis=1)
+            value += float(squares @ active)
+            dvalue_du[sl] = (2.0 * torques * active[:, None]).ravel()
+            dvalue_dt[k] = float(squares @ dactive)
+        return value, dvalue_du, dvalue_dt
+
+    def objective_value(self, result, u) -> float:
+        """The objective of a re-simulated step ``result`` (a PoincareResult of (x, u)): its
+        COT, durations and step length, outside the NLP (a confirmed gait's)."""
+        z = np.zeros(self.nz)
+        z[self.iu] = u
+        z[self.it] = [result.durations[m] for m in self.cycle]
+        zero = np.zeros(self.nz)
+        return float(self._objective(z, result.cot, zero, result.step_length, zero)[0])
 
     def redesigned(self, x: np.ndarray, u: np.ndarray):
         """(K, dK/d(x, u)) of ``redesigned_gain`` at (x, u), dK of shape (n_u, n, n + n_u) by
@@ -633,8 +805,11 @@ class MultipleShooting:
                 out[:, it[k]] += d[:, -1]
                 return out
 
-            # work slacks: w >= +-u V per interval and motor
-            if nominal and phase is not None:
+            # work slacks: w >= +-u V per interval and motor (unless nothing uses the work:
+            # the slacks are then fixed at zero, see bounds)
+            if nominal and phase is not None and not self.uses_work:
+                variations[sl] = flow.variation.ravel()
+            elif nominal and phase is not None:
                 rows.family = f"{where}: work slack w >= |u V| (J)"
                 var = flow.variation.ravel()
                 dvar = chain(flow.dvariation.reshape(len(var), -1))
@@ -672,7 +847,10 @@ class MultipleShooting:
                     ineq.append(h - minimum - margin)
                     dineq.append(np.concatenate((dh, np.zeros(nq))) @ dys)
                 self._held_limit_rows(mode, ys, dys, rows, where, f"{s:.1%} of the phase",
-                                      margins=s > 0.0)          # a phase may start on a stop
+                                      margins=s > 0.0,          # a phase may start on a stop
+                                      nominal=nominal)
+                if nominal and self.joint_bounds[mode]:
+                    self._joint_bound_rows(mode, ys, dys, rows, where, f"{s:.1%} of the phase")
                 if dyn.contact_frame is not None:
                     lam, dlam = self.kinematics.reaction(
                         dyn, ys, torques[interval], dys,
@@ -689,7 +867,10 @@ class MultipleShooting:
                 rows.family = f"{where}: friction cone |T| <= {spec.friction:g} N (body weights)"
                 self._friction_rows(cone_samples, rows)
             y_end, dy_end = flow.y, chain(flow.dy)
-            self._held_limit_rows(mode, y_end, dy_end, rows, where, "the phase's end")
+            self._held_limit_rows(mode, y_end, dy_end, rows, where, "the phase's end",
+                                  nominal=nominal)
+            if nominal and self.joint_bounds[mode]:
+                self._joint_bound_rows(mode, y_end, dy_end, rows, where, "the phase's end")
             last = len(torques) - 1 if dt is None else min(
                 int(np.floor(durations[k] / dt - 1e-12)) if durations[k] > dt else 0, len(torques) - 1)
             rows.family = f"{where} -> {transition.target}: "
@@ -817,16 +998,34 @@ class MultipleShooting:
         return len(new) + stops
 
     def _held_limit_rows(self, mode: str, y, dy, rows, where: str, at: str, *,
-                         margins: bool = True) -> None:
+                         margins: bool = True, nominal: bool = True) -> None:
         """Rows of the limits the NLP holds in ``mode`` (:attr:`held_stops`) at the state y
-        (derivative dy), each its margin inside (none with ``margins`` False)."""
+        (derivative dy), each its margin inside (none with ``margins`` False). A stop_margin
+        is the gait's own: a robust branch (not ``nominal``) holds the stops STOP_MARGIN
+        inside."""
+        branch = not nominal and self.spec.stop_margin is not None
         for joint, index, side, limit, margin in self.held_stops[mode]:
             inside = margin if margins else 0.0
+            if branch and index < self.sim.nq:
+                inside = min(inside, STOP_MARGIN)
             rows.family = (f"{where}: {joint} {inside:g} inside its URDF "
                            f"{'upper' if side > 0 else 'lower'} limit {limit:g} at {at} "
                            f"(rad, m, or their rates)")
             rows.ineq.append(side * (limit - y[index]) - inside)
             rows.dineq.append(-side * dy[index])
+
+    def _joint_bound_rows(self, mode: str, y, dy, rows, where: str, at: str) -> None:
+        """Rows of ``joint_bounds`` in ``mode`` at the state y (derivative dy): y - LO >= 0
+        and HI - y >= 0 (rad or m)."""
+        robot = self.system.robot
+        for joint, index, lo, hi in self.joint_bounds[mode]:
+            unit = "m" if robot.is_prismatic(joint) else "rad"
+            for side, bound in ((-1.0, lo), (1.0, hi)):
+                rows.family = (f"{where}: {joint} {'at most' if side > 0 else 'at least'} "
+                               f"{bound:g} (joint bound, {'upper' if side > 0 else 'lower'}) "
+                               f"at {at} ({unit})")
+                rows.ineq.append(side * (bound - y[index]))
+                rows.dineq.append(-side * dy[index])
 
     def _passed_stops(self, mode: str, samples, fractions, y_end) -> tuple[list[float], int]:
         """Hold each limit of ``mode`` (:meth:`_limits_in`) that the phase's ``samples`` (at
@@ -850,7 +1049,8 @@ class MultipleShooting:
         inside, when a sample nears or passes it: the mode's URDF stops
         (:meth:`HybridSystem.joint_stops_in`, STOP_MARGIN) and, with ``urdf_velocity``, every
         joint's URDF velocity limit (both signs, SPEED_MARGIN of it; dq named d<joint>)."""
-        limits = tuple(stop + (STOP_MARGIN,) for stop in self.system.joint_stops_in(mode))
+        margin = STOP_MARGIN if self.spec.stop_margin is None else self.spec.stop_margin
+        limits = tuple(stop + (margin,) for stop in self.system.joint_stops_in(mode))
         if not self.spec.urdf_velocity:
             return limits
         robot, nq = self.system.robot, self.sim.nq

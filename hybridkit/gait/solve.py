@@ -1,4 +1,6 @@
-"""Gait optimisation: minimum-COT fixed points (x*, u*) with CasADi's IPOPT (paper 3.2).
+"""Gait optimisation: minimum-COT fixed points (x*, u*) with CasADi's IPOPT (paper 3.2); the
+objective can be another (``GaitConstraints.objective``: integrated squared torque, a weighted
+sum, a regulariser), the feasibility stage has none.
 
 The NLP is :class:`~hybridkit.gait.shooting.MultipleShooting`; CasADi sees it through two
 ``casadi.Callback`` objects (constraints and objective) whose Jacobians are the exact ones of
@@ -346,13 +348,17 @@ def solve_gait(system: HybridSystem, constraints: GaitConstraints = GaitConstrai
                 fp = FixedPoint(fp.x, fp.u, fp.residual, fp.result, False,
                                 f"{fp.message}; rejected: {verdict}", fp.iterations,
                                 kept=fp, kept_round=0)
-        if fp.kept is not None and (kept is None or fp.kept.cot < kept[0].cot):
+        if fp.kept is not None and (kept is None or _objective_of(shooting, fp.kept)
+                                    < _objective_of(shooting, kept[0])):
             kept = (fp.kept, fp.kept_round, fp.rounds)
         history.append((fp.success, fp.residual, fp.cot))
+        objective = ("" if not fp.success or _minimises_cot(shooting)
+                     else f", objective {_objective_of(shooting, fp):.6g}")
         progress(f"start {k + 1}/{len(candidates)}: {fp.message}; residual {fp.residual:.2e}, "
-                 f"COT {fp.cot:.4f}, {fp.iterations} iterations"
+                 f"COT {fp.cot:.4f}{objective}, {fp.iterations} iterations"
                  + (f"; {verdict}" if verdict and fp.success else ""))
-        if fp.success and (best is None or not best.success or fp.cot < best.cot):
+        if fp.success and (best is None or not best.success
+                           or _objective_of(shooting, fp) < _objective_of(shooting, best)):
             best = fp
         elif best is None or (not best.success and fp.residual < best.residual):
             best = fp
@@ -490,10 +496,24 @@ def _solve_from(pmap, shooting, problem, z0, constraints, max_iter, monitor) -> 
                         f"{status} (re-solved off a torque switch)", iterations)
         if kept.success:
             return kept
-    if best.success and best.cot <= feasible.cot * (1.0 + 1e-9):     # ties go to the COT stage
+    if best.success and (_objective_of(shooting, best)           # ties go to the COT stage
+                         <= _objective_of(shooting, feasible) * (1.0 + 1e-9)):
         return best
     return FixedPoint(feasible.x, feasible.u, feasible.residual, feasible.result, True,
                       f"feasible gait only (COT stage: {best.message})", iterations)
+
+
+def _minimises_cot(shooting) -> bool:
+    """Whether the NLP's objective is the cost of transport alone (the default)."""
+    return shooting.spec.objective == "cot" and shooting.spec.regularise is None
+
+
+def _objective_of(shooting, fp: FixedPoint) -> float:
+    """What the solve minimises, of a confirmed gait: its COT by default, else the NLP's
+    objective of its re-simulated step (:meth:`MultipleShooting.objective_value`)."""
+    if _minimises_cot(shooting):
+        return fp.cot
+    return shooting.objective_value(fp.result, fp.u)
 
 
 def _refined_ipopt(pmap, shooting, problem, z0, constraints, max_iter, iterations, monitor,
