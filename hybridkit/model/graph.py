@@ -85,12 +85,25 @@ class GaitDefaults:
     """Graph-level defaults of the gait solve: the speed constraint at the section (m/s,
     None for none), the clearance margin (m), the friction coefficient bound (None: free),
     the landing foot's least normal impulse (N s; a robot's scale: 1 N s suits the 80 kg
-    biped, not a 1.6 kg walker)."""
+    biped, not a 1.6 kg walker). The declared gait problem (None or empty: not declared):
+    ``joint_bounds`` ((mode, joint, lo, hi) in rad or m), ``stop_margin`` (rad or m), the
+    step length (m) and duration (s) bounds, the ``objective`` (cot, torque, weighted), its
+    ``objective_weights`` (COT_W, TORQUE_W) and ``regularise`` W (see
+    :class:`~hybridkit.gait.shooting.GaitConstraints`)."""
 
     speed: float | None = None
     clearance: float = 0.02
     friction: float | None = None
     touchdown_impulse: float = 1.0
+    joint_bounds: tuple[tuple[str, str, float, float], ...] = ()
+    stop_margin: float | None = None
+    min_step_length: float | None = None
+    max_step_length: float | None = None
+    min_step_duration: float | None = None
+    max_step_duration: float | None = None
+    objective: str = "cot"
+    objective_weights: tuple[float, float] | None = None
+    regularise: float | None = None
 
 
 @dataclass(frozen=True)

@@ -26,6 +26,10 @@ __all__ = ["GRAPH_FORMAT", "GraphReader", "load_graph"]
 GRAPH_FORMAT = "hybridkit.graph/1"
 _TOP_KEYS = {"format", "name", "robot", "gravity", "terrain", "section", "controls", "modes",
              "gait"}
+_PROBLEM_KEYS = ("stop_margin", "min_step_length", "max_step_length", "min_step_duration",
+                 "max_step_duration", "joint_bounds", "objective", "objective_weights",
+                 "regularise")
+"""The ``gait:`` keys of a declared gait problem (issue 29)."""
 _MODE_KEYS = {"contact", "springs", "max_duration", "min_height", "transitions", "locked"}
 
 
@@ -114,22 +118,92 @@ class GraphReader:
                               gravity=gravity, gait=gait,
                               name=self.string(doc.get("name", Path(self.src.file).stem), ("name",)))
         self.check_cycle(system)
+        self.check_problem(system)
         return system
 
     def read_gait(self, value: Any) -> GaitDefaults:
         """Defaults of ``hybridkit gait solve``: speed (m/s or null), clearance (m), friction,
-        touchdown impulse (N s)."""
+        touchdown impulse (N s), and the declared gait problem (:meth:`read_problem`)."""
         path = ("gait",)
-        doc = self.mapping(value, path, {"speed", "clearance", "friction", "touchdown_impulse"})
+        doc = self.mapping(value, path, {"speed", "clearance", "friction", "touchdown_impulse"}
+                           | set(_PROBLEM_KEYS))
         speed = doc.get("speed")
         friction = doc.get("friction")
         return GaitDefaults(
+            **self.read_problem(doc, path),
             speed=None if speed is None else self.number(speed, path + ("speed",)),
             clearance=self.number(doc.get("clearance", 0.02), path + ("clearance",), minimum=0.0),
             friction=None if friction is None else self.number(friction, path + ("friction",),
                                                                positive=True),
             touchdown_impulse=self.number(doc.get("touchdown_impulse", 1.0),
                                           path + ("touchdown_impulse",), positive=True))
+
+    def read_problem(self, doc: dict, path: tuple) -> dict:
+        """The gait problem a ``gait:`` block declares, as GaitDefaults fields:
+        ``joint_bounds: {MODE: {JOINT: [LO, HI]}}`` (rad or m), ``stop_margin`` (rad or m),
+        ``min_step_length``, ``max_step_length`` (m), ``min_step_duration``,
+        ``max_step_duration`` (s), ``objective`` (cot, torque or weighted),
+        ``objective_weights: [COT_W, TORQUE_W]``, ``regularise`` (W). The modes and joints
+        are checked against the step once the graph is read (:meth:`check_problem`)."""
+        out = {}
+        for key in _PROBLEM_KEYS[:5] + ("regularise",):
+            if doc.get(key) is not None:
+                out[key] = self.number(doc[key], path + (key,), positive=True)
+        if "objective" in doc:
+            out["objective"] = self.string(doc["objective"], path + ("objective",))
+        if doc.get("objective_weights") is not None:
+            weights = self.sequence(doc["objective_weights"], path + ("objective_weights",))
+            if len(weights) != 2:
+                raise self.src.error(path + ("objective_weights",), f"expected two weights "
+                                     f"[COT_W, TORQUE_W], got {len(weights)}")
+            out["objective_weights"] = tuple(
+                self.number(w, path + ("objective_weights", i), minimum=0.0)
+                for i, w in enumerate(weights))
+        bounds = doc.get("joint_bounds", {})
+        if not isinstance(bounds, dict):
+            raise self.src.error(path + ("joint_bounds",), f"expected a mapping of mode: "
+                                 f"{{joint: [LO, HI]}}, got {_kind(bounds)}")
+        quads = []
+        for mode, joints in bounds.items():
+            mpath = path + ("joint_bounds", mode)
+            if not isinstance(joints, dict):
+                raise self.src.error(mpath, f"expected a mapping of joint: [LO, HI] (rad or "
+                                     f"m), got {_kind(joints)}")
+            for joint, pair in joints.items():
+                jpath = mpath + (joint,)
+                self.joint(joint, jpath)
+                pair = self.sequence(pair, jpath)
+                if len(pair) != 2:
+                    raise self.src.error(jpath, f"expected [LO, HI], two numbers, got "
+                                         f"{len(pair)}")
+                lo, hi = (self.number(v, jpath + (i,)) for i, v in enumerate(pair))
+                quads.append((str(mode), joint, lo, hi))
+        if quads:
+            out["joint_bounds"] = tuple(quads)
+        from ..gait.problem import check_problem_settings      # lazily: gait builds on model
+        try:
+            check_problem_settings(out, "")
+        except ValueError as exc:
+            key, _, message = str(exc).partition(": ")
+            raise self.src.error(path + (key,), message) from None
+        return out
+
+    def check_problem(self, system: HybridSystem) -> None:
+        """The declared joint bounds against the step's modes and the joints' URDF stops, the
+        stop margin against the stops (:func:`~hybridkit.gait.problem.check_joint_bounds`,
+        :func:`~hybridkit.gait.problem.check_stop_margin`)."""
+        from ..gait.problem import check_joint_bounds, check_stop_margin
+
+        for quad in system.gait.joint_bounds:
+            try:
+                check_joint_bounds(system, (quad,))
+            except ValueError as exc:
+                raise self.src.error(("gait", "joint_bounds", quad[0]) + (
+                    (quad[1],) if quad[0] in system.step_cycle() else ()), str(exc)) from None
+        try:
+            check_stop_margin(system, system.gait.stop_margin)
+        except ValueError as exc:
+            raise self.src.error(("gait", "stop_margin"), str(exc)) from None
 
     def read_robot(self, value: Any) -> Robot:
         rel = self.string(value, ("robot",))
