@@ -13,8 +13,9 @@ import math
 
 from .errors import quoted
 
-__all__ = ["finite_float", "float_in", "int_at_least", "int_in", "mode_seconds", "name_torque",
-           "non_negative_float", "non_negative_int", "positive_float", "positive_int"]
+__all__ = ["finite_float", "float_in", "int_at_least", "int_in", "mode_joint_range",
+           "mode_seconds", "name_torque", "non_negative_float", "non_negative_int",
+           "objective_weights", "positive_float", "positive_int"]
 
 
 def int_in(low: int, high: int | None = None):
@@ -93,3 +94,37 @@ def name_torque(text: str) -> tuple[str, float]:
 def name_value(text: str) -> tuple[str, float]:
     """An argparse type: NAME=VALUE, a name and a finite number."""
     return _pair(text, "NAME=VALUE", finite_float, "a finite number")
+
+
+def _numbers(text: str, count: int, number) -> tuple[float, ...] | None:
+    """``count`` comma-separated numbers read by the argparse type ``number``, or None."""
+    parts = text.split(",")
+    if len(parts) != count:
+        return None
+    try:
+        return tuple(number(part) for part in parts)
+    except argparse.ArgumentTypeError:
+        return None
+
+
+def mode_joint_range(text: str) -> tuple[str, str, float, float]:
+    """An argparse type: MODE:JOINT=LO,HI, a mode, a joint and two finite numbers LO < HI
+    (rad or m): (mode, joint, lo, hi)."""
+    key, sep, value = text.partition("=")
+    mode, colon, joint = key.partition(":")
+    if not (sep and colon and mode and joint):
+        raise argparse.ArgumentTypeError(f"expected MODE:JOINT=LO,HI, got {quoted(text)}")
+    pair = _numbers(value, 2, finite_float)
+    if pair is None or not pair[0] < pair[1]:
+        raise argparse.ArgumentTypeError(f"expected MODE:JOINT=LO,HI with two finite numbers "
+                                         f"LO < HI (rad or m), got {quoted(text)}")
+    return mode, joint, pair[0], pair[1]
+
+
+def objective_weights(text: str) -> tuple[float, float]:
+    """An argparse type: COT_W,TORQUE_W, two non-negative numbers, not both zero."""
+    pair = _numbers(text, 2, non_negative_float)
+    if pair is None or not any(pair):
+        raise argparse.ArgumentTypeError(f"expected COT_W,TORQUE_W, two non-negative numbers "
+                                         f"not both zero, got {quoted(text)}")
+    return pair

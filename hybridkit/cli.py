@@ -15,11 +15,13 @@ from pathlib import Path
 from .argtypes import (
     finite_float,
     float_in,
+    mode_joint_range,
     mode_seconds,
     name_torque,
     name_value,
     non_negative_float,
     non_negative_int,
+    objective_weights,
     positive_float,
     positive_int,
 )
@@ -166,6 +168,37 @@ def _mode_durations(system, least, most) -> tuple[tuple, tuple]:
     return least, most
 
 
+PROBLEM_OPTIONS = {"joint_bounds": "--joint-bound", "stop_margin": "--stop-margin",
+                   "min_step_length": "--min-step-length", "max_step_length": "--max-step-length",
+                   "min_step_duration": "--min-step-duration",
+                   "max_step_duration": "--max-step-duration", "objective": "--objective",
+                   "objective_weights": "--objective-weights", "regularise": "--regularise"}
+"""The declared gait problem's options of ``gait solve``, by GaitConstraints field."""
+
+
+def _gait_problem(system, args) -> dict:
+    """The graph's declared gait problem with the options given in its place
+    (hybridkit.gait.problem.declared_problem), checked: a SpecError names the option."""
+    from .gait.problem import (check_joint_bounds, check_problem_settings, check_stop_margin,
+                               declared_problem)
+
+    problem = declared_problem(system.gait, **{name: getattr(args, name)
+                                               for name in PROBLEM_OPTIONS})
+    try:
+        check_problem_settings(problem, "")
+    except ValueError as exc:
+        name, _, message = str(exc).partition(": ")
+        raise SpecError(system.path, PROBLEM_OPTIONS.get(name, name), message) from None
+    for option, check in (("--joint-bound", lambda: check_joint_bounds(system, args.joint_bounds
+                                                                       or ())),
+                          ("--stop-margin", lambda: check_stop_margin(system, args.stop_margin))):
+        try:
+            check()
+        except ValueError as exc:
+            raise SpecError(system.path, option, str(exc)) from None
+    return problem
+
+
 def _gait_solve(args: argparse.Namespace) -> int:
     if args.verbose and args.json:
         raise SpecError(args.graph, "--verbose", "IPOPT writes its output to stdout, which "
@@ -209,7 +242,8 @@ def _gait_solve(args: argparse.Namespace) -> int:
         motor_max_torques=_mode_triples(             # checked against the control phases
             system, "--max-torque-of", "PHASE:MOTOR=NM", args.max_torque_of,
             lambda triples: system.control_efforts(motor_max_torques=triples)),
-        max_cot=args.max_cot, urdf_velocity=args.urdf_velocity)
+        max_cot=args.max_cot, urdf_velocity=args.urdf_velocity,
+        **_gait_problem(system, args))               # the graph's, the options in its place
     _check_solve_options(args, system)
     job = GaitJob(system, constraints, starts=args.starts, seed=args.seed, warm_start=warm,
                   jitter=args.jitter, period=args.period, max_iter=args.max_iter,
@@ -288,6 +322,13 @@ def _check_solve_options(args, system) -> None:
         raise SpecError(system.path, unheld[0], "--period > 1 solves the p-step map by Newton's "
                         "method, which holds the periodicity and the speed only; expected no "
                         f"{unheld[0]} with --period {args.period}")
+    declared = [name for name in PROBLEM_OPTIONS if args.period > 1
+                and getattr(system.gait, name) not in (None, (), "cot")]
+    if declared:                                   # the graph's gait problem, likewise
+        raise SpecError(system.path, f"gait.{declared[0]}", "--period > 1 holds the "
+                        "periodicity and the speed only, not the gait problem the graph "
+                        f"declares; expected a graph without gait.{declared[0]} with --period "
+                        f"{args.period}")
     if args.robust_from_warm_start and not (args.robust and args.warm_start):
         raise SpecError(system.path, "--robust-from-warm-start", "it hands the warm start to "
                         "--robust's rounds as it is; expected --robust P and --warm-start with it")
@@ -339,6 +380,8 @@ def _unheld_by_period(args) -> list[str]:
              ("--max-torque", args.max_torque is not None),
              ("--max-torque-of", args.max_torque_of), ("--max-cot", args.max_cot is not None),
              ("--urdf-velocity", args.urdf_velocity),
+             *((option, getattr(args, name) is not None and getattr(args, name) != [])
+               for name, option in PROBLEM_OPTIONS.items()),
              ("--time-limit", args.time_limit is not None), ("--verbose", args.verbose))
     return [flag for flag, is_given in given if is_given]
 
@@ -592,6 +635,29 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--max-cot", type=positive_float, metavar="C", help="the gait's cost of "
                    "transport is at most C (a constraint: continuation in COT, lowering C rung "
                    "by rung with --warm-start, keeps what the other constraints hold)")
+    p.add_argument("--joint-bound", dest="joint_bounds", type=mode_joint_range, action="append",
+                   metavar="MODE:JOINT=LO,HI", help="hold a joint within [LO, HI] (rad or m) at "
+                   "every path sample of MODE and at its end (e.g. stance:knee_1=-1.2,-0.05); "
+                   "repeatable; replaces the graph's gait.joint_bounds entry of MODE and JOINT")
+    p.add_argument("--stop-margin", type=positive_float, metavar="M", help="keep every joint "
+                   "at least M (rad or m) inside its URDF stops in every mode (graph default; "
+                   "else each stop is held 1e-3 inside once a sample nears it)")
+    for what, unit in (("length", "m"), ("duration", "s")):
+        for side in ("min", "max"):
+            p.add_argument(f"--{side}-step-{what}", type=positive_float, metavar=unit.upper(),
+                           help=f"the step's {what} is at {'least' if side == 'min' else 'most'} "
+                           f"this, {unit} (" + ("anchor to anchor along the terrain" if what ==
+                                                "length" else "the phases' durations summed")
+                           + "; graph default)")
+    p.add_argument("--objective", choices=("cot", "torque", "weighted"), help="what the solve "
+                   "minimises: cot, the cost of transport (default); torque, the integrated "
+                   "squared torque per distance; weighted, their sum under --objective-weights "
+                   "(graph default)")
+    p.add_argument("--objective-weights", type=objective_weights, metavar="COT_W,TORQUE_W",
+                   help="with --objective weighted: COT_W * COT + TORQUE_W * integrated squared "
+                   "torque per distance (N^2 m s)")
+    p.add_argument("--regularise", type=positive_float, metavar="W", help="add W ||u||^2 / n_u "
+                   "(u in N m) to the objective (graph default; none)")
     p.add_argument("--starts", type=positive_int, default=8, help="random starts (default 8)")
     p.add_argument("--seed", type=non_negative_int, default=0, help="random seed of the starts")
     p.add_argument("--warm-start", metavar="GAIT.json", help="start from this gait instead")
