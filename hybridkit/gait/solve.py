@@ -468,7 +468,8 @@ def _robustify(pmap, constraints, fp, robust_gain, rounds, max_iter, accept, mon
 
 
 def _solve_from(pmap, shooting, problem, z0, constraints, max_iter, monitor) -> FixedPoint:
-    """Two stages from z0: a feasible gait (no objective), then minimum COT from there.
+    """Two stages from z0: a feasible gait (no objective), then the least objective from
+    there (the COT stage; another ``GaitConstraints.objective``: the objective stage).
 
     A start that is already a confirmed gait within this solve's bounds skips the first
     stage (one outside them, e.g. a warm start with torques above ``--max-torque``, does not:
@@ -486,8 +487,9 @@ def _solve_from(pmap, shooting, problem, z0, constraints, max_iter, monitor) -> 
     if not feasible.success or shooting.nu == 0:     # no controls: no cost of transport
         return feasible
     shooting.feasibility_only = False
+    stage = "COT stage" if _minimises_cot(shooting) else "objective stage"
     z_best, best, iterations = _refined_ipopt(pmap, shooting, problem, z_feasible, constraints,
-                                              max_iter, iterations, monitor, "COT stage")
+                                              max_iter, iterations, monitor, stage)
     if best.success and shooting.near_switch(z_best):   # an event at a torque switch: move off
         z_kept, status, more = _ipopt(shooting, problem, z_best, max_iter, monitor,
                                       "re-solve off a torque switch", keep_intervals=True)
@@ -500,7 +502,7 @@ def _solve_from(pmap, shooting, problem, z0, constraints, max_iter, monitor) -> 
                          <= _objective_of(shooting, feasible) * (1.0 + 1e-9)):
         return best
     return FixedPoint(feasible.x, feasible.u, feasible.residual, feasible.result, True,
-                      f"feasible gait only (COT stage: {best.message})", iterations)
+                      f"feasible gait only ({stage}: {best.message})", iterations)
 
 
 def _minimises_cot(shooting) -> bool:
