@@ -337,3 +337,27 @@ def test_period_two_refuses_a_declared_problem(tmp_path, capsys):
     assert main(["gait", "solve", str(graph), "--period", "2"]) == 2
     line = capsys.readouterr().err
     assert "gait.stop_margin: --period > 1 holds the periodicity and the speed only" in line
+
+
+def test_the_walker_example_of_the_docs_loads_on_the_five_link_walker(tmp_path):
+    """docs/gaits.md's walker block (torso within +-0.2 rad, stance knee in [-1.2, -0.05],
+    a 0.05 rad margin from the stops, steps of at least 0.3 m) is a valid gait: block of
+    gaits/five_link_walker.yaml, and its NLP holds every stop from the start."""
+    import shutil
+
+    import yaml
+
+    (tmp_path / "gaits").mkdir()
+    shutil.copytree(ROOT / "urdf", tmp_path / "urdf")
+    doc = yaml.safe_load((ROOT / "gaits" / "five_link_walker.yaml").read_text())
+    doc.setdefault("gait", {}).update(yaml.safe_load(
+        "joint_bounds: {stance: {torso: [-0.2, 0.2], knee_1: [-1.2, -0.05]}}\n"
+        "stop_margin: 0.05\nmin_step_length: 0.3\n"))
+    (tmp_path / "gaits" / "walker.yaml").write_text(yaml.safe_dump(doc, sort_keys=False))
+    walker = load_graph(tmp_path / "gaits" / "walker.yaml")
+    assert walker.gait.joint_bounds == (("stance", "torso", -0.2, 0.2),
+                                        ("stance", "knee_1", -1.2, -0.05))
+    spec = GaitConstraints(speed=walker.gait.speed, **declared_problem(walker.gait))
+    shooting = MultipleShooting(PoincareMap(walker), spec)
+    assert len(shooting.held_stops["stance"]) == len(walker.joint_stops_in("stance")) == 10
+    assert spec.to_record()["min_step_length"] == 0.3
