@@ -119,13 +119,13 @@ class GaitConstraints:
     step length (m, the anchor-to-anchor distance along the terrain) lies within
     [``min_step_length``, ``max_step_length``] and the step duration (s, the sum of the phase
     durations) within [``min_step_duration``, ``max_step_duration``] (None: unbounded).
-    ``objective`` is what the solve minimises (:data:`OBJECTIVES`): ``cot`` the cost of
-    transport (eq. 15), ``torque`` the integrated squared torque per distance, sum over the
-    torque intervals of tau^2 times the time the interval is active in its phase (the last
-    one holds until the phase ends) over the step length (N^2 m s), ``weighted``
-    COT_W * COT + TORQUE_W * that with ``objective_weights`` (COT_W, TORQUE_W); with
-    ``regularise`` W, W ||u||^2 / n_u (u in N m) is added to any of them. The feasibility
-    stage has no objective.
+    ``objective`` is what the solve minimises (:data:`~hybridkit.gait.problem.OBJECTIVES`):
+    ``cot`` the cost of transport (eq. 15), ``torque`` the integrated squared torque per
+    distance, sum over the torque intervals of tau^2 times the time the interval is active in
+    its phase (the last one holds until the phase ends) over the step length (N^2 m s),
+    ``weighted`` COT_W * COT + TORQUE_W * that with ``objective_weights`` (COT_W, TORQUE_W);
+    with ``regularise`` W, W ||u||^2 / n_u (u in N m) is added to any of them. The
+    feasibility stage has no objective.
     """
 
     speed: float | None = None
