@@ -64,7 +64,8 @@ def test_time_limit_stops_a_start():
     fp = solve_gait(gait.system, GaitConstraints(speed=10.0, max_torque=300.0),
                     initial=(gait.x * 1.03, gait.u), time_limit=0.3, progress=lambda m: None)
     assert not fp.success and fp.seconds < 10.0       # unlimited it runs 400 iterations, ~40 s
-    assert "WallTime" in fp.message or "time limit of 0.3 s reached" in fp.message
+    # said where it was reached: no refined re-run with no time left ("... before the stage")
+    assert "time limit of 0.3 s reached in the feasibility stage" in fp.message
 
 
 def test_verbose_and_json_exclude_each_other(capsys):

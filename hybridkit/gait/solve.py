@@ -521,14 +521,16 @@ def _objective_of(shooting, fp: FixedPoint) -> float:
 def _refined_ipopt(pmap, shooting, problem, z0, constraints, max_iter, iterations, monitor,
                    stage: str):
     """IPOPT from z0, confirmed; re-run from z0 with refined path samples (up to REFINEMENTS
-    times) while a failed result breaks a constraint between samples: (z, confirmed fixed
-    point, iterations including the earlier ``iterations``)."""
+    times, while time is left) while a failed result breaks a constraint between samples:
+    (z, confirmed fixed point, iterations including the earlier ``iterations``)."""
     for _ in range(REFINEMENTS + 1):
         z, status, more = _ipopt(shooting, problem, z0, max_iter, monitor, stage)
         iterations += more
         fp = _confirm(pmap, shooting, z, constraints, status, iterations)
-        if fp.success or shooting.refine_samples(z) == 0:
-            break
+        remaining = monitor.remaining()
+        if fp.success or (remaining is not None and remaining <= 0.0) \
+                or shooting.refine_samples(z) == 0:
+            break          # a re-run with no time left would only hand back z0
     return z, fp, iterations
 
 
