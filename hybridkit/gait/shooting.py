@@ -2,12 +2,14 @@
 
 Unknowns z = [x, u, T_1..T_P, y_2..y_P, w]: the section state, the step's controls, each
 phase's duration, the full state at the start of each later phase, and one work slack per
-control (w >= |u V|, V the total variation of the motor's coordinate, so sum(w) = W of eq. 14
-at the optimum without the kink of |.|). Equalities: each phase ends on its guard (zero
-normal force at take-off, zero foot height at touchdown), consecutive phases join through
-their resets, the last reset returns to x (periodicity), and the speed at the section is
-fixed. Inequalities: sampled heights of the mode's limited frames (with a clearance margin),
-positive normal force during stance (no early take-off), the friction cone if bounded.
+control (w >= |u V|, V the total variation of the motor's coordinate, so sum(w) = W of eq.
+14 at the optimum without the kink of |.|), then with ``segments`` S > 1 the start state of
+each later segment of each phase (each phase split into S of equal duration). Equalities:
+each phase ends on its guard (zero normal force at take-off, zero foot height at touchdown),
+consecutive phases join through their resets, consecutive segments join, the last reset
+returns to x (periodicity), and the speed at the section is fixed. Inequalities: sampled
+heights of the mode's limited frames (with a clearance margin), positive normal force during
+stance (no early take-off), the friction cone if bounded.
 Every derivative is exact (phase sensitivities, guard and reset Jacobians).
 """
 
@@ -126,6 +128,14 @@ class GaitConstraints:
     ``weighted`` COT_W * COT + TORQUE_W * that with ``objective_weights`` (COT_W, TORQUE_W);
     with ``regularise`` W, W ||u||^2 / n_u (u in N m) is added to any of them. The
     feasibility stage has no objective.
+
+    ``segments`` S splits each phase of the gait's own step (not the robust branches) into
+    S shooting segments of equal duration T / S, each with its own start state among the
+    unknowns (:attr:`MultipleShooting.isegment`) joined to the previous one's end by
+    continuity rows: an unstable stance (a walker's inverted pendulum, max |eig| 10-50)
+    then integrates over T / S only. The path samples stay at their phase fractions, the
+    torque intervals count from the phase's start, the guard holds at the last segment's
+    end; 1 (the default) is the NLP of one shooting node per phase.
     """
 
     speed: float | None = None
@@ -162,10 +172,12 @@ class GaitConstraints:
     objective: str = "cot"
     objective_weights: tuple[float, float] | None = None
     regularise: float | None = None
+    segments: int = 1
 
     def __post_init__(self):
         check_problem_settings({name: getattr(self, name) for name in PROBLEM_SETTINGS},
                                "GaitConstraints.")
+        _check_segments(self.segments, "GaitConstraints.segments")
 
     def clearance_of(self, mode: str, frame: str) -> float:
         """The clearance margin (m) of ``frame`` in ``mode``: its ``frame_clearances`` entry
@@ -201,6 +213,8 @@ class GaitConstraints:
             record["objective"] = self.objective
         if self.objective_weights is not None:
             record["objective_weights"] = list(self.objective_weights)
+        if self.segments != 1:                         # recorded when used
+            record["segments"] = self.segments
         return record
 
     @classmethod
@@ -231,11 +245,20 @@ class GaitConstraints:
                 values[field] = _mode_pairs(values.pop(name), name, form)
         if "joint_bounds" in values:
             values["joint_bounds"] = _joint_ranges(values["joint_bounds"])
+        if "segments" in values:
+            _check_segments(values["segments"], "constraints.segments")
         if isinstance(values.get("objective_weights"), list):
             values["objective_weights"] = tuple(values["objective_weights"])
         check_problem_settings({name: values.get(name, GaitConstraints.__dataclass_fields__[
             name].default) for name in PROBLEM_SETTINGS}, "constraints.")
         return cls(**{k: v for k, v in values.items() if k in cls.__dataclass_fields__})
+
+
+def _check_segments(value, name: str) -> None:
+    """Shooting segments per phase: a whole number >= 1; ValueError naming ``name``."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+        raise ValueError(f"{name}: expected a whole number of shooting segments per phase "
+                         f">= 1, got {value!r}")
 
 
 def _joint_ranges(block) -> tuple:
@@ -414,6 +437,14 @@ class MultipleShooting:
         start += (n_phase - 1) * self.ny
         self.iw = start + np.arange(self.nu)
         start += self.nu
+        # the gait's own step's segment starts (GaitConstraints.segments): segment j > 0 of
+        # phase k starts at the full state z[isegment[k][j - 1]] (none with one segment)
+        self.segments = constraints.segments
+        self.isegment = []
+        for _ in range(n_phase):
+            self.isegment.append([start + j * self.ny + np.arange(self.ny)
+                                  for j in range(self.segments - 1)])
+            start += (self.segments - 1) * self.ny
         redesign = constraints.robust_redesign and constraints.robust_perturb > 0
         if redesign and (redesigned_gain is None or robust_gains):
             raise ValueError("GaitConstraints.robust_redesign: expected a redesigned_gain "
@@ -475,7 +506,8 @@ class MultipleShooting:
     def initial_guess(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
         """z from an event-driven simulation of one step (which must succeed). A step that
         only fails at a URDF joint stop is simulated through it, and the NLP holds the stops
-        the guess passes or comes within their margin of from the start (:meth:`refine_samples`)."""
+        the guess passes or comes within their margin of from the start (:meth:`refine_samples`).
+        With segments, each segment starts on its phase's flow from the phase's start."""
         pmap = self.pmap
         result = pmap(x, u)
         if result.status is Status.JOINT_RANGE:
@@ -486,6 +518,7 @@ class MultipleShooting:
         durations = [result.durations[m] for m in self.cycle]
         states = [np.concatenate((t.q_after, t.v_after)) for t in result.transitions[:-1]]
         z = self.pack(x, u, durations, states, np.zeros(self.nu))
+        self._fill_segments(z)
         for sign, gain, legs in self.branches:  # the perturbed steps as simulated, if they run
             gain = self.redesigned(x, u)[0] if gain is None else gain
             xb = x * (1.0 + sign * self.spec.robust_perturb)
@@ -503,6 +536,26 @@ class MultipleShooting:
         z[self.iw] = np.abs(u) * self.evaluate(z)["variation"] + 1e-9 if self.uses_work else 0.0
         return z
 
+    def _fill_segments(self, z: np.ndarray) -> None:
+        """Set z's segment starts (:attr:`isegment`) on the flow of each phase from its start
+        in z (that of the simulated step, for a guess)."""
+        if self.segments == 1:
+            return
+        x, u, durations, states, _ = self.unpack(z)
+        q0, v0 = self.pmap.section_map.to_full(x)
+        for k, mode in enumerate(self.cycle):
+            y = np.concatenate((q0, v0)) if k == 0 else states[k - 1]
+            dyn = self.sim.dynamics[mode]
+            if dyn.contact_frame is not None:
+                dyn.set_anchor(np.zeros(3))
+            torques, dt = self.system.phase_torques(mode, u)
+            starts = tuple(j / self.segments for j in range(1, self.segments))
+            flow = phase_flow(dyn, y, torques, dt, durations[k], fractions=starts,
+                              rtol=self.sim.tolerances.rtol, atol=self.sim.tolerances.atol)
+            for idx, (ys, _) in zip(self.isegment[k], flow.samples):
+                z[idx] = ys
+        self._cache_key = None
+
     def scales(self) -> np.ndarray:
         """Typical magnitudes of the unknowns (rad, rad/s, N m, s, J) for variable scaling."""
         scale = np.ones(self.nz)
@@ -513,6 +566,8 @@ class MultipleShooting:
             scale[it] = 0.1
             for idx in iy:
                 scale[idx[self.sim.nq:]] = 10.0
+        for idx in (i for nodes in self.isegment for i in nodes):
+            scale[idx[self.sim.nq:]] = 10.0
         scale[self.iw] = 10.0
         return scale
 
@@ -587,7 +642,8 @@ class MultipleShooting:
         x_of_z = np.zeros((self.n, nz))
         x_of_z[:, self.ix] = np.eye(self.n)
         variations, y_plus, dy_plus = self._step(z, rows, x, x_of_z, u, du, self.it,
-                                                 self.iy, nominal=True, context="")
+                                                 self.iy, nominal=True, context="",
+                                                 segments=self.isegment)
         eq, deq, ineq, dineq = rows.eq, rows.deq, rows.ineq, rows.dineq
         nq = self.sim.nq
         independent = np.concatenate((self.pmap.section_map.independent,
@@ -758,9 +814,11 @@ class MultipleShooting:
                 rows.ineq.append(1.0 - sign * u[i] / effort[i])
                 rows.dineq.append(-sign * du[i] / effort[i])
 
-    def _step(self, z, rows, x0, dx0, u, du, it, iy, *, nominal: bool, context: str):
+    def _step(self, z, rows, x0, dx0, u, du, it, iy, *, nominal: bool, context: str,
+              segments=None):
         """Constraint rows of one step from section state x0 under controls u (phase
-        durations z[it], later phase starts z[iy]); dx0 (n x nz) and du (n_u x nz) give x0's
+        durations z[it], later phase starts z[iy], with ``segments`` the starts of each
+        phase's later segments, :attr:`isegment`); dx0 (n x nz) and du (n_u x nz) give x0's
         and u's derivatives. The nominal step also gets the work slacks, clearance margins and
         friction cone; it returns the motor variations and the state after the last reset
         with its derivative. Rows are labelled ``context`` + mode + what they hold."""
@@ -794,25 +852,57 @@ class MultipleShooting:
             else:
                 torques, dt, du_phase = u[sl].reshape(phase.intervals, n_motors), phase.dt, du[sl]
             where = f"{context}{mode} (phase {k + 1} of the step)"
-            try:
-                flow = phase_flow(dyn, y, torques, dt, durations[k], fractions=self.fractions,
-                                  rtol=sim.tolerances.rtol, atol=sim.tolerances.atol)
-            except SimulationError as exc:
-                raise SimulationError(f"{where}: {exc}") from None
+            nodes = [] if segments is None else segments[k]
+            n_seg = len(nodes) + 1
+            pieces = []       # (flow, chain, its phase fractions, its offset derivatives)
+            for j in range(n_seg):
+                if j > 0:
+                    y_j = z[nodes[j - 1]]
+                    dy_j = np.zeros((ny, nz))
+                    dy_j[:, nodes[j - 1]] = np.eye(ny)
+                else:
+                    y_j, dy_j = y, dy
+                fractions = self._segment_fractions(self.fractions, j, n_seg)
+                try:
+                    flow = phase_flow(dyn, y_j, torques, dt, durations[k] / n_seg,
+                                      fractions=(fractions if n_seg == 1 else
+                                                 tuple(s * n_seg - j for s in fractions)),
+                                      rtol=sim.tolerances.rtol, atol=sim.tolerances.atol,
+                                      offset=j * durations[k] / n_seg if j > 0 else None)
+                except SimulationError as exc:
+                    raise SimulationError(f"{where}: {exc}") from None
 
-            def chain(d, dy=dy, du_phase=du_phase, k=k):
-                out = d[:, :ny] @ dy + d[:, ny:ny + len(du_phase)] @ du_phase
-                out[:, it[k]] += d[:, -1]
-                return out
+                def chain(d, d_offset=None, dy=dy_j, du_phase=du_phase, k=k, j=j, n_seg=n_seg):
+                    """d/dz of a segment's output from d/d(y_j, u_phase, T / S) and, past the
+                    first segment, d/d(its start time j T / S)."""
+                    out = d[:, :ny] @ dy + d[:, ny:ny + len(du_phase)] @ du_phase
+                    if n_seg == 1:
+                        out[:, it[k]] += d[:, -1]
+                    else:
+                        out[:, it[k]] += d[:, -1] / n_seg
+                        if j > 0:
+                            out[:, it[k]] += (j / n_seg) * d_offset
+                    return out
+                pieces.append((flow, chain, fractions))
+            if n_seg == 1:
+                flow, chain, _ = pieces[0]
 
             # work slacks: w >= +-u V per interval and motor (unless nothing uses the work:
             # the slacks are then fixed at zero, see bounds)
             if nominal and phase is not None and not self.uses_work:
-                variations[sl] = flow.variation.ravel()
+                variations[sl] = (flow.variation.ravel() if n_seg == 1 else
+                                  sum(p[0].variation.ravel() for p in pieces))
             elif nominal and phase is not None:
                 rows.family = f"{where}: work slack w >= |u V| (J)"
-                var = flow.variation.ravel()
-                dvar = chain(flow.dvariation.reshape(len(var), -1))
+                if n_seg == 1:
+                    var = flow.variation.ravel()
+                    dvar = chain(flow.dvariation.reshape(len(var), -1))
+                else:             # the segments' variations of each interval add up
+                    var = sum(f.variation.ravel() for f, _, _ in pieces)
+                    dvar = sum(c(f.dvariation.reshape(len(var), -1),
+                                 None if f.dvariation_offset is None
+                                 else f.dvariation_offset.ravel())
+                               for f, c, _ in pieces)
                 variations[sl] = var
                 for j, (u_j, w_col) in enumerate(zip(u[sl], self.iw[sl])):
                     for sign in (1.0, -1.0):
@@ -833,8 +923,11 @@ class MultipleShooting:
                 dineq.append((dacc_dy @ dy + dacc_du @ du_phase[:n_motors]) / system.gravity)
             # path samples
             cone_samples = []
-            for s, (ys, dys) in zip(self.fractions, flow.samples):
-                dys = chain(dys)
+            path = ((s, sample, c, None if f.samples_offset is None else f.samples_offset[i])
+                    for f, c, fractions in pieces
+                    for i, (s, sample) in enumerate(zip(fractions, f.samples)))
+            for s, (ys, dys), chain_s, dys_offset in path:
+                dys = chain_s(dys, dys_offset)
                 interval = 0 if dt is None else min(int(s * durations[k] / dt), len(torques) - 1)
                 for frame, minimum in self._limited_frames(spec_mode, transition):
                     ramp = self._ramp(frame, s, transition, previous_contact)
@@ -866,7 +959,17 @@ class MultipleShooting:
             if cone_samples:
                 rows.family = f"{where}: friction cone |T| <= {spec.friction:g} N (body weights)"
                 self._friction_rows(cone_samples, rows)
-            y_end, dy_end = flow.y, chain(flow.dy)
+            for j, (f, c, _) in enumerate(pieces[:-1]):      # segments join end to start
+                for name, unit, gap in zip(self._state_names, self._state_units,
+                                           (z[nodes[j]] - f.y) / y_unit):
+                    rows.family = (f"{where}: continuity of {name} into segment {j + 2} of "
+                                   f"{n_seg} ({unit})")
+                    eq.append(gap)
+                block = -c(f.dy, f.dy_offset)
+                block[:, nodes[j]] += np.eye(ny)
+                deq.extend(block / y_unit[:, None])
+            flow, chain, _ = pieces[-1]
+            y_end, dy_end = flow.y, chain(flow.dy, flow.dy_offset)
             self._held_limit_rows(mode, y_end, dy_end, rows, where, "the phase's end",
                                   nominal=nominal)
             if nominal and self.joint_bounds[mode]:
@@ -974,13 +1077,13 @@ class MultipleShooting:
             if dyn.contact_frame is not None:
                 dyn.set_anchor(np.zeros(3))
             torques, dt = self.system.phase_torques(mode, u)
-            flow = phase_flow(dyn, y, torques, dt, durations[k], fractions=dense)
+            samples, grid, y_end = self._phase_samples(z, k, y, dyn, torques, dt, dense)
             if dyn.contact_frame is not None and self.spec.friction is not None:
-                added |= self._friction_fractions(dyn, torques, dt, durations[k], dense,
-                                                  flow.samples)
+                added |= self._friction_fractions(dyn, torques, dt, durations[k], grid,
+                                                  samples)
             for frame, minimum in self._limited_frames(spec_mode, transition):
                 worst = None
-                for s, (ys, _) in zip(dense, flow.samples):
+                for s, (ys, _) in zip(grid, samples):
                     margin = (self.spec.clearance_of(mode, frame)
                               * self._ramp(frame, s, transition, previous_contact))
                     slack = self.kinematics.height(frame, ys[:self.sim.nq]) - minimum - margin
@@ -988,7 +1091,7 @@ class MultipleShooting:
                         worst = (slack, s)
                 if worst is not None:
                     added.add(round(worst[1], 6))
-            deepest, new = self._passed_stops(mode, flow.samples, dense, flow.y)
+            deepest, new = self._passed_stops(mode, samples, grid, y_end)
             added |= set(deepest)
             stops += new
             previous_contact = self._released(k)
@@ -1073,11 +1176,40 @@ class MultipleShooting:
             if dyn.contact_frame is not None:
                 dyn.set_anchor(np.zeros(3))
             torques, dt = self.system.phase_torques(mode, u)
-            flow = phase_flow(dyn, y, torques, dt, durations[k], fractions=self.fractions)
-            self._passed_stops(mode, flow.samples, self.fractions, flow.y)
+            samples, fractions, y_end = self._phase_samples(z, k, y, dyn, torques, dt,
+                                                            self.fractions)
+            self._passed_stops(mode, samples, fractions, y_end)
         self._cache_key = None
 
     # -- pieces -----------------------------------------------------------------------
+    @staticmethod
+    def _segment_fractions(fractions, j: int, n_seg: int) -> tuple:
+        """The phase ``fractions`` segment j of ``n_seg`` samples (all with one segment):
+        those in [j / n_seg, (j + 1) / n_seg), the last segment's up to 1."""
+        if n_seg == 1:
+            return tuple(fractions)
+        return tuple(s for s in fractions
+                     if j <= s * n_seg and (s * n_seg < j + 1 or j == n_seg - 1))
+
+    def _phase_samples(self, z, k: int, y, dyn, torques, dt, fractions):
+        """Phase k of z's own step from y, sampled at the phase ``fractions`` segment by
+        segment (each from its start in z): (samples (y_s, dy_s), their fractions, the end
+        state)."""
+        duration = z[self.it[k]]
+        nodes = self.isegment[k]
+        if not nodes:
+            flow = phase_flow(dyn, y, torques, dt, duration, fractions=fractions)
+            return list(flow.samples), list(fractions), flow.y
+        n_seg, samples, where = len(nodes) + 1, [], []
+        for j in range(n_seg):
+            part = self._segment_fractions(fractions, j, n_seg)
+            flow = phase_flow(dyn, y if j == 0 else z[nodes[j - 1]], torques, dt,
+                              duration / n_seg, fractions=tuple(s * n_seg - j for s in part),
+                              offset=j * duration / n_seg if j > 0 else None)
+            samples += list(flow.samples)
+            where += list(part)
+        return samples, where, flow.y
+
     @classmethod
     def held_frames(cls, spec_mode, transition) -> tuple[str, ...]:
         """Names of the frames whose heights the NLP holds at a mode's path samples."""

@@ -11,6 +11,10 @@ phase's torques and T:
   coordinate theta = c . q, so that the work of eq. 14 is W = sum |u| V. V is summed between
   the zeros of theta_dot, located on the dense output; its derivative follows from Phi at
   those zeros (theta is stationary there, so their motion does not contribute).
+
+With ``offset`` the flow is a shooting segment that starts ``offset`` s into the phase: the
+torque intervals are still the phase's, counted from its start, and the derivatives with
+respect to the offset (the segment's duration held) come back too.
 """
 
 from __future__ import annotations
@@ -33,6 +37,10 @@ class PhaseFlow:
 
     ``y`` (2 nq,) end state and ``dy`` (2 nq, nz); ``samples`` list of (y_s, dy_s);
     ``variation`` (intervals, motors) and ``dvariation`` (intervals, motors, nz).
+    With an ``offset`` (a segment starting inside the phase, :func:`phase_flow`):
+    ``dy_offset`` (2 nq,), ``samples_offset`` ((2 nq,) per sample) and
+    ``dvariation_offset`` (intervals, motors), the derivatives with respect to the offset at
+    fixed y0, torques and duration; None otherwise.
     """
 
     y: np.ndarray
@@ -40,12 +48,22 @@ class PhaseFlow:
     samples: tuple
     variation: np.ndarray
     dvariation: np.ndarray
+    dy_offset: np.ndarray | None = None
+    samples_offset: tuple | None = None
+    dvariation_offset: np.ndarray | None = None
 
 
 def phase_flow(dyn: ModeDynamics, y0: np.ndarray, torques: np.ndarray, dt: float | None,
                duration: float, *, fractions=(), rtol: float = 1e-11,
-               atol: float = 1e-11) -> PhaseFlow:
-    """Integrate one mode for ``duration`` s from y0 with ``torques`` (intervals, motors)."""
+               atol: float = 1e-11, offset: float | None = None) -> PhaseFlow:
+    """Integrate one mode for ``duration`` s from y0 with ``torques`` (intervals, motors).
+
+    ``offset`` (s): the flow starts that far into the phase, whose interval i (of ``dt``)
+    runs from i dt (the last one holding); times and ``fractions`` are the segment's own.
+    Its derivatives: moving the start by da at fixed local times is the non-autonomous
+    flow's dy(t)/da = f(y(t), t) - Phi(t) f(y0, 0) (Phi = dy/dy0), so ``dy_offset`` and
+    ``samples_offset`` are that; a motor's variation moves by -dV/dy0 f(y0) plus its rate
+    |theta_dot| at the segment's end, minus it at its start (which does not move)."""
     nq = dyn.nq
     n_int, n_m = torques.shape
     ny, nu = 2 * nq, n_int * n_m
@@ -54,17 +72,25 @@ def phase_flow(dyn: ModeDynamics, y0: np.ndarray, torques: np.ndarray, dt: float
     phi = np.zeros((ny, ny + nu))
     phi[:, :ny] = np.eye(ny)
     y = np.asarray(y0, dtype=float).copy()
-    bounds = [0.0] + [k * dt for k in range(1, n_int) if dt is not None and k * dt < duration]
+    if offset is None:
+        first = 0                                    # interval the flow starts in
+        bounds = [0.0] + [k * dt for k in range(1, n_int) if dt is not None and k * dt < duration]
+    else:
+        first = 0 if dt is None else sum(1 for k in range(1, n_int) if k * dt <= offset)
+        bounds = [0.0] + [k * dt - offset for k in range(first + 1, n_int)
+                          if dt is not None and k * dt - offset < duration]
     bounds.append(duration)
+    first_sign = np.full(n_m, np.nan)               # sign of each motor's first increment
     sample_times = sorted((s * duration, s) for s in fractions)
     samples = {}
     variation = np.zeros((n_int, n_m))
     dvariation = np.zeros((n_int, n_m, nz))
-    for i in range(len(bounds) - 1):
+    for piece in range(len(bounds) - 1):
+        i = first + piece                            # the phase's interval
         cols = slice(ny + i * n_m, ny + (i + 1) * n_m)
         tau = dyn.motor_matrix @ torques[i]
         shape = phi.shape
-        t0, t1 = bounds[i], bounds[i + 1]
+        t0, t1 = bounds[piece], bounds[piece + 1]
         if t1 <= t0:
             continue
         rhs = dyn.variational_flow(tau, shape, cols)
@@ -93,6 +119,8 @@ def phase_flow(dyn: ModeDynamics, y0: np.ndarray, torques: np.ndarray, dt: float
                 theta = rows[m] @ zz[:nq]
                 dtheta = rows[m] @ zz[ny:].reshape(shape)[:nq]
                 sign = np.sign(theta - last_theta[m])
+                if piece == 0 and np.isnan(first_sign[m]):
+                    first_sign[m] = sign
                 variation[i, m] += abs(theta - last_theta[m])
                 dvariation[i, m, :ny + nu] += sign * (dtheta - last_dtheta[m])
                 last_theta[m], last_dtheta[m] = theta, dtheta
@@ -101,19 +129,29 @@ def phase_flow(dyn: ModeDynamics, y0: np.ndarray, torques: np.ndarray, dt: float
         phi = solver.y[ny:].reshape(shape).copy()
         theta_end, dtheta_end = rows @ y[:nq], rows @ phi[:nq]
         sign = np.sign(theta_end - last_theta)
+        if piece == 0:
+            first_sign = np.where(np.isnan(first_sign), sign, first_sign)
         variation[i] += np.abs(theta_end - last_theta)
         dvariation[i, :, :ny + nu] += sign[:, None] * (dtheta_end - last_dtheta)
-        if i == len(bounds) - 2:                     # only the last piece grows with T
+        if piece == len(bounds) - 2:                 # only the last piece grows with T
             dvariation[i, :, -1] += sign * (rows @ y[nq:])
-    f_end = dyn.rhs(y, dyn.motor_matrix @ torques[len(bounds) - 2])
+    f_end = dyn.rhs(y, dyn.motor_matrix @ torques[first + len(bounds) - 2])
     dy = np.column_stack((phi, f_end))
-    out_samples = []
+    out_samples, rates = [], []
     for _, s in sample_times:
         zz = samples[s]
         ys = zz[:ny]
         ps = zz[ny:].reshape(phi.shape)
         k = max(j for j in range(len(bounds) - 1) if bounds[j] <= s * duration) \
             if len(bounds) > 2 else 0
-        f_s = dyn.rhs(ys, dyn.motor_matrix @ torques[k])
+        f_s = dyn.rhs(ys, dyn.motor_matrix @ torques[first + k])
         out_samples.append((ys, np.column_stack((ps, s * f_s))))
-    return PhaseFlow(y, dy, tuple(out_samples), variation, dvariation)
+        rates.append(f_s)
+    if offset is None:
+        return PhaseFlow(y, dy, tuple(out_samples), variation, dvariation)
+    f_0 = dyn.rhs(np.asarray(y0, dtype=float), dyn.motor_matrix @ torques[first])
+    samples_offset = tuple(f_s - d[:, :ny] @ f_0 for (_, d), f_s in zip(out_samples, rates))
+    dvariation_offset = -dvariation[:, :, :ny] @ f_0 + dvariation[:, :, -1]
+    dvariation_offset[first] -= np.nan_to_num(first_sign) * (rows @ f_0[:nq])
+    return PhaseFlow(y, dy, tuple(out_samples), variation, dvariation,
+                     f_end - phi[:, :ny] @ f_0, samples_offset, dvariation_offset)
