@@ -242,7 +242,7 @@ def _gait_solve(args: argparse.Namespace) -> int:
         motor_max_torques=_mode_triples(             # checked against the control phases
             system, "--max-torque-of", "PHASE:MOTOR=NM", args.max_torque_of,
             lambda triples: system.control_efforts(motor_max_torques=triples)),
-        max_cot=args.max_cot, urdf_velocity=args.urdf_velocity,
+        max_cot=args.max_cot, urdf_velocity=args.urdf_velocity, segments=args.segments,
         **_gait_problem(system, args))               # the graph's, the options in its place
     _check_solve_options(args, system)
     job = GaitJob(system, constraints, starts=args.starts, seed=args.seed, warm_start=warm,
@@ -379,7 +379,7 @@ def _unheld_by_period(args) -> list[str]:
              ("--min-duration", args.min_duration), ("--max-duration", args.max_duration),
              ("--max-torque", args.max_torque is not None),
              ("--max-torque-of", args.max_torque_of), ("--max-cot", args.max_cot is not None),
-             ("--urdf-velocity", args.urdf_velocity),
+             ("--urdf-velocity", args.urdf_velocity), ("--segments", args.segments != 1),
              *((option, getattr(args, name) is not None and getattr(args, name) != [])
                for name, option in PROBLEM_OPTIONS.items()),
              ("--time-limit", args.time_limit is not None), ("--verbose", args.verbose))
@@ -658,6 +658,9 @@ def build_parser() -> argparse.ArgumentParser:
                    "torque per distance (N^2 m s)")
     p.add_argument("--regularise", type=positive_float, metavar="W", help="add W ||u||^2 / n_u "
                    "(u in N m) to the objective (graph default; none)")
+    p.add_argument("--segments", type=positive_int, default=1, metavar="S",
+                   help="shooting segments per phase, each with its own start state (default "
+                   "1; more for an unstable phase, e.g. a walker's stance)")
     p.add_argument("--starts", type=positive_int, default=8, help="random starts (default 8)")
     p.add_argument("--seed", type=non_negative_int, default=0, help="random seed of the starts")
     p.add_argument("--warm-start", metavar="GAIT.json", help="start from this gait instead")
