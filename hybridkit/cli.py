@@ -397,6 +397,35 @@ def _pmap(system):
     return PoincareMap(system)
 
 
+def _gait_guess(args: argparse.Namespace) -> int:
+    from .gait.file import graph_inputs, save_gait
+    from .gait.guess import completing_guess
+    from .gait.metrics import gait_metrics, mode_durations_text
+    from .model.spec import load_graph
+
+    system = load_graph(args.graph)
+    check_outputs(graph_inputs(system), files=[("-o", args.output)])
+    posture = dict(args.posture or ())
+    try:
+        x, u, result = completing_guess(system, posture, args.step_duration,
+                                        step_length=args.step_length, speed=args.speed)
+    except SpecError:
+        raise
+    except ValueError as exc:                # no scaling completes a step: a failed computation
+        print(f"{system.path}: no guess written: {exc}")
+        return 1
+    metrics = gait_metrics(_pmap(system), x, u)
+    save_gait(args.output, system, x, u, metrics.file_block(), {
+        "command": " ".join(args.command_line),
+        "guess": {"posture": posture, "step_duration": args.step_duration,
+                  "step_length": args.step_length, "speed": args.speed,
+                  "periodic": False}})
+    print(f"guess written to {args.output}: its step completes ({mode_durations_text(system, result)}, "
+          f"step {result.step_length:.4f} m, speed {result.speed:.3f} m/s), not periodic "
+          f"(||P(x, u) - x|| = {metrics.residual:.3g}); a start for gait solve --warm-start")
+    return 0
+
+
 def _gait_check(args: argparse.Namespace) -> int:
     import math
 
@@ -708,6 +737,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", help="gait file to write (atomically; only on success)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_gait_solve)
+    p = gsub.add_parser("guess", help="a start for --warm-start from a posture, a step length "
+                        "and a step duration (hybridkit.gait.guess)")
+    p.add_argument("graph", help="mode graph YAML file")
+    p.add_argument("--posture", type=name_value, action="append", metavar="JOINT=ANGLE",
+                   help="a section joint's angle at the section (rad or m; repeatable; the "
+                   "others at rest, those free placing the feet)")
+    p.add_argument("--step-duration", type=positive_float, required=True, metavar="S",
+                   help="the step's duration, s")
+    p.add_argument("--step-length", type=positive_float, metavar="M", help="the feet's distance "
+                   "at the section, m (a graph whose step leaves a foot on the ground)")
+    p.add_argument("--speed", type=finite_float, help="section speed, m/s (graph default)")
+    p.add_argument("-o", "--output", required=True, help="gait file to write (atomically)")
+    p.set_defaults(func=_gait_guess)
     p = gsub.add_parser("check", help="re-simulate a gait: residual, COT, eigenvalues, TDFC")
     p.add_argument("gait", help="gait file (JSON)")
     p.add_argument("--json", action="store_true", help="print one JSON object")

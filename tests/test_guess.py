@@ -62,3 +62,22 @@ def test_a_runner_has_no_step_length_to_place():
         posture_guess(system, {"knee_1": -0.5}, 0.2, step_length=0.5)
     with pytest.raises(SpecError, match="torso is not a section coordinate"):
         posture_guess(system, {"torso": 0.1}, 0.2)
+
+
+def test_gait_guess_writes_a_start_whose_step_completes(tmp_path, capsys):
+    from hybridkit import load_gait
+    from hybridkit.cli import main
+
+    out = tmp_path / "guess.json"
+    assert main(["gait", "guess", str(WALKER), "--posture", "torso=0.05", "--posture",
+                 "knee_1=-0.3", "--posture", "knee_2=-0.5", "--step-length", "0.3",
+                 "--step-duration", "0.45", "-o", str(out)]) == 0
+    assert "its step completes" in capsys.readouterr().out
+    guess = load_gait(out)
+    result = PoincareMap(guess.system)(guess.x, guess.u)
+    assert result.ok and result.step_length > 0.3                  # ahead by min_ahead at least
+    assert guess.data["provenance"]["guess"]["periodic"] is False
+    runner = ROOT / "gaits" / "running.yaml"
+    assert main(["gait", "guess", str(runner), "--step-length", "0.3", "--step-duration", "0.2",
+                 "-o", str(tmp_path / "no.json")]) == 2
+    assert not (tmp_path / "no.json").exists()

@@ -26,7 +26,12 @@ from ..map.starts import rest_posture
 from ..model.graph import HybridSystem
 from ..model.terrain import PLANE_AXES
 
-__all__ = ["posture_guess"]
+__all__ = ["posture_guess", "completing_guess", "TORQUE_SCALES", "RATE_SCALES"]
+
+TORQUE_SCALES = (1.0, 1.2, 0.8, 1.4)
+"""Scalings of the holding torques :func:`completing_guess` tries, in order."""
+RATE_SCALES = (1.0, 0.7, 1.4)
+"""Scalings of the section rates it tries, in order."""
 
 
 def posture_guess(system: HybridSystem, posture: dict[str, float], step_duration: float, *,
@@ -131,3 +136,28 @@ def _holding_torques(pmap, x, q_end_sec, step_duration) -> np.ndarray:
         start += phase.intervals * dt if phase.dt is not None else step_duration
     u = np.concatenate(u) if u else np.zeros(0)
     return np.clip(u, -efforts, efforts)
+
+
+def completing_guess(system: HybridSystem, posture: dict[str, float], step_duration: float, *,
+                     step_length: float | None = None, speed: float | None = None):
+    """The first of :func:`posture_guess`'s guesses, its torques scaled by TORQUE_SCALES and
+    its rates by RATE_SCALES (in that order), whose step completes: (x, u, the step's
+    PoincareResult). ValueError listing why each failed when none does."""
+    x0, u0 = posture_guess(system, posture, step_duration, step_length=step_length,
+                           speed=speed)
+    pmap = PoincareMap(system)
+    k = len(x0) // 2
+    efforts = system.control_efforts()
+    failures = {}
+    for rate in RATE_SCALES:
+        for torque in TORQUE_SCALES:
+            x = np.concatenate((x0[:k], rate * x0[k:]))
+            u = np.clip(torque * u0, -efforts, efforts)
+            result = pmap(x, u)
+            if result.ok:
+                return x, u, result
+            failures[result.status.value] = failures.get(result.status.value, 0) + 1
+    raise ValueError(f"no scaling of the guess completes a step ({len(RATE_SCALES)} rate x "
+                     f"{len(TORQUE_SCALES)} torque scalings: " + ", ".join(
+                         f"{s} {n}" for s, n in sorted(failures.items(), key=lambda kv: -kv[1]))
+                     + "); change the posture, the step length or the step duration")
