@@ -1,6 +1,7 @@
-"""Print the bash block under one README.md heading, verbatim (.ci/run runs it).
+"""The bash block under one README.md heading, verbatim: tests/test_examples.py checks that
+.ci/run runs README's Tests and Quick start commands as written.
 
-Usage: python .ci/readme_block.py "Quick start"
+Usage: python .ci/readme_block.py "Quick start"   (prints the block)
 """
 
 import re

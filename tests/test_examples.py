@@ -36,7 +36,7 @@ def test_one_step_example_completes_the_step():
     assert "stance -> flight" in done.stdout and "flight -> stance" in done.stdout
 
 
-def test_ci_runs_the_readme_blocks():
+def test_ci_runs_the_readme_commands_as_written():
     sys.path.insert(0, str(ROOT / ".ci"))
     try:
         from readme_block import block_under
@@ -46,5 +46,7 @@ def test_ci_runs_the_readme_blocks():
     quick = block_under("Quick start", readme)
     assert "python examples/run_one_step.py" in quick and "hybridkit" in quick
     assert "pytest" in block_under("Tests", readme)
-    ci = (ROOT / ".ci" / "run").read_text()
-    assert 'readme_block.py "Quick start"' in ci and 'readme_block.py "Tests"' in ci
+    lines = (ROOT / ".ci" / "run").read_text().splitlines()
+    tests, quick = block_under("Tests", readme).strip(), quick.strip()
+    assert tests in lines and quick in lines                   # README's commands, verbatim
+    assert lines.index(tests) < lines.index(quick)             # the tests first, then the demo
