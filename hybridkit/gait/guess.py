@@ -22,7 +22,7 @@ import pinocchio as pin
 from ..errors import SpecError
 from ..map.poincare import PoincareMap
 from ..map.section_surface import grounded_frames, onto_section_surface, relabelled
-from ..map.starts import rest_posture
+from ..map.starts import at_speed, rest_posture
 from ..model.graph import HybridSystem
 from ..model.terrain import PLANE_AXES
 
@@ -64,18 +64,10 @@ def posture_guess(system: HybridSystem, posture: dict[str, float], step_duration
     end = relabelled(pmap, x)                       # where a symmetric step ends
     x[k:] = (end[:k] - q_sec) / step_duration
     speed = system.gait.speed if speed is None else speed
-    x = _at_speed(pmap, x, speed)
+    x = at_speed(pmap, x, speed)
     if frames:                      # the swing foot leaving the ground, then the speed again
-        x = _at_speed(pmap, onto_section_surface(pmap, x).x, speed)
+        x = at_speed(pmap, onto_section_surface(pmap, x, frames).x, speed)
     return x, _holding_torques(pmap, x, end[:k], step_duration)
-
-
-def _at_speed(pmap, x, speed):
-    """x with its rates scaled to the section ``speed`` (unchanged without one)."""
-    now, k = pmap.speed(x), len(x) // 2
-    if speed is None or not now * speed > 0:
-        return x
-    return np.concatenate((x[:k], x[k:] * (speed / now)))
 
 
 def _placed(pmap, q_sec, frames, step_length, free, iterations: int = 30) -> np.ndarray:
@@ -112,9 +104,7 @@ def _holding_torques(pmap, x, q_end_sec, step_duration) -> np.ndarray:
     model = system.robot.model
     data = model.createData()
     k = len(q_end_sec)
-    order = [next(i for i, m in enumerate(system.robot.motors) if m.name == name)
-             for name in system.motors]
-    motors = np.array([system.robot.motors[i].coefficients for i in order]).T   # S, nv x m
+    motors = system.motor_matrix()                     # S, nv x n_motors
     efforts = system.control_efforts()
     u, start = [], 0.0
     for phase in system.phases:

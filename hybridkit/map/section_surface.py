@@ -45,18 +45,24 @@ class SectionStart:
                 f"corrected by {self.correction:.3g} rad)") if self.frames else ""
 
 
+def _entering(system: HybridSystem):
+    """(mode before the section, the transition from it into the section, the coordinate
+    permutation of that transition's resets: new i <- old perm[i])."""
+    before = system.modes[system.step_cycle()[-1]]
+    entering = before.transitions[0]
+    perm = np.arange(system.robot.nv)
+    for reset in entering.resets:
+        perm = reset.relabel(perm)
+    return before, entering, perm
+
+
 def grounded_frames(system: HybridSystem) -> tuple[str, ...]:
     """The frames the step leaves on the ground at the section, besides the anchor: the
     contact frame of the mode before the section, under the labels of the entering
     transition's resets (the frame at its position after them, found at random postures)."""
-    cycle = system.step_cycle()
-    before = system.modes[cycle[-1]]
-    entering = before.transitions[0]
+    before, entering, perm = _entering(system)
     if before.contact is None or entering.target != system.section.mode:
         return ()
-    perm = np.arange(system.robot.nv)
-    for reset in entering.resets:
-        perm = reset.relabel(perm)
     model = system.robot.model
     data = model.createData()
     rng = np.random.default_rng(0)
@@ -84,10 +90,12 @@ def on_section_surface(pmap: PoincareMap, x_star: np.ndarray, x: np.ndarray) -> 
     return _held(pmap, x, frames, heights, lift=None)
 
 
-def onto_section_surface(pmap: PoincareMap, x: np.ndarray) -> SectionStart:
-    """A random draw x with each grounded frame on the ground, leaving it at LIFT_SPEED or
-    faster (random starts of a cold solve)."""
-    frames = grounded_frames(pmap.system)
+def onto_section_surface(pmap: PoincareMap, x: np.ndarray,
+                         frames: tuple[str, ...] | None = None) -> SectionStart:
+    """A random draw x with each grounded frame (``frames``, default
+    :func:`grounded_frames`, which a caller drawing many starts computes once) on the ground,
+    leaving it at LIFT_SPEED or faster (random starts of a cold solve)."""
+    frames = grounded_frames(pmap.system) if frames is None else frames
     return _held(pmap, x, frames, np.zeros(len(frames)), lift=LIFT_SPEED) if frames else \
         SectionStart(np.asarray(x, dtype=float).copy(), (), 0.0)
 
@@ -120,26 +128,24 @@ def _held(pmap, x, frames, heights, lift, iterations: int = 20) -> SectionStart:
     return SectionStart(x, tuple(frames), float(np.linalg.norm(x - start)))
 
 
-def behind_anchor(pmap: PoincareMap, x: np.ndarray) -> bool:
-    """Whether x's grounded frames are where the entering touchdown left them: behind the
-    anchor by at least its ``min_ahead`` when that guard asks the landing frame to be ahead
-    (``ahead_of``); True when it asks nothing."""
+def behind_anchor(pmap: PoincareMap, x: np.ndarray,
+                  frames: tuple[str, ...] | None = None) -> bool:
+    """Whether x's grounded frames (``frames``, default :func:`grounded_frames`) are where
+    the entering touchdown left them: behind the anchor by at least its ``min_ahead`` when
+    that guard asks the landing frame to be ahead (``ahead_of``); True when it asks nothing."""
     system = pmap.system
-    guard = system.modes[system.step_cycle()[-1]].transitions[0].guard
+    guard = _entering(system)[1].guard
     if getattr(guard, "ahead_of", None) is None:
         return True
     q, _ = pmap.section_map.to_full(x)
     kin = pmap.simulator.kinematics
-    return all(kin.ahead(system.section.anchor, f, q) >= guard.min_ahead
-               for f in grounded_frames(system))
+    frames = grounded_frames(system) if frames is None else frames
+    return all(kin.ahead(system.section.anchor, f, q) >= guard.min_ahead for f in frames)
 
 
 def relabelled(pmap: PoincareMap, x: np.ndarray) -> np.ndarray:
     """x under the entering transition's relabelling (a walker's legs swapped, the new
     stance foot pinned at the origin): a draw whose grounded foot is ahead has it behind."""
-    system = pmap.system
-    perm = np.arange(system.robot.nv)
-    for reset in system.modes[system.step_cycle()[-1]].transitions[0].resets:
-        perm = reset.relabel(perm)
+    perm = _entering(pmap.system)[2]
     q, v = pmap.section_map.to_full(x)
     return pmap.section_map.from_full(q[perm], v[perm])

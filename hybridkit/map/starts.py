@@ -16,7 +16,7 @@ from .poincare import PoincareMap
 from .section_surface import (behind_anchor, grounded_frames, onto_section_surface,
                               relabelled)
 
-__all__ = ["SETTLED", "random_start"]
+__all__ = ["SETTLED", "random_start", "at_speed"]
 
 SETTLED = 1e-4
 """Relative distance to periodic, ||P(x) - x|| / ||x||, of a settled passive start."""
@@ -53,16 +53,17 @@ def random_start(pmap: PoincareMap, rng: np.random.Generator, speed: float | Non
     torque = np.minimum(START_TORQUE, system.control_efforts())           # N m or N
     best, found = None, 0
     failures = Counter()
-    on_surface = bool(grounded_frames(system))
+    frames = grounded_frames(system)
     for _ in range(tries):
         x = np.concatenate((rng.uniform(-1.0, 1.0, k) + rest_posture(system),
                             rng.uniform(-rate, rate)))
         u = rng.uniform(-torque, torque)
-        if on_surface:             # the rates scaled to the speed, then the foot leaving
-            x = onto_section_surface(pmap, _at_speed(pmap, x, speed)).x
-            if not behind_anchor(pmap, x):           # the legs the other way round
-                x = onto_section_surface(pmap, _at_speed(pmap, relabelled(pmap, x), speed)).x
-            if not behind_anchor(pmap, x):
+        if frames:                 # the rates scaled to the speed, then the foot leaving
+            x = onto_section_surface(pmap, at_speed(pmap, x, speed, cap=10.0), frames).x
+            if not behind_anchor(pmap, x, frames):   # the legs the other way round
+                x = onto_section_surface(pmap, at_speed(pmap, relabelled(pmap, x), speed,
+                                                        cap=10.0), frames).x
+            if not behind_anchor(pmap, x, frames):
                 failures["swing_foot_ahead"] += 1
                 continue
         if speed is not None and abs(pmap.speed(x) - speed) > 0.6 * abs(speed):
@@ -95,15 +96,21 @@ def random_start(pmap: PoincareMap, rng: np.random.Generator, speed: float | Non
     return best[1], best[2]
 
 
-def _at_speed(pmap: PoincareMap, x: np.ndarray, speed: float | None) -> np.ndarray:
-    """x with its rates scaled so that the section speed is ``speed`` (at most 10 times up
-    or down; unchanged without a speed or where the draw moves the other way)."""
+def at_speed(pmap: PoincareMap, x: np.ndarray, speed: float | None,
+             cap: float | None = None) -> np.ndarray:
+    """x with its rates scaled so that the section speed (linear in them) is ``speed``: by at
+    most ``cap`` times up or down when given; unchanged without a speed or where x moves the
+    other way."""
     if speed is None:
         return x
     now = pmap.speed(x)
-    factor = speed / now if now * speed > 0 else 1.0
+    if not now * speed > 0:
+        return x
+    factor = speed / now
+    if cap is not None:
+        factor = min(max(factor, 1.0 / cap), cap)
     k = len(x) // 2
-    return np.concatenate((x[:k], x[k:] * min(max(factor, 0.1), 10.0)))
+    return np.concatenate((x[:k], x[k:] * factor))
 
 
 GUESS = "start from a guess (hybridkit.gait.guess.posture_guess)"
