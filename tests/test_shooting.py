@@ -10,6 +10,7 @@ from hybridkit import load_gait
 from hybridkit.gait.shooting import GaitConstraints, MultipleShooting
 from hybridkit.map.poincare import PoincareMap
 
+from .differences import central_columns
 from .test_physics import U_STEP, X_STEP
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -18,16 +19,10 @@ ROOT = Path(__file__).resolve().parent.parent
 def _central_differences(shooting, z, columns):
     """Central differences of the constraints [g_eq; g_in] in the columns of z (step 1e-6
     relative), a column per entry of ``columns``."""
-    cols = []
-    for i in columns:
-        h = 1e-6 * max(1.0, abs(z[i]))
-        plus, minus = z.copy(), z.copy()
-        plus[i] += h
-        minus[i] -= h
-        values = [np.concatenate((o["g_eq"], o["g_in"])) for o in
-                  (shooting._evaluate(plus), shooting._evaluate(minus))]
-        cols.append((values[0] - values[1]) / (2 * h))
-    return np.column_stack(cols)
+    def values(zz):
+        out = shooting._evaluate(zz)
+        return np.concatenate((out["g_eq"], out["g_in"]))
+    return central_columns(values, z, columns)
 
 
 def test_nlp_jacobians_match_finite_differences(running):
@@ -44,15 +39,7 @@ def test_nlp_jacobians_match_finite_differences(running):
     def values(zz):
         out = shooting._evaluate(zz)
         return np.concatenate(([out["f"]], out["g_eq"], out["g_in"]))
-
-    cols = []
-    for i in range(shooting.nz):
-        h = 1e-6 * max(1.0, abs(z[i]))
-        plus, minus = z.copy(), z.copy()
-        plus[i] += h
-        minus[i] -= h
-        cols.append((values(plus) - values(minus)) / (2 * h))
-    fd = np.column_stack(cols)
+    fd = central_columns(values, z, range(shooting.nz))
     assert np.linalg.norm(exact - fd) <= 1e-6 * np.linalg.norm(fd)
     rows = np.linalg.norm(exact - fd, axis=1) / (np.linalg.norm(fd, axis=1) + 1e-12)
     assert rows.max() <= 1e-6
@@ -314,7 +301,8 @@ def test_friction_bound_holds_between_samples():
 
     from hybridkit.gait.file import load_gait
     from hybridkit.gait.metrics import friction_ratios
-    from hybridkit.gait.solve import FRICTION_TOLERANCE, solve_gait
+    from hybridkit.gait.solve import solve_gait
+    from hybridkit.gait.verify import FRICTION_TOLERANCE
 
     gait = load_gait(Path(__file__).resolve().parent.parent / "gaits" / "running_level_basin10.json")
     pmap = PoincareMap(gait.system)

@@ -29,11 +29,8 @@ from ..map.starts import random_start
 from ..model.graph import HybridSystem
 from ..results import FixedPoint, RobustRound
 from ..simulation.simulate import Tolerances
-from ..simulation.trajectory import simulate_steps
-from .joint_speeds import fastest_joints
-from .metrics import friction_ratios
 from .shooting import GaitConstraints, MultipleShooting
-from .verify import FRICTION_TOLERANCE, PERIODIC_RESIDUAL, bound_violations
+from .verify import PERIODIC_RESIDUAL, between_samples_violations, bound_violations
 
 __all__ = ["solve_gait", "polish_fixed_point"]
 
@@ -629,21 +626,13 @@ def _confirm(pmap, shooting, z, constraints, status, iterations) -> FixedPoint:
     if not result.ok:
         return _failed(pmap, x, u, f"{status}; re-simulation fails: {result.message}", iterations)
     residual = float(np.linalg.norm(result.x_next - x))
-    if constraints.friction is not None and residual <= 1e-8:
-        ratio = friction_ratios(pmap, x, u)[0]
-        if ratio > constraints.friction + FRICTION_TOLERANCE:
-            return _failed(pmap, x, u, f"{status}; friction ratio {ratio:.4f} above the bound "
-                           f"{constraints.friction:g} between path samples", iterations)
-    if constraints.urdf_velocity and residual <= 1e-8:   # none beyond, between the samples too
-        fast = next((s for s in fastest_joints(simulate_steps(pmap.system, x, [u])) if s.beyond),
-                    None)
-        if fast is not None:
-            return _failed(pmap, x, u, f"{status}; {fast.joint} reaches {fast.speed:.4g} "
-                           f"(rad or m)/s between path samples, above its URDF velocity limit "
-                           f"{fast.limit:g}", iterations)
+    between = (between_samples_violations(pmap, x, u, constraints)
+               if residual <= PERIODIC_RESIDUAL else [])
+    if between:
+        return _failed(pmap, x, u, f"{status}; between path samples: {between[0]}", iterations)
     order_ok = tuple(t.source for t in result.transitions) == shooting.cycle
     # a confirmed fixed point is a gait even when IPOPT stopped before optimality
-    success = residual <= 1e-8 and order_ok and status != "Infeasible_Problem_Detected"
+    success = residual <= PERIODIC_RESIDUAL and order_ok and status != "Infeasible_Problem_Detected"
     message = status if order_ok else f"{status}; event order differs on re-simulation"
     return FixedPoint(x, u, residual, result, success, message, iterations)
 

@@ -25,7 +25,8 @@ from .joint_speeds import fastest_joints
 from .metrics import friction_ratios
 from .shooting import GaitConstraints, MultipleShooting
 
-__all__ = ["Violation", "constraint_violations", "bound_violations", "ROW_TOLERANCE",
+__all__ = ["Violation", "constraint_violations", "bound_violations",
+           "between_samples_violations", "ROW_TOLERANCE",
            "PERIODIC_RESIDUAL"]
 
 ROW_TOLERANCE = 1e-6
@@ -77,6 +78,16 @@ def constraint_violations(pmap: PoincareMap, x, u, constraints: GaitConstraints,
               if not g >= -ROW_TOLERANCE]
     found += [Violation(label, abs(g)) for label, g in zip(e["eq_labels"], e["g_eq"])
               if not abs(g) <= ROW_TOLERANCE and not label.startswith("periodicity")]
+    found += between_samples_violations(pmap, x, u, constraints)
+    return sorted(found, key=lambda v: -v.amount)
+
+
+def between_samples_violations(pmap: PoincareMap, x, u,
+                               constraints: GaitConstraints) -> list[Violation]:
+    """What the NLP holds at its samples only, checked on the re-simulated step between
+    them: the friction ratio (to FRICTION_TOLERANCE) and, with ``urdf_velocity``, each
+    joint's largest speed against its URDF limit."""
+    found = []
     if constraints.friction is not None:
         ratio = friction_ratios(pmap, x, u)[0]
         if ratio > constraints.friction + FRICTION_TOLERANCE:
@@ -87,7 +98,7 @@ def constraint_violations(pmap: PoincareMap, x, u, constraints: GaitConstraints,
             if s.beyond:
                 found.append(Violation(f"speed of {s.joint} within its URDF velocity limit "
                                        f"{s.limit:g} (rad/s or m/s)", s.speed - s.limit))
-    return sorted(found, key=lambda v: -v.amount)
+    return found
 
 
 def bound_violations(shooting: MultipleShooting, z: np.ndarray) -> list[Violation]:
