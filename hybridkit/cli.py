@@ -252,9 +252,6 @@ def _gait_solve(args: argparse.Namespace) -> int:
                   robust_rounds=ROBUST_ROUNDS if args.robust_rounds is None else args.robust_rounds,
                   robust_from_warm_start=args.robust_from_warm_start,
                   command=" ".join(args.command_line))
-    if args.robust and args.robust_redesign:       # a gain to redesign, before any work
-        from .gait.robust import robustness_check
-        robustness_check(system, args.robust, args.robust_controller, needs_gain=True)
     outcome = solve_job(job, _progress)
     fp = outcome.fixed_point
     written = outcome.write(args.output) if args.output else None

@@ -21,7 +21,8 @@ from ..model.graph import HybridSystem
 from ..results import FixedPoint
 from .file import Gait, save_gait
 from .problem import objective_label
-from .robust import DEFAULT_ROBUST_CONTROLLER, ROBUST_ROUNDS, robustness_check
+from .robust import (DEFAULT_ROBUST_CONTROLLER, ROBUST_ROUNDS, check_gain_controller,
+                     robustness_check)
 from .shooting import GaitConstraints
 from .verify import Violation, constraint_violations
 from .warm_start import check_warm_start, resample_controls, warm_start_chain
@@ -57,6 +58,8 @@ class GaitJob:
     def __post_init__(self):
         if self.warm_start is not None:
             check_warm_start(self.warm_start, self.system)
+        if self.robust and self.constraints.robust_redesign:   # a gain to redesign
+            check_gain_controller(self.robust_controller)
 
     @property
     def robust(self) -> bool:

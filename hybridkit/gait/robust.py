@@ -9,7 +9,8 @@ from pathlib import Path
 from ..errors import SpecError
 from ..model.graph import HybridSystem
 
-__all__ = ["ROBUST_STEPS", "ROBUST_ROUNDS", "DEFAULT_ROBUST_CONTROLLER", "robustness_check"]
+__all__ = ["ROBUST_STEPS", "ROBUST_ROUNDS", "DEFAULT_ROBUST_CONTROLLER", "robustness_check",
+           "robust_controller_spec", "check_gain_controller"]
 
 ROBUST_STEPS = 50
 """Steps within which the robustness controller must settle (Table 3's horizon)."""
@@ -19,6 +20,25 @@ DEFAULT_ROBUST_CONTROLLER = "controllers/pole_placement.yaml"
 """The robustness controller when none is named (pole placement, poles in [0, 0.2])."""
 
 
+def robust_controller_spec(spec: str | None) -> str:
+    """The robustness controller's spec: ``spec``, or the shipped DEFAULT_ROBUST_CONTROLLER."""
+    from .. import controllers
+
+    return spec or str(Path(controllers.__file__).parent / Path(DEFAULT_ROBUST_CONTROLLER).name)
+
+
+def check_gain_controller(spec: str | None) -> None:
+    """SpecError unless the robustness controller of ``spec`` has a state-feedback gain K
+    (what ``robust_redesign`` redesigns at every iterate)."""
+    from ..controllers import load_controller
+    from ..controllers.base import StateFeedback
+
+    spec = robust_controller_spec(spec)
+    if not isinstance(load_controller(spec)[0], StateFeedback):
+        raise SpecError(spec, "class", "--robust-redesign redesigns a state-feedback gain K; "
+                        "expected a StateFeedback controller (PolePlacement, DLQR, LinearOGY)")
+
+
 def robustness_check(system: HybridSystem, perturb: float, spec: str | None,
                      needs_gain: bool = False):
     """(accept, gain) for a robust solve: ``accept(fp) -> (bool, verdict)`` when the controller
@@ -26,18 +46,15 @@ def robustness_check(system: HybridSystem, perturb: float, spec: str | None,
     and x* (1 - p) on the full model; ``gain(x, u)`` its state-feedback gain K designed at
     (x, u), which the solve's closed-loop branches use (None for a controller without one;
     with ``needs_gain`` such a controller is a SpecError)."""
-    from .. import controllers
     from ..control.closed_loop import run_closed_loop
     from ..controllers import load_controller
-    from ..controllers.base import StateFeedback
     from ..map.linearize import linearize
     from ..map.poincare import PoincareMap
     from .file import Gait
 
-    spec = spec or str(Path(controllers.__file__).parent / Path(DEFAULT_ROBUST_CONTROLLER).name)
-    if needs_gain and not isinstance(load_controller(spec)[0], StateFeedback):
-        raise SpecError(spec, "class", "--robust-redesign redesigns a state-feedback gain K; "
-                        "expected a StateFeedback controller (PolePlacement, DLQR, LinearOGY)")
+    spec = robust_controller_spec(spec)
+    if needs_gain:
+        check_gain_controller(spec)
     pmap = PoincareMap(system)
     linearised = {}                  # a round's gain is designed where the last check was
 
