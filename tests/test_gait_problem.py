@@ -18,6 +18,7 @@ from hybridkit.gait.verify import constraint_violations
 from hybridkit.map.poincare import PoincareMap
 from hybridkit.simulation.trajectory import simulate_steps
 
+from .differences import central_columns
 from .test_spec import check_message, line_of, write_case
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -38,14 +39,7 @@ def _central_differences(shooting, z, rows, columns):
     def values(zz):
         out = shooting._evaluate(zz)
         return np.concatenate(([out["f"]], out["g_in"][rows]))
-    cols = []
-    for i in columns:
-        h = 1e-6 * max(1.0, abs(z[i]))
-        plus, minus = z.copy(), z.copy()
-        plus[i] += h
-        minus[i] -= h
-        cols.append((values(plus) - values(minus)) / (2 * h))
-    return np.column_stack(cols)
+    return central_columns(values, z, columns)
 
 
 def _torque_integral(gait) -> float:

@@ -16,6 +16,7 @@ from hybridkit.gait.solve import solve_gait
 from hybridkit.map.poincare import PoincareMap
 from hybridkit.simulation.phase_flow import phase_flow
 
+from .differences import central_columns
 from .test_five_link_walker import U as U_WALKER
 from .test_five_link_walker import X as X_WALKER
 
@@ -41,15 +42,7 @@ def _jacobian_errors(shooting, z):
     def values(zz):
         out = shooting._evaluate(zz)
         return np.concatenate(([out["f"]], out["g_eq"], out["g_in"]))
-
-    cols = []
-    for i in range(shooting.nz):
-        h = 1e-6 * max(1.0, abs(z[i]))
-        plus, minus = z.copy(), z.copy()
-        plus[i] += h
-        minus[i] -= h
-        cols.append((values(plus) - values(minus)) / (2 * h))
-    fd = np.column_stack(cols)
+    fd = central_columns(values, z, range(shooting.nz))
     rows = np.linalg.norm(exact - fd, axis=1) / (np.linalg.norm(fd, axis=1) + 1e-12)
     return np.linalg.norm(exact - fd) / np.linalg.norm(fd), rows.max()
 

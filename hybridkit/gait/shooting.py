@@ -541,14 +541,8 @@ class MultipleShooting:
         in z (that of the simulated step, for a guess)."""
         if self.segments == 1:
             return
-        x, u, durations, states, _ = self.unpack(z)
-        q0, v0 = self.pmap.section_map.to_full(x)
-        for k, mode in enumerate(self.cycle):
-            y = np.concatenate((q0, v0)) if k == 0 else states[k - 1]
-            dyn = self.sim.dynamics[mode]
-            if dyn.contact_frame is not None:
-                dyn.set_anchor(np.zeros(3))
-            torques, dt = self.system.phase_torques(mode, u)
+        durations = z[self.it]
+        for k, mode, y, dyn, torques, dt in self._phase_starts(z):
             starts = tuple(j / self.segments for j in range(1, self.segments))
             flow = phase_flow(dyn, y, torques, dt, durations[k], fractions=starts,
                               rtol=self.sim.tolerances.rtol, atol=self.sim.tolerances.atol)
@@ -1064,19 +1058,13 @@ class MultipleShooting:
         velocity limit, is held from then on at every sample, with its deepest fraction added.
         Returns how many fractions and limits were added.
         """
-        x, u, durations, states, _ = self.unpack(z)
-        q0, v0 = self.pmap.section_map.to_full(x)
+        durations = z[self.it]
         dense = tuple(np.linspace(0.0, 1.0, grid + 1)[1:-1])
         added, stops = set(), 0
         previous_contact = None
-        for k, mode in enumerate(self.cycle):
-            y = np.concatenate((q0, v0)) if k == 0 else states[k - 1]
-            dyn = self.sim.dynamics[mode]
+        for k, mode, y, dyn, torques, dt in self._phase_starts(z):
             spec_mode = self.system.modes[mode]
             transition = spec_mode.transitions[0]
-            if dyn.contact_frame is not None:
-                dyn.set_anchor(np.zeros(3))
-            torques, dt = self.system.phase_torques(mode, u)
             samples, grid, y_end = self._phase_samples(z, k, y, dyn, torques, dt, dense)
             if dyn.contact_frame is not None and self.spec.friction is not None:
                 added |= self._friction_fractions(dyn, torques, dt, durations[k], grid,
@@ -1165,10 +1153,11 @@ class MultipleShooting:
                            (f"d{joint}", nq + index, -1, -top, SPEED_MARGIN * top)]
         return limits + tuple(speeds)
 
-    def _hold_passed_stops(self, z: np.ndarray) -> None:
-        """Hold the limits that z's phases pass or come within their margin of at the NLP's own
-        samples (a guess)."""
-        x, u, durations, states, _ = self.unpack(z)
+    def _phase_starts(self, z: np.ndarray):
+        """Each phase of z as (k, mode, start state y = [q, v], its dynamics with the contact
+        anchored at the origin, its torques and interval dt): the section's full state for the
+        first phase, z's phase starts for the others."""
+        x, u, _, states, _ = self.unpack(z)
         q0, v0 = self.pmap.section_map.to_full(x)
         for k, mode in enumerate(self.cycle):
             y = np.concatenate((q0, v0)) if k == 0 else states[k - 1]
@@ -1176,6 +1165,12 @@ class MultipleShooting:
             if dyn.contact_frame is not None:
                 dyn.set_anchor(np.zeros(3))
             torques, dt = self.system.phase_torques(mode, u)
+            yield k, mode, y, dyn, torques, dt
+
+    def _hold_passed_stops(self, z: np.ndarray) -> None:
+        """Hold the limits that z's phases pass or come within their margin of at the NLP's own
+        samples (a guess)."""
+        for k, mode, y, dyn, torques, dt in self._phase_starts(z):
             samples, fractions, y_end = self._phase_samples(z, k, y, dyn, torques, dt,
                                                             self.fractions)
             self._passed_stops(mode, samples, fractions, y_end)
