@@ -315,7 +315,8 @@ def test_friction_bound_holds_between_samples():
 
 def test_a_frame_clearance_of_one_mode_moves_only_its_rows():
     """--clearance-of stance:foot_2=0.2: the swing foot's height rows in stance ask for 0.2 m
-    (ramped only where the foot lifts or lands), every other row keeps the clearance."""
+    (ramped only where the foot lifts or lands), every other row keeps the clearance; a
+    clearance for a frame the mode does not hold (knee_1 in flight) adds its height rows."""
     from hybridkit.gait.shooting import check_frame_clearances
 
     gait = load_gait(ROOT / "gaits" / "running_level_basin10.json")
@@ -333,9 +334,13 @@ def test_a_frame_clearance_of_one_mode_moves_only_its_rows():
     record = GaitConstraints(frame_clearances=(("stance", "foot_2", 0.2),)).to_record()
     assert record["clearances"] == {"stance:foot_2": 0.2}
     assert GaitConstraints.from_record(record).frame_clearances == (("stance", "foot_2", 0.2),)
-    with pytest.raises(ValueError, match="flight:knee_1: expected a frame whose height flight "
-                                         "holds"):
-        check_frame_clearances(gait.system, [("flight", "knee_1", 0.1)])
+    with pytest.raises(ValueError, match="flight:toe: unknown frame 'toe'"):
+        check_frame_clearances(gait.system, [("flight", "toe", 0.1)])
+    knee = GaitConstraints(speed=10.0, frame_clearances=(("flight", "knee_1", 0.1),))
+    check_frame_clearances(gait.system, knee.frame_clearances)
+    e = MultipleShooting(pmap, knee).evaluate(shooting.initial_guess(gait.x, gait.u))
+    assert any(lab.startswith("flight") and "height of knee_1" in lab and lab.endswith(
+        "(m above 0.1)") for lab in e["in_labels"])           # a frame flight did not hold
     with pytest.raises(ValueError, match="given twice"):
         check_frame_clearances(gait.system, [("stance", "foot_2", 0.1), ("stance", "foot_2", 0.2)])
 
@@ -459,3 +464,17 @@ def test_one_motor_bound_apart_holds_in_the_solved_gait():
     record = json.loads(json.dumps(spec.to_record()))   # as a gait file stores it
     assert record["max_torques"] == {"flight:knee_2_motor": 180.0}
     assert GaitConstraints.from_record(record) == spec
+
+
+def test_the_feasibility_stage_objective_is_not_cached_into_the_cot_stage():
+    """The COT stage starts where the feasibility stage ended: its first evaluation at that
+    same z is the COT, not the feasibility stage's cached 0 (which made a run that stopped at
+    an acceptable level return its start as the 'best feasible iterate')."""
+    gait = load_gait(ROOT / "gaits" / "running_level.json")
+    speed = gait.data["provenance"]["constraints"]["speed"]
+    shooting = MultipleShooting(PoincareMap(gait.system), GaitConstraints(speed=speed))
+    z = shooting.initial_guess(gait.x, gait.u)
+    shooting.feasibility_only = True
+    assert shooting.evaluate(z)["f"] == 0.0
+    shooting.feasibility_only = False
+    assert shooting.evaluate(z)["f"] == pytest.approx(gait.data["metrics"]["cot"], rel=1e-6)

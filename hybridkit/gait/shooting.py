@@ -24,6 +24,7 @@ from ..errors import SimulationError
 from ..events.base import NlpRows
 from ..map.linearize import contact_continues, reset_jacobian
 from ..map.poincare import PoincareMap
+from ..map.section_surface import grounded_frames
 from ..model.terrain import PLANE_AXES, to_plane
 from ..results import Status
 from ..simulation.dynamics import FRICTION_FLOOR
@@ -308,19 +309,20 @@ RECORD_NAMES = {"min_impact_speed": "impact_speed", "min_impulse": "touchdown_im
 
 
 def check_frame_clearances(system, triples) -> None:
-    """Each (mode, frame, metres) names a mode of the step's cycle and a frame whose height
-    the NLP holds there (the mode's ``min_height`` or its landing frame), once, with a
-    non-negative margin; ValueError otherwise."""
+    """Each (mode, frame, metres) names a mode of the step's cycle and a frame of the robot,
+    once, with a non-negative margin; ValueError otherwise. A frame the mode holds (its
+    ``min_height`` or its landing frame) gets this margin apart; any other frame (a walker's
+    swing foot under a touchdown guard with ``ahead_of``, which lets mid-step crossings pass)
+    is then held too, above the terrain by the margin (:meth:`MultipleShooting.held_frames`)."""
     cycle = system.step_cycle()
+    frames = system.robot.frame_names
     seen = set()
     for mode, frame, metres in triples:
         if mode not in cycle:
             raise ValueError(f"unknown mode {mode!r}; expected one of {', '.join(cycle)}")
-        spec_mode = system.modes[mode]
-        held = MultipleShooting.held_frames(spec_mode, spec_mode.transitions[0])
-        if frame not in held:
-            raise ValueError(f"{mode}:{frame}: expected a frame whose height {mode} holds "
-                             f"({', '.join(held) or 'none'})")
+        if frame not in frames:
+            raise ValueError(f"{mode}:{frame}: unknown frame {frame!r}; expected a frame of "
+                             f"the robot's URDF")
         if (mode, frame) in seen:
             raise ValueError(f"{mode}:{frame} given twice")
         seen.add((mode, frame))
@@ -388,6 +390,10 @@ class MultipleShooting:
         self.system = pmap.system
         self.spec = constraints
         self.cycle = self.system.step_cycle()
+        grounded = grounded_frames(self.system)
+        self.lifting_at_section = grounded[0] if grounded else None
+        """The foot the first phase lifts off the ground (a walker's swing foot, on it at the
+        section): its clearance margin ramps up from the phase's start, as after a take-off."""
         try:
             check_mode_min_durations(self.system, constraints.mode_min_durations)
         except ValueError as exc:
@@ -618,8 +624,9 @@ class MultipleShooting:
 
     # -- evaluation -------------------------------------------------------------------
     def evaluate(self, z: np.ndarray) -> dict:
-        """f, df (nz,), g_eq, dg_eq, g_in (>= 0), dg_in at z (cached for the last z)."""
-        key = z.tobytes()
+        """f, df (nz,), g_eq, dg_eq, g_in (>= 0), dg_in at z (cached for the last z and
+        stage: the feasibility stage's f is 0)."""
+        key = (z.tobytes(), self.feasibility_only)
         if key == self._cache_key:
             return self._cache
         out = self._evaluate(np.asarray(z, dtype=float))
@@ -829,7 +836,7 @@ class MultipleShooting:
         dy[:] = self.pmap.section_map.tangent(x0) @ dx0
         n_motors = sim.n_motors
         variations = np.zeros(self.nu)
-        previous_contact = None
+        previous_contact = self.lifting_at_section
         for k, mode in enumerate(self.cycle):
             if k > 0:
                 y = z[iy[k - 1]]
@@ -923,7 +930,7 @@ class MultipleShooting:
             for s, (ys, dys), chain_s, dys_offset in path:
                 dys = chain_s(dys, dys_offset)
                 interval = 0 if dt is None else min(int(s * durations[k] / dt), len(torques) - 1)
-                for frame, minimum in self._limited_frames(spec_mode, transition):
+                for frame, minimum in self.held_frames(spec_mode, transition, self.spec):
                     ramp = self._ramp(frame, s, transition, previous_contact)
                     if ramp <= 0.0:
                         continue
@@ -1061,7 +1068,7 @@ class MultipleShooting:
         durations = z[self.it]
         dense = tuple(np.linspace(0.0, 1.0, grid + 1)[1:-1])
         added, stops = set(), 0
-        previous_contact = None
+        previous_contact = self.lifting_at_section
         for k, mode, y, dyn, torques, dt in self._phase_starts(z):
             spec_mode = self.system.modes[mode]
             transition = spec_mode.transitions[0]
@@ -1069,7 +1076,7 @@ class MultipleShooting:
             if dyn.contact_frame is not None and self.spec.friction is not None:
                 added |= self._friction_fractions(dyn, torques, dt, durations[k], grid,
                                                   samples)
-            for frame, minimum in self._limited_frames(spec_mode, transition):
+            for frame, minimum in self.held_frames(spec_mode, transition, self.spec):
                 worst = None
                 for s, (ys, _) in zip(grid, samples):
                     margin = (self.spec.clearance_of(mode, frame)
@@ -1205,19 +1212,19 @@ class MultipleShooting:
             where += list(part)
         return samples, where, flow.y
 
-    @classmethod
-    def held_frames(cls, spec_mode, transition) -> tuple[str, ...]:
-        """Names of the frames whose heights the NLP holds at a mode's path samples."""
-        return tuple(f for f, _ in cls._limited_frames(spec_mode, transition))
-
     @staticmethod
-    def _limited_frames(spec_mode, transition) -> tuple:
-        """(frame, least height) pairs held at the path samples: the mode's ``min_height``
-        and the landing frame of a touchdown guard, which must stay above the terrain until
-        the guard (else the event-driven simulation sees an earlier touchdown), unless the
-        guard has ``ahead_of`` (crossings elsewhere, foot scuffing, do not fire it)."""
+    def held_frames(spec_mode, transition, spec=None) -> tuple[tuple[str, float], ...]:
+        """(frame, least height) pairs the NLP holds at a mode's path samples (above the
+        least height by the frame's clearance margin): the mode's ``min_height``, the landing
+        frame of a touchdown guard, which must stay above the terrain until the guard (else
+        the event-driven simulation sees an earlier touchdown) unless the guard has
+        ``ahead_of`` (crossings elsewhere, foot scuffing, do not fire it), and each frame
+        ``spec`` (GaitConstraints) gives a clearance in this mode, above the terrain: a
+        declared clearance holds a foot the guard would let scuff."""
         frames = tuple(spec_mode.min_height)
-        for frame, minimum in transition.guard.kept_above():
+        declared = () if spec is None else tuple(
+            (frame, 0.0) for mode, frame, _ in spec.frame_clearances if mode == spec_mode.name)
+        for frame, minimum in transition.guard.kept_above() + declared:
             if frame not in {f for f, _ in frames}:
                 frames += ((frame, minimum),)
         return frames
