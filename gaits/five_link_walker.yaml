@@ -4,9 +4,10 @@
 #   knees) with piecewise-constant torques
 #   -> touchdown: the swing foot lands ahead of the stance foot (plastic impact), legs
 #   relabelled (the torso keeps its angle).
-# No gait ships yet (issue 29): a cold start at these settings finds a 0.05 m, 0.064 s
-# shuffle (COT 0.77, max |eig| 11.5); with the step held at 0.3 m (min_ahead) and a 0.4 s
-# stance, 150 s of IPOPT do not reach a periodic step.
+# The gait (gaits/five_link_walker.json, bash gaits/make_gaits.sh five-link) is the problem
+# declared under gait: below, from a guess (hybridkit gait guess) and with the swing foot held
+# 2 cm clear of the ground (--clearance-of stance:foot_2=0.02: the touchdown guard's ahead_of
+# lets crossings behind the stance foot pass, so the NLP holds the clearance instead).
 format: hybridkit.graph/1
 name: five_link_walker
 robot: ../urdf/five_link_walker.urdf   # relative to this file
@@ -25,6 +26,12 @@ section:
 gait:
   speed: 0.7                           # m/s, horizontal centre-of-mass velocity at the section
   clearance: 0.02                      # m, the swing foot's margin (ramped at lift-off and landing)
+  joint_bounds:
+    stance: {torso: [-0.2, 0.2]}       # rad, the torso within 0.2 rad of upright all step
+  stop_margin: 0.05                    # rad, the knees at least this far from their stops
+  min_step_length: 0.3                 # m
+  min_step_duration: 0.35              # s
+  max_step_duration: 0.45              # s (a 0.6 s step has max |eig| 717: no DLQR holds it)
 
 controls:
   motors: [hip_1_motor, knee_1_motor, hip_2_motor, knee_2_motor]

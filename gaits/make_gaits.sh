@@ -1,13 +1,13 @@
 #!/usr/bin/env bash
 # Regenerates the shipped gait files with the project's own command (run from the repo root):
-#   bash gaits/make_gaits.sh [default|basin10|mincot|pp|pp-slope5|var|var-chain|friction|table3|table3-10pct|compass|hopper|walker|metrics|all]
+#   bash gaits/make_gaits.sh [default|basin10|mincot|pp|pp-slope5|var|var-chain|friction|table3|table3-10pct|compass|hopper|walker|five-link|metrics|all]
 # Each file's provenance repeats its command.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 case "${1:-all}" in
-  default|basin10|mincot|pp|pp-slope5|var|var-chain|friction|table3|table3-10pct|compass|hopper|walker|metrics|all) ;;
+  default|basin10|mincot|pp|pp-slope5|var|var-chain|friction|table3|table3-10pct|compass|hopper|walker|five-link|metrics|all) ;;
   *) echo "make_gaits.sh: unknown target '$1'; expected default, basin10, mincot, pp, pp-slope5," \
-       "var, var-chain, friction, table3, table3-10pct, compass, hopper, walker, metrics or all" >&2; exit 2 ;;
+       "var, var-chain, friction, table3, table3-10pct, compass, hopper, walker, five-link, metrics or all" >&2; exit 2 ;;
 esac
 # The constraints of the pole-placement gaits (pp, pp-slope5): one family, level and uphill.
 PP="--min-duration stance=0.052 --clearance 0.1 --lift-acceleration 150 --max-iter 1000"
@@ -191,5 +191,16 @@ case "${1:-all}" in
   walker|all)
     # McGeer's kneed passive walker at 0.0504 rad downhill (the graph's slope and its
     # 0.05 N s least touchdown impulse): no controls, one start followed until it settles.
-    hybridkit gait solve gaits/kneed_walker.yaml --starts 1 -o gaits/kneed_walker.json ;;
+    hybridkit gait solve gaits/kneed_walker.yaml --starts 1 -o gaits/kneed_walker.json ;;&
+  five-link|all)
+    # The five-link walker (RABBIT's parameters) at 0.7 m/s under the problem its graph
+    # declares (torso within +-0.2 rad, knees 0.05 rad from their stops, a step of at least
+    # 0.3 m in 0.35-0.45 s), cold: a guess from a posture, then one solve holding the swing
+    # foot 2 cm clear (about 70 s; benchmarks/bench_walker_solve.py times it).
+    T=$(mktemp -d)
+    hybridkit gait guess gaits/five_link_walker.yaml --posture torso=0.05 --posture knee_1=-0.3 \
+      --posture knee_2=-0.5 --step-length 0.3 --step-duration 0.45 -o $T/guess.json
+    hybridkit gait solve gaits/five_link_walker.yaml --warm-start $T/guess.json \
+      --clearance-of stance:foot_2=0.02 -o gaits/five_link_walker.json
+    rm -r "$T" ;;
 esac

@@ -4,7 +4,8 @@ Usage: python scripts/tune_dlqr.py [GAIT.json ...] [--rate-weights 1,0.1,0.01]
        [--r-weights 1e-2,1e-4,1e-6,1e-7,1e-8] [--perturbations 0.05,0.1] [--steps 50]
        [-o docs/results/dlqr_tuning.csv]
 
-Q = diag(1, 1, 1, 1, q, q, q, q) (angles in rad, rates in rad/s), R = rho I (N m). For each
+Q = diag(1, ..., 1, q, ..., q) (1 on the section's angles in rad, q on its rates in rad/s;
+the biped's 4 + 4, a five-link walker's 5 + 5), R = rho I (N m). For each
 (q, rho) on the grid and each gait, DLQR is designed on the exact linearisation and run on
 the full nonlinear model from x* (1 + p) and x* (1 - p) for each p. The score of a pair is
 (runs that settle, over all gaits and starts; then the sum of their steps to settle, fewer
@@ -43,12 +44,12 @@ def main(argv=None) -> int:
     rows, scores = [], {}
     for q in _floats(args.rate_weights):
         for rho in _floats(args.r_weights):
-            weights = {"Q": [1.0] * 4 + [q] * 4, "R": rho}
             settled = total = 0
             for name, gait in gaits:
+                half = gait.system.n_state // 2
                 cells = []
                 try:
-                    controller = design_controller(DLQR(**weights), gait)
+                    controller = design_controller(DLQR(Q=[1.0] * half + [q] * half, R=rho), gait)
                 except DesignError as exc:
                     cells = [f"design failed: {exc}"] * len(starts)
                 else:
@@ -70,7 +71,7 @@ def main(argv=None) -> int:
         w.writeheader()
         w.writerows(rows)
     settled, total = scores[best]
-    print(f"best: Q = diag(1, 1, 1, 1, {best[0]:g} x4), R = {best[1]:g}: {settled} of "
+    print(f"best: Q = diag(1 on the angles, {best[0]:g} on the rates), R = {best[1]:g}: {settled} of "
           f"{len(gaits) * len(starts)} runs settle, {-total} steps in all; written {args.output}")
     return 0
 

@@ -554,3 +554,46 @@ def test_exact_jacobians_match_central_differences(which, pmap, differences):
     assert error < 2 * truncation
     extrapolated = (4 * fd_h - fd_2h) / 3
     assert np.abs(exact - extrapolated).max() < error
+
+
+# -- the shipped gait (issue 29 item 3) ---------------------------------------------------
+
+def test_the_shipped_gait_is_periodic_and_meets_its_problem_in_the_independent_model(walker):
+    """gaits/five_link_walker.json in the independent model: P(x*, u*) = x* (hybridkit's
+    1e-8 periodicity), a step of at least 0.3 m at 0.7 m/s, every torque interval inside the
+    stance, and over the whole stance (sampled densely, between the NLP's samples too) the
+    torso within 0.2 rad of upright, the knees at least 0.05 rad from their stops at 0 and the
+    swing foot above the ground (its 2 cm clearance margin ramps at lift-off and landing)."""
+    gait = hybridkit.load_gait(ROOT / "gaits" / "five_link_walker.json")
+    step = walker.step(gait.x, gait.u, dense=True)
+    assert np.abs(step["x_next"] - gait.x).max() < 1e-8
+    assert step["step_length"] >= 0.3 - 1e-9
+    assert step["t"] > walker.intervals * walker.dt
+    torso = knee = swing_mid = np.inf
+    for sol, _ in step["segments"]:
+        for t in np.linspace(sol.t[0], sol.t[-1], 2000):
+            q = sol.sol(t)[:5]
+            torso = min(torso, 0.2 - abs(q[0]))
+            knee = min(knee, -max(q[2], q[4]) - 0.05)
+            if 0.25 * step["t"] < t < 0.75 * step["t"]:
+                swing_mid = min(swing_mid, walker.swing(q)[1, 0])
+            elif 0.0 < t < step["t"]:
+                assert walker.swing(q)[1, 0] > 0.0, f"swing foot at the ground at t = {t}"
+    assert torso >= -1e-6 and knee >= -1e-6                  # rad: NLP rows hold 1e-6
+    assert swing_mid >= 0.02 - 1e-3                           # m: the clearance, sampled
+
+
+@pytest.mark.parametrize("perturb", [0.05, -0.05])
+def test_the_shipped_dlqr_brings_the_gait_back_on_the_full_model(perturb):
+    """controllers/five_link_walker_dlqr.yaml from x* (1 +- 5 %), kept on the section surface
+    (the swing foot on the ground): settled within 20 steps on the full hybrid model, every
+    correction within the motors' 150 N m."""
+    from hybridkit.controllers import load_controller
+    from hybridkit.results import RunStatus
+
+    gait = hybridkit.load_gait(ROOT / "gaits" / "five_link_walker.json")
+    controller = hybridkit.design_controller(
+        load_controller(ROOT / "controllers" / "five_link_walker_dlqr.yaml")[0], gait)
+    run = hybridkit.run_closed_loop(gait, controller, perturb, 20)
+    assert run.status is RunStatus.SETTLED and run.settled_at <= 20
+    assert not any("beyond_effort" in entry for entry in run.steps)
