@@ -583,11 +583,11 @@ def test_the_shipped_gait_is_periodic_and_meets_its_problem_in_the_independent_m
     assert swing_mid >= 0.02 - 1e-3                           # m: the clearance, sampled
 
 
-@pytest.mark.parametrize("perturb", [0.05, -0.05])
+@pytest.mark.parametrize("perturb", [0.05, -0.05, 0.1, -0.1])
 def test_the_shipped_dlqr_brings_the_gait_back_on_the_full_model(perturb):
-    """controllers/five_link_walker_dlqr.yaml from x* (1 +- 5 %), kept on the section surface
-    (the swing foot on the ground): settled within 20 steps on the full hybrid model, every
-    correction within the motors' 150 N m."""
+    """controllers/five_link_walker_dlqr.yaml from x* (1 +- 5 %) and x* (1 +- 10 %), kept on
+    the section surface (the swing foot on the ground): settled within 20 steps on the full
+    hybrid model, every correction within the motors' 150 N m."""
     from hybridkit.controllers import load_controller
     from hybridkit.results import RunStatus
 
