@@ -64,7 +64,8 @@ def _validate(args: argparse.Namespace) -> int:
                          "stiffness": {s.name: float(k) for s, k in zip(robot.springs, m.stiffness)},
                          "transitions": [{"guard": t.guard.kind, "event": t.guard.describe(),
                                           "resets": [r.kind for r in t.resets], "target": t.target}
-                                         for t in m.transitions]}
+                                         for t in m.transitions],
+                         "law": None if m.law is None else m.law.describe()}
                   for name, m in system.modes.items()},
         "springs": [{"name": s.name, "rest": s.rest, "unit": robot.spring_unit(s),
                      "acts_on": _combination(robot, s.coefficients)} for s in robot.springs],
@@ -92,7 +93,8 @@ def _validate(args: argparse.Namespace) -> int:
     for name, mode in summary["modes"].items():
         exits = "; ".join(f"{t['event']} -> {'+'.join(t['resets']) or 'no reset'} -> {t['target']}"
                           for t in mode["transitions"])
-        print(f"  mode       {name}: contact {mode['contact']}, {exits}")
+        law = f"; law: {mode['law']}" if mode["law"] else ""
+        print(f"  mode       {name}: contact {mode['contact']}, {exits}{law}")
     for s in summary["springs"]:
         ks = ", ".join(f"{m} {summary['modes'][m]['stiffness'][s['name']]:g}" for m in system.modes)
         print(f"  spring     {s['name']} on {s['acts_on']}, rest {s['rest']:.4g}, K ({ks}) "

@@ -29,7 +29,7 @@ OUTPUT = ROOT / "docs" / "api.md"
 COMMAND = "python scripts/api_docs.py"
 MODULES = ("hybridkit", "hybridkit.gait.job", "hybridkit.gait.file", "hybridkit.gait.verify",
            "hybridkit.map.poincare", "hybridkit.controllers", "hybridkit.events.base",
-           "hybridkit.events.registry")
+           "hybridkit.events.registry", "hybridkit.laws")
 """The modules a user reaches for, in the page's order."""
 SIMPLE = (str, int, float, bool, type(None))
 """Constants of these types (and tuples of them) are shown with their value."""

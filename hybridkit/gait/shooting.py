@@ -390,6 +390,11 @@ class MultipleShooting:
         self.system = pmap.system
         self.spec = constraints
         self.cycle = self.system.step_cycle()
+        with_law = [m for m in self.cycle if self.system.modes[m].law is not None]
+        if with_law:
+            raise SimulationError(f"mode '{with_law[0]}' has a control law: the gait NLP "
+                                  f"integrates piecewise-constant torques only (issue 30 "
+                                  f"item 3, not built yet)")
         grounded = grounded_frames(self.system)
         self.lifting_at_section = grounded[0] if grounded else None
         """The foot the first phase lifts off the ground (a walker's swing foot, on it at the

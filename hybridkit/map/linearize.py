@@ -82,10 +82,11 @@ def linearize(pmap: PoincareMap, x: np.ndarray, u: np.ndarray) -> LinearMap:
         for i in range(len(bounds) - 1):
             cols = slice(n + sl.start + i * n_motors, n + sl.start + (i + 1) * n_motors) \
                 if phase is not None else slice(0, 0)
-            y, phi = _flow_sensitivity(dyn, y, phi, torques[i], cols, bounds[i + 1] - bounds[i],
+            y, phi = _flow_sensitivity(dyn, y, phi, torques[i], cols, bounds[i], bounds[i + 1],
                                        sim.tolerances)
         active = len(bounds) - 2                              # the interval at the event
-        tau = dyn.motor_matrix @ torques[active]
+        tau = dyn.motor_matrix @ (torques[active] if dyn.mode.law is None else dyn.law_torques(
+            torques[active], tr.q_before, tr.v_before, duration)[0])
         q_m, v_m = tr.q_before, tr.v_before
         a = dyn.derivatives(q_m, v_m, tau)[0]
         f_minus = np.concatenate((v_m, a))
@@ -129,15 +130,20 @@ def reset_jacobian(sim, transition, q: np.ndarray, v: np.ndarray):
 
 
 def _flow_sensitivity(dyn: ModeDynamics, y: np.ndarray, phi: np.ndarray, torque: np.ndarray,
-                      cols: slice, duration: float, tolerances):
-    """Integrate y and Phi = dy/d(x, u) over ``duration`` with constant motor torque."""
+                      cols: slice, t_start: float, t_end: float, tolerances):
+    """Integrate y and Phi = dy/d(x, u) from ``t_start`` to ``t_end`` (s into the mode)
+    with constant motor torque, or under the mode's control law plus that torque."""
     nq = dyn.nq
     shape = phi.shape
-    if duration <= 0.0:
+    if t_end <= t_start:
         return y, phi
-    rhs = dyn.variational_flow(dyn.motor_matrix @ torque, shape, cols)
-    solver = LeanDOP853(rhs, 0.0, np.concatenate((y, phi.ravel())), duration,
-                    rtol=tolerances.rtol, atol=tolerances.atol)
+    if dyn.mode.law is None:
+        rhs = dyn.variational_flow(dyn.motor_matrix @ torque, shape, cols)
+        t_start, t_end = 0.0, t_end - t_start            # autonomous: the same floats as before
+    else:
+        rhs = dyn.law_variational_flow(torque, shape, cols)
+    solver = LeanDOP853(rhs, t_start, np.concatenate((y, phi.ravel())), t_end,
+                        rtol=tolerances.rtol, atol=tolerances.atol)
     for _ in range(MAX_INTEGRATOR_STEPS):           # bounded, as the step's own integration
         solver.step()
         if solver.status == "failed":

@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from ..events.base import Guard, Reset
+from ..laws.base import ControlLaw
 from .robot import Robot
 from .terrain import Terrain
 
@@ -39,7 +40,9 @@ class Mode:
     ``stiffness`` has one entry per robot spring (N m/rad); ``min_height`` maps frames to the
     least height (m) above terrain they may reach; ``max_duration`` in s. ``locked`` holds
     joints rigid at a value: (joint, value, side), side +1 for a stop at the joint's upper
-    limit (it can only push the joint down), -1 at its lower limit, 0 for a weld.
+    limit (it can only push the joint down), -1 at its lower limit, 0 for a weld. ``law``
+    is the mode's control law (:class:`~hybridkit.laws.base.ControlLaw`), None for the
+    step-to-step torques alone.
     """
 
     name: str
@@ -49,6 +52,7 @@ class Mode:
     min_height: tuple[tuple[str, float], ...]
     transitions: tuple[Transition, ...]
     locked: tuple[tuple[str, float, int], ...] = ()
+    law: "ControlLaw | None" = None
 
 
 @dataclass(frozen=True)

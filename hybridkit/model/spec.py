@@ -8,6 +8,7 @@ for a commented example and README.md for the schema.
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -16,6 +17,7 @@ import numpy as np
 from ..errors import UrdfError, quoted
 from ..events.base import Guard, Reset
 from ..events.registry import GUARD_KINDS, RESET_KINDS
+from ..laws.registry import LAW_KINDS
 from .graph import ControlPhase, GaitDefaults, HybridSystem, Mode, Section, Transition
 from .robot import NO_STOP, Robot
 from .terrain import Terrain
@@ -30,7 +32,8 @@ _PROBLEM_KEYS = ("stop_margin", "min_step_length", "max_step_length", "min_step_
                  "max_step_duration", "joint_bounds", "objective", "objective_weights",
                  "regularise")
 """The ``gait:`` keys of a declared gait problem (issue 29)."""
-_MODE_KEYS = {"contact", "springs", "max_duration", "min_height", "transitions", "locked"}
+_MODE_KEYS = {"contact", "springs", "max_duration", "min_height", "transitions", "locked",
+              "law"}
 
 
 def load_graph(path: str | Path) -> HybridSystem:
@@ -112,6 +115,10 @@ class GraphReader:
         modes = {name: self.read_mode(name, body, mode_names) for name, body in modes_doc.items()}
         section = self.read_section(doc["section"], mode_names, modes)
         motors, phases = self.read_controls(doc["controls"], mode_names)
+        for name, body in modes_doc.items():
+            if isinstance(body, dict) and "law" in body:
+                modes[name] = replace(modes[name], law=self.read_law(
+                    body["law"], ("modes", name, "law"), modes[name], motors))
         gait = self.read_gait(doc.get("gait", {}))
         system = HybridSystem(path=Path(self.src.file), robot=self.robot, terrain=terrain,
                               modes=modes, section=section, motors=motors, phases=phases,
@@ -324,6 +331,22 @@ class GraphReader:
         """A reset of a registered kind, read by its class."""
         cls = self.event_kind(value, path, RESET_KINDS, "reset type")
         return cls.from_spec(self, value, path)
+
+    def read_law(self, value: Any, path: tuple, mode: Mode, motors: tuple[str, ...]):
+        """A mode's control law of a registered kind (:mod:`hybridkit.laws.registry`), read
+        by its class. Refused in a mode with a guard that depends on the torque or a stop
+        holding a joint (their events read the constant torque of the interval)."""
+        cls = self.event_kind(value, path, LAW_KINDS, "control law type")
+        torque_events = [tr.guard.kind for tr in mode.transitions if tr.guard.depends_on_torque]
+        torque_events += [f"the stop holding {j}" for j, _, side in mode.locked if side != 0]
+        if torque_events:
+            raise self.src.error(path, f"a control law in a mode whose events depend on the "
+                                 f"motor torque ({', '.join(torque_events)}) is not supported; "
+                                 f"expected it in a mode whose guards are heights or angles "
+                                 f"(flight, a walker's stance)")
+        coordinates = np.array([self.robot.motor(m).coefficients for m in motors]).reshape(
+            len(motors), self.robot.nv)
+        return cls.from_spec(self, value, path, motors, coordinates)
 
     def event_kind(self, value: Any, path: tuple, kinds: dict, what: str) -> type:
         """The class of an event mapping's ``type``, its other keys checked against the

@@ -59,6 +59,7 @@ class ModeDynamics:
         self.spring_stiffness_matrix = c.T @ (self.spring_stiffness[:, None] * c)
         self.spring_offset = c.T @ (self.spring_stiffness * self.spring_rest)
         self.motor_matrix = system.motor_matrix()
+        self.efforts = np.array([robot.motor(m).effort or np.inf for m in system.motors])
         self.contact_frame = self.mode.contact
         self.held = None
         if self.mode.locked:                                    # dynamics on the free joints
@@ -331,6 +332,59 @@ class ModeDynamics:
             dp[:nq] = p[nq:]
             dp[rows] = da_dq @ p[free] + da_dv @ p[rows] + da_dtau @ forcing
             return out.copy()
+
+        return f
+
+    # -- a control law inside the mode (issue 30) ---------------------------------------
+    def law_torques(self, u_motors: np.ndarray, q: np.ndarray, v: np.ndarray,
+                    t_mode: float) -> tuple[np.ndarray, np.ndarray]:
+        """(motor torques clip(u + tau_law(q, v, t_mode), -effort, effort), mask of the
+        motors inside their efforts) under the mode's law, t_mode s into the mode."""
+        raw = u_motors + self.mode.law.torque(q, v, t_mode)
+        torques = np.clip(raw, -self.efforts, self.efforts)
+        return torques, torques == raw
+
+    def law_flow(self, u_motors: np.ndarray, t0: float):
+        """``f(t, y, out)`` (in place) under the mode's law, the mode entered at time t0 and
+        ``u_motors`` the active interval's step-to-step torques (the law's analogue of
+        :meth:`flow`)."""
+        nq, law_torques, acceleration, motors = self.nq, self.law_torques, self.acceleration, \
+            self.motor_matrix
+
+        def f_in_place(t, y, out):
+            q, v = y[:nq], y[nq:]
+            out[:nq] = v
+            out[nq:] = acceleration(q, v, motors @ law_torques(u_motors, q, v, t - t0)[0])
+        return f_in_place
+
+    def law_variational_flow(self, u_motors: np.ndarray, shape: tuple[int, int], cols: slice):
+        """:meth:`variational_flow` under the mode's law, t the time in the mode: the motor
+        torque tau_m = u_m + tau_law(q, v, t) (inside its effort; a clipped motor's torque is
+        constant) moves with the state, so
+
+            dPhi_v/dt = da/dq Phi_q + da/dv Phi_v + da/dtau B D (S + dtau_law/dq Phi_q
+                        + dtau_law/dv Phi_v),
+
+        D the mask of unclipped motors, S selecting ``cols`` (the interval's controls)."""
+        nq = self.nq
+        ny = 2 * nq
+        motors, law = self.motor_matrix, self.mode.law
+        selection = np.zeros((len(u_motors), shape[1]))
+        selection[:, cols] = np.eye(len(u_motors))
+
+        def f(t, z):
+            q, v = z[:nq], z[nq:ny]
+            p = z[ny:].reshape(shape)
+            torques, inside = self.law_torques(u_motors, q, v, t)
+            a, da_dq, da_dv, da_dtau, _ = self.derivatives(q, v, motors @ torques)
+            dq_law, dv_law, _ = law.jacobian(q, v, t)
+            dtorque = inside[:, None] * (selection + dq_law @ p[:nq] + dv_law @ p[nq:])
+            out = np.empty(ny + shape[0] * shape[1])
+            out[:nq], out[nq:ny] = v, a
+            dp = out[ny:].reshape(shape)
+            dp[:nq] = p[nq:]
+            dp[nq:] = da_dq @ p[:nq] + da_dv @ p[nq:] + da_dtau @ motors @ dtorque
+            return out
 
         return f
 

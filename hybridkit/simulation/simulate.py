@@ -59,6 +59,8 @@ MAX_INTEGRATOR_STEPS = 20_000
 """Accepted integrator steps one step of the robot may take (the shipped gaits take at most
 about 200): beyond, the step fails (``integration_failed``), so that any finite start ends in
 bounded time (a rate of 1e300 rad/s crawls at steps of 1e-300 s and would never end)."""
+LAW_WORK_NODES = 8
+"""Gauss-Legendre nodes per integrator step of the work under a control law."""
 
 
 @dataclass(frozen=True)
@@ -75,12 +77,16 @@ class StepRecord:
 
     ``work`` is sum_i integral |u_i theta_dot_i| dt over the step (eq. 14);
     ``min_margin[frame]`` the least (height above terrain - allowed minimum) reached, in m.
+    Under a mode's control law, ``work`` integrates |tau_m theta_dot_m| of the law's torques
+    (Gauss-Legendre on each integrator step) and ``clipped`` is the largest amount (N m) by
+    which u + tau_law asked beyond a motor's effort (0: never clipped).
     """
 
     durations: dict[str, float] = field(default_factory=dict)
     work: float = 0.0
     min_margin: dict[str, float] = field(default_factory=dict)
     transitions: list[TransitionRecord] = field(default_factory=list)
+    clipped: float = 0.0
 
 
 @dataclass
@@ -215,22 +221,23 @@ class Simulator:
             abs_u = np.abs(torques[i])
             q, v = y[:self.nq], y[self.nq:]
             if i == 0 and dyn.contact_frame is not None:
-                force = dyn.normal_force(q, v, tau)
+                force = dyn.normal_force(q, v, tau if spec.law is None else dyn.motor_matrix
+                                         @ dyn.law_torques(torques[0], q, v, 0.0)[0])
                 if force <= 0.0:
                     return _Outcome(Status.NO_CONTACT_FORCE, f"mode '{mode}': normal force "
                                     f"{force:.6g} N at the start is not positive", q, v, t)
             switched = events.fired_by_switch(q, v, tau) if i > 0 else None
             if switched is not None:                 # a torque switch drops a guard: it fires
-                self._store(segments, mode, dyn, samples_t, samples_y, samples_i, torques)
+                self._store(segments, mode, dyn, samples_t, samples_y, samples_i, torques, t0)
                 return _Outcome(Status.OK, "", q.copy(), v.copy(), t, switched, True)
             t_end = t_limit if i == n_int - 1 else min(t0 + (i + 1) * dt, t_limit)
             if t_end <= t:
                 continue
             result = self._integrate(dyn, y, t, t_end, tau, abs_u, events, t0, record, samples,
-                                     i)
+                                     i, None if spec.law is None else torques[i])
             status, message, t, y, fired = result
             if not status.ok or fired is not None:
-                self._store(segments, mode, dyn, samples_t, samples_y, samples_i, torques)
+                self._store(segments, mode, dyn, samples_t, samples_y, samples_i, torques, t0)
                 q, v = y[:self.nq].copy(), y[self.nq:].copy()
                 if not status.ok:
                     return _Outcome(status, f"mode '{mode}': {message}", q, v, t)
@@ -253,12 +260,15 @@ class Simulator:
                                     f"reached its URDF {'upper' if side > 0 else 'lower'} "
                                     f"limit {limit:g} at t = {t:.6f} s", q, v, t)
                 return _Outcome(Status.OK, "", q, v, t, obj)
-        self._store(segments, mode, dyn, samples_t, samples_y, samples_i, torques)
+        self._store(segments, mode, dyn, samples_t, samples_y, samples_i, torques, t0)
         return _Outcome(Status.TIMEOUT, f"mode '{mode}' lasted {spec.max_duration:g} s without "
                         f"a transition", y[:self.nq].copy(), y[self.nq:].copy(), t)
 
-    def _integrate(self, dyn, y, t, t_end, tau, abs_u, events, t0, record, samples, interval):
-        """Integrate one torque interval from (t, y) to ``t_end``, or to the first event.
+    def _integrate(self, dyn, y, t, t_end, tau, abs_u, events, t0, record, samples, interval,
+                   law_u=None):
+        """Integrate one torque interval from (t, y) to ``t_end``, or to the first event;
+        ``law_u`` (the interval's motor torques) when the mode has a control law, whose
+        torques then drive the flow and the work.
 
         Events are checked at every accepted step (their values from one kinematics pass; N
         of a contact mode from the step's last stage, which the integrator evaluates at the
@@ -267,8 +277,15 @@ class Simulator:
         """
         nq = self.nq
         motor_cols = self.motor_cols
-        solver = LeanDOP853(dyn.flow(tau, in_place=True), t, y, t_end, rtol=self.tolerances.rtol,
+        flow = dyn.flow(tau, in_place=True) if law_u is None else dyn.law_flow(law_u, t0)
+        solver = LeanDOP853(flow, t, y, t_end, rtol=self.tolerances.rtol,
                             atol=self.tolerances.atol, in_place=True)
+        if law_u is None:
+            def work(t_a, motors_a, t_b, motors_b, dense_):
+                return self._work(abs_u, t_a, motors_a, t_b, motors_b, dense_)
+        else:
+            def work(t_a, _motors_a, t_b, _motors_b, dense_):
+                return self._law_work(dyn, law_u, t0, t_a, t_b, dense_, record)
         g_old, r_old = events.values_and_rates(y[:nq], y[nq:], tau)
         events.record_margins(record, g_old)
         if samples is not None:
@@ -336,8 +353,8 @@ class Simulator:
             if best is not None:
                 t_ev, j = best
                 y_ev = dense(t_ev)
-                record.work += self._work(abs_u, t_old, motors_old, t_ev,
-                                          (y_ev.reshape(2, nq) @ motor_cols).tolist(), dense)
+                record.work += work(t_old, motors_old, t_ev,
+                                    (y_ev.reshape(2, nq) @ motor_cols).tolist(), dense)
                 events.record_margins(record, events.values(y_ev[:nq], y_ev[nq:], tau))
                 if samples is not None:
                     samples[0].append(t_ev)
@@ -345,8 +362,7 @@ class Simulator:
                     samples[2].append(interval)
                 return Status.OK, "", t_ev, y_ev, events.fired(j)
             motors_new = (y_new.reshape(2, nq) @ motor_cols).tolist()
-            record.work += self._work(abs_u, t_old, motors_old, t_new, motors_new,
-                                      dense or solver)
+            record.work += work(t_old, motors_old, t_new, motors_new, dense or solver)
             motors_old = motors_new
             events.record_margins(record, g_new)
             if samples is not None:
@@ -380,13 +396,40 @@ class Simulator:
                 variation[i] = abs(theta_zero - theta_old[i]) + abs(theta_new[i] - theta_zero)
         return float(abs_u @ np.array(variation))
 
-    def _store(self, segments, mode, dyn, samples_t, samples_y, samples_i, torques) -> None:
+    def _law_work(self, dyn, u_motors, t0, t_old, t_new, dense, record) -> float:
+        """Motor work over one integrator step under the mode's law, sum_m integral
+        |tau_m theta_dot_m| dt by LAW_WORK_NODES-point Gauss-Legendre on the dense output
+        (the torques move with the state); the largest ask beyond an effort goes to
+        ``record.clipped``."""
+        if t_new <= t_old:
+            return 0.0
+        if isinstance(dense, LeanDOP853):
+            dense = dense.dense_output()
+        nodes, weights = np.polynomial.legendre.leggauss(LAW_WORK_NODES)
+        half, mid = 0.5 * (t_new - t_old), 0.5 * (t_new + t_old)
+        total = 0.0
+        for node, weight in zip(nodes, weights):
+            t = mid + half * node
+            y = dense(t)
+            q, v = y[:self.nq], y[self.nq:]
+            torques, inside = dyn.law_torques(u_motors, q, v, t - t0)
+            if not inside.all():
+                asked = np.abs(u_motors + dyn.mode.law.torque(q, v, t - t0)) - dyn.efforts
+                record.clipped = max(record.clipped, float(asked.max()))
+            total += weight * half * float(np.abs(torques * (dyn.motor_matrix.T @ v)).sum())
+        return total
+
+    def _store(self, segments, mode, dyn, samples_t, samples_y, samples_i, torques,
+               t0) -> None:
         if segments is None or not samples_t:
             return
         t = np.array(samples_t)
         y = np.array(samples_y)
         q, v = y[:, :self.nq], y[:, self.nq:]
         u = torques[np.array(samples_i)]
+        if dyn.mode.law is not None:                 # the torques the law applied
+            u = np.array([dyn.law_torques(uu, qq, vv, tt - t0)[0]
+                          for uu, qq, vv, tt in zip(u, q, v, t)])
         springs = np.array([dyn.spring_torque(qq) for qq in q])
         force = None
         if dyn.contact_frame is not None:

@@ -1,0 +1,54 @@
+"""The protocol of a control law inside a mode (issue 30): a motor torque tau_law(q, v, t)
+that adds to the step-to-step controls u of the active torque interval,
+
+    tau_motors = clip(u_i + tau_law(q, v, t), -effort, effort),
+
+t the time since the mode's start (the law's clock starts with its mode, as the torque
+intervals do). Kinds are found by name through :mod:`hybridkit.laws.registry`, the built-in
+ones one module each in this package; a user's kind is a subclass registered before the
+graph is read.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+
+__all__ = ["ControlLaw"]
+
+
+@dataclass(frozen=True)
+class ControlLaw:
+    """A torque law on the graph's motors (their order, ``HybridSystem.motors``).
+
+    Subclasses set ``kind`` (the YAML ``type``) and ``keys`` (the YAML keys they read beside
+    ``type``) and implement :meth:`from_spec`, :meth:`torque` and :meth:`jacobian` (exact:
+    the simulator's linearisation integrates it; tests compare it with central differences).
+    """
+
+    kind: ClassVar[str] = ""
+    keys: ClassVar[frozenset] = frozenset()
+
+    @classmethod
+    def from_spec(cls, reader, doc: dict, path: tuple, motors: tuple[str, ...],
+                  coordinates: np.ndarray) -> "ControlLaw":
+        """The law of a mode's ``law:`` mapping ``doc`` (at YAML ``path``; ``reader`` raises
+        SpecErrors at its line, :class:`~hybridkit.model.spec.GraphReader`). ``motors`` are
+        the graph's motors, ``coordinates`` their rows c_m of theta_m = c_m . q (shape
+        (motors, nv))."""
+        raise NotImplementedError
+
+    def torque(self, q: np.ndarray, v: np.ndarray, t: float) -> np.ndarray:
+        """tau_law at (q, v), t s into the mode: shape (motors,), N m (N on a prismatic
+        motor)."""
+        raise NotImplementedError
+
+    def jacobian(self, q: np.ndarray, v: np.ndarray, t: float):
+        """(d tau/dq (motors, nv), d tau/dv (motors, nv), d tau/dt (motors,)) at (q, v, t)."""
+        raise NotImplementedError
+
+    def describe(self) -> str:
+        """One line for ``hybridkit validate``."""
+        return self.kind

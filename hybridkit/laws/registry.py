@@ -1,0 +1,37 @@
+"""Control-law kinds by name: the graph reader looks up a mode's ``law: {type: ...}`` here.
+
+A new kind is a :class:`~hybridkit.laws.base.ControlLaw` subclass plus one
+:func:`register_law` call (usable as a class decorator), from the library or from a user's
+module imported before the graph is loaded, as for guards and resets.
+"""
+
+from __future__ import annotations
+
+from .base import ControlLaw
+from .pd import PDLaw
+
+__all__ = ["LAW_KINDS", "register_law", "unregister_law"]
+
+LAW_KINDS: dict[str, type[ControlLaw]] = {}
+"""Control-law classes by their ``kind``."""
+
+
+def register_law(cls: type[ControlLaw]) -> type[ControlLaw]:
+    """Make ``cls`` the law of ``law: {type: <cls.kind>}``."""
+    if not (isinstance(cls, type) and issubclass(cls, ControlLaw)):
+        raise TypeError(f"expected a subclass of ControlLaw, got {cls!r}")
+    if not cls.kind or not isinstance(cls.kind, str):
+        raise ValueError(f"{cls.__name__}.kind: expected a non-empty name, got {cls.kind!r}")
+    if LAW_KINDS.get(cls.kind, cls) is not cls:
+        raise ValueError(f"control law kind '{cls.kind}' is already registered to "
+                         f"{LAW_KINDS[cls.kind].__name__}")
+    LAW_KINDS[cls.kind] = cls
+    return cls
+
+
+def unregister_law(kind: str) -> None:
+    """Forget a registered law kind (KeyError if unknown)."""
+    del LAW_KINDS[kind]
+
+
+register_law(PDLaw)

@@ -1,0 +1,221 @@
+"""Control laws inside the modes (issue 30 items 1-2): the ``pd`` law toward Bezier
+references, a law kind defined outside the library as a user would, the simulation under a
+law (clipping at the motors' efforts, the work) and the exact (A, B) through the law's
+Jacobians against central differences, on the paper's biped (a swing-leg servo in flight)
+and on the five-link walker (a swing-knee servo in stance)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+import hybridkit
+from hybridkit import SpecError, load_graph
+from hybridkit.errors import SimulationError
+from hybridkit.gait.shooting import GaitConstraints, MultipleShooting
+from hybridkit.laws import ControlLaw, bezier, register_law, unregister_law
+from hybridkit.map.linearize import linearize
+from hybridkit.map.poincare import PoincareMap
+from hybridkit.simulation.simulate import StepRecord
+
+from .differences import central_columns
+
+ROOT = Path(__file__).resolve().parent.parent
+
+# A swing-hip servo in the biped's flight, its reference through the default gait's hip
+# angle at take-off (0.287 rad) and landing (1.897 rad), weak enough to keep the gait's step.
+BIPED_LAW = {"type": "pd", "duration": 0.16,
+             "motors": {"hip_motor": {"kp": 20, "kd": 1, "bezier": [0.29, 1.0, 1.9]}}}
+# A swing-knee servo in the walker's stance, toward the least-squares quartic Bezier of the
+# shipped gait's swing knee (0.019 rad from it at most).
+WALKER_LAW = {"type": "pd", "duration": 0.45,
+              "motors": {"knee_2_motor": {"kp": 10, "kd": 0.5,
+                                          "bezier": [-0.232, -0.328, -1.638, -0.745, -0.238]}}}
+
+
+def graph_with_law(tmp_path, graph: str, mode: str, law: dict, name: str = "g.yaml"):
+    """A copy of gaits/GRAPH with ``law`` in ``mode`` (the robot path made absolute)."""
+    doc = yaml.safe_load((ROOT / "gaits" / graph).read_text())
+    doc["robot"] = str((ROOT / "gaits" / doc["robot"]).resolve())
+    doc["modes"][mode]["law"] = law
+    path = tmp_path / name
+    path.write_text(yaml.safe_dump(doc, sort_keys=False))
+    return path
+
+
+def inside_efforts(gait):
+    """The gait's controls 0.1 % inside the motors' efforts (the NLP leaves them on the
+    bound to IPOPT's 1e-9; a law clips there, and a clipped motor has no B column)."""
+    return gait.x, gait.u * 0.999
+
+
+def test_bezier_derivatives_match_central_differences():
+    alpha = np.array([[0.1, 0.5, -0.2, 0.3], [1.0, -1.0, 2.0, 0.0]])
+    h = 1e-6
+    for s in (0.2, 0.5, 0.9):
+        value, first, second = bezier(alpha, s)
+        assert np.allclose(first, (bezier(alpha, s + h)[0] - bezier(alpha, s - h)[0]) / (2 * h),
+                           atol=1e-8)
+        assert np.allclose(second, (bezier(alpha, s + h)[1] - bezier(alpha, s - h)[1])
+                           / (2 * h), atol=1e-7)
+    assert np.allclose(bezier(alpha, 0.0)[0], alpha[:, 0])
+    assert np.allclose(bezier(alpha, 1.0)[0], alpha[:, -1])
+
+
+def test_pd_law_torque_and_jacobians(tmp_path):
+    """tau_m = kp (h(s) - theta) + kd (h'(s)/T - theta_dot) on the driven motor only; its
+    Jacobians in q, v and t agree with central differences; past the duration h(1) holds."""
+    system = load_graph(graph_with_law(tmp_path, "running.yaml", "flight", BIPED_LAW))
+    law = system.modes["flight"].law
+    rng = np.random.default_rng(0)
+    q, v = rng.normal(size=system.robot.nq), rng.normal(size=system.robot.nv)
+    theta = system.motor_matrix().T @ q
+    dtheta = system.motor_matrix().T @ v
+    h, dh, _ = bezier([[0.29, 1.0, 1.9]], 0.05 / 0.16)
+    tau = law.torque(q, v, 0.05)
+    assert tau[1:].tolist() == [0.0, 0.0]
+    assert tau[0] == pytest.approx(20 * (h[0] - theta[0]) + 1 * (dh[0] / 0.16 - dtheta[0]))
+    dq, dv, dt = law.jacobian(q, v, 0.05)
+    for exact, value, x in ((dq, lambda y: law.torque(y, v, 0.05), q),
+                            (dv, lambda y: law.torque(q, y, 0.05), v)):
+        assert np.allclose(exact, central_columns(value, x, range(len(x))), atol=1e-7)
+    t_diff = central_columns(lambda t: law.torque(q, v, t[0]), np.array([0.05]), [0])[:, 0]
+    assert np.allclose(dt, t_diff, atol=1e-5)
+    late = law.torque(q, v, 0.3)                       # past the duration: h(1), no rate
+    assert late[0] == pytest.approx(20 * (1.9 - theta[0]) - dtheta[0])
+
+
+def test_validate_names_the_law(tmp_path, capsys):
+    from hybridkit.cli import main
+
+    assert main(["validate", str(graph_with_law(tmp_path, "running.yaml", "flight",
+                                                BIPED_LAW))]) == 0
+    assert ("mode       flight: contact None, touchdown(foot_2) -> plastic_impact+relabel -> "
+            "stance; law: pd on hip_motor toward Bezier references over 0.16 s"
+            in capsys.readouterr().out)
+
+
+def test_a_law_with_zero_gains_adds_nothing(tmp_path):
+    """kp = kd = 0: the step under the law is the step without it (to integration order;
+    the law's flow is another function of the same dynamics)."""
+    law = {"type": "pd", "duration": 0.16,
+           "motors": {"hip_motor": {"kp": 0, "kd": 0, "bezier": [0.0, 0.0]}}}
+    gait = hybridkit.load_gait(ROOT / "gaits" / "running_level.json")
+    plain = PoincareMap(gait.system)(*inside_efforts(gait))
+    under = PoincareMap(load_graph(graph_with_law(tmp_path, "running.yaml", "flight", law)))(
+        *inside_efforts(gait))
+    assert plain.ok and under.ok
+    assert np.abs(under.x_next - plain.x_next).max() < 1e-9
+    assert abs(under.durations["flight"] - plain.durations["flight"]) < 1e-11
+
+
+@pytest.mark.parametrize("graph, mode, law, gait_file", [
+    ("running.yaml", "flight", BIPED_LAW, "running_level.json"),
+    ("five_link_walker.yaml", "stance", WALKER_LAW, "five_link_walker.json")])
+def test_exact_jacobians_through_the_law_match_central_differences(tmp_path, graph, mode, law,
+                                                                     gait_file):
+    """A = dP/dx and B = dP/du under the law: the variational flow carries the law's
+    Jacobians (the torque moves with the state), the saltation its torque at the event."""
+    gait = hybridkit.load_gait(ROOT / "gaits" / gait_file)
+    pmap = PoincareMap(load_graph(graph_with_law(tmp_path, graph, mode, law)))
+    x, u = inside_efforts(gait)
+    lin = linearize(pmap, x, u)
+    a_diff = central_columns(lambda y: pmap(y, u).x_next, x, range(len(x)))
+    b_diff = central_columns(lambda w: pmap(x, w).x_next, u, range(len(u)))
+    assert np.abs(lin.A - a_diff).max() <= 1e-6 * max(1.0, np.abs(a_diff).max())
+    assert np.abs(lin.B - b_diff).max() <= 1e-6 * max(1.0, np.abs(b_diff).max())
+    assert np.abs(lin.B).max() > 0.0
+
+
+def test_torques_beyond_an_effort_are_clipped_and_the_step_says_so(tmp_path):
+    """A stiff servo asks beyond the hip motor's 500 N m: the torque applied is the effort,
+    and the step's record holds by how much the law asked beyond it."""
+    stiff = {"type": "pd", "duration": 0.16,
+             "motors": {"hip_motor": {"kp": 5000, "kd": 50, "bezier": [1.9, 1.9]}}}
+    system = load_graph(graph_with_law(tmp_path, "running.yaml", "flight", stiff))
+    gait = hybridkit.load_gait(ROOT / "gaits" / "running_level.json")
+    pmap = PoincareMap(system)
+    q, v = pmap.section_map.to_full(gait.x)
+    record = StepRecord()
+    segments = []
+    pmap.simulator.step(q, v, gait.u * 0.999, 0.0, record, segments)
+    assert record.clipped > 1000.0
+    flight = [s for s in segments if s.mode == "flight"]
+    hip = np.concatenate([s.motor_torque[:, 0] for s in flight])
+    assert np.abs(hip).max() == 500.0                 # the recorded torque is the applied one
+
+
+def test_bad_laws_are_refused_at_their_line(tmp_path):
+    """An unknown motor or kind, a missing duration, and a law in a mode whose guard reads
+    the torque (the biped's stance ends at contact_release) are SpecErrors naming the key."""
+    cases = [
+        ({"type": "pd", "duration": 0.1, "motors": {"ankle": {"kp": 1, "kd": 0,
+                                                             "bezier": [0, 0]}}},
+         "flight", "unknown motor of the graph's controls 'ankle'"),
+        ({"type": "hzd"}, "flight", "unknown control law type 'hzd'"),
+        ({"type": "pd", "motors": {"hip_motor": {"kp": 1, "kd": 0, "bezier": [0, 0]}}},
+         "flight", "expected 'duration: <s>'"),
+        ({"type": "pd", "duration": 0.1, "motors": {"hip_motor": {"kp": 1, "kd": 0,
+                                                                 "bezier": [0]}}},
+         "flight", "at least two Bezier coefficients"),
+        (BIPED_LAW, "stance", "events depend on the motor torque (contact_release)"),
+    ]
+    for k, (law, mode, message) in enumerate(cases):
+        path = graph_with_law(tmp_path, "running.yaml", mode, law, f"bad{k}.yaml")
+        with pytest.raises(SpecError, match=message.replace("(", r"\(").replace(")", r"\)")):
+            load_graph(path)
+
+
+def test_the_gait_nlp_refuses_a_law_it_cannot_integrate(tmp_path):
+    system = load_graph(graph_with_law(tmp_path, "running.yaml", "flight", BIPED_LAW))
+    with pytest.raises(SimulationError, match="mode 'flight' has a control law"):
+        MultipleShooting(PoincareMap(system), GaitConstraints(speed=10.0))
+
+
+@dataclass(frozen=True)
+class RateDamping(ControlLaw):
+    """A user's law: tau = -c theta_dot on every motor (N m s/rad), ``c`` from the YAML."""
+
+    kind = "rate_damping"
+    keys = frozenset({"c"})
+
+    rows: np.ndarray = None
+    c: float = 0.0
+
+    @classmethod
+    def from_spec(cls, reader, doc, path, motors, coordinates):
+        return cls(rows=coordinates, c=reader.number(doc.get("c", 0.0), path + ("c",),
+                                                     minimum=0.0))
+
+    def torque(self, q, v, t):
+        return -self.c * (self.rows @ v)
+
+    def jacobian(self, q, v, t):
+        return np.zeros_like(self.rows), -self.c * self.rows, np.zeros(len(self.rows))
+
+
+def test_a_law_kind_from_outside_the_library(tmp_path):
+    """Registered like a guard kind, read from the graph, simulated and linearised exactly."""
+    register_law(RateDamping)
+    try:
+        with pytest.raises(ValueError, match="already registered"):
+            register_law(type("Other", (RateDamping,), {"kind": "pd"}))
+        system = load_graph(graph_with_law(tmp_path, "running.yaml", "flight",
+                                           {"type": "rate_damping", "c": 2.0}))
+        assert isinstance(system.modes["flight"].law, RateDamping)
+        gait = hybridkit.load_gait(ROOT / "gaits" / "running_level.json")
+        pmap = PoincareMap(system)
+        x, u = inside_efforts(gait)
+        lin = linearize(pmap, x, u)
+        # a steep map (|A| up to 1206): relative steps of 1e-6 and 1e-7 leave 8e-3 and 2e-3
+        # of rounding (1e-11 integration over h), 1e-5 leaves 1.3e-4 (1.1e-7 of |A|)
+        a_diff = central_columns(lambda y: pmap(y, u).x_next, x, range(len(x)), 1e-5)
+        assert np.abs(lin.A - a_diff).max() <= 1e-6 * np.abs(a_diff).max()
+    finally:
+        unregister_law("rate_damping")
+    with pytest.raises(SpecError, match="unknown control law type 'rate_damping'"):
+        load_graph(tmp_path / "g.yaml")
