@@ -219,3 +219,63 @@ def test_a_law_kind_from_outside_the_library(tmp_path):
         unregister_law("rate_damping")
     with pytest.raises(SpecError, match="unknown control law type 'rate_damping'"):
         load_graph(tmp_path / "g.yaml")
+
+
+# -- a law toward the gait's own step (reference: nominal) --------------------------------
+
+def gait_with_law(tmp_path, graph: str, gait_file: str, mode: str, law: dict):
+    """The shipped gait ``gait_file`` as a gait of gaits/GRAPH with ``law`` in ``mode``."""
+    import json
+
+    path = graph_with_law(tmp_path, graph, mode, law, "law.yaml")
+    data = json.loads((ROOT / "gaits" / gait_file).read_text())
+    data["graph"] = path.name
+    (tmp_path / "law.json").write_text(json.dumps(data))
+    return hybridkit.load_gait(tmp_path / "law.json")
+
+
+NOMINAL_SWING = {"type": "pd", "reference": "nominal",
+                 "motors": {"hip_motor": {"kp": 200, "kd": 20}}}
+
+
+@pytest.mark.parametrize("graph, mode, gait_file, motor", [
+    ("running.yaml", "flight", "running_level_table3.json", "hip_motor"),
+    ("five_link_walker.yaml", "stance", "five_link_walker.json", "knee_2_motor")])
+def test_a_law_toward_the_nominal_step_keeps_the_fixed_point(tmp_path, graph, mode, gait_file,
+                                                             motor):
+    """On the orbit the law adds nothing: (x*, u*) is still a fixed point (to the
+    integration's accuracy, far inside the 1e-8 of a periodic gait); off it the law acts,
+    and the exact (A, B) through it agree with central differences."""
+    law = {"type": "pd", "reference": "nominal", "motors": {motor: {"kp": 200, "kd": 20}}}
+    gait = gait_with_law(tmp_path, graph, gait_file, mode, law)
+    plain = hybridkit.load_gait(ROOT / "gaits" / gait_file)
+    pmap = PoincareMap(gait.system)
+    assert np.abs(pmap(gait.x, gait.u).x_next - gait.x).max() < 1e-9
+    lin = linearize(pmap, gait.x, gait.u)
+    lin_plain = linearize(PoincareMap(plain.system), plain.x, plain.u)
+    assert np.abs(lin.A - lin_plain.A).max() > 1e-3                 # the law acts off it
+    x, u = gait.x, gait.u
+    inside = np.abs(u) < 0.999 * gait.system.control_efforts()      # unclipped columns
+    # B by relative steps of 1e-5: at 1e-6 the rounding of the 1e-11 integration is 2.7e-6
+    # on the biped's B (a control of 1.58 N m: h = 1.6e-6), at 1e-5 the differences agree
+    # to 3e-8, at 1e-4 to 7e-7 (truncation); A (|A| up to 251) by 1e-6, where 1e-5
+    # truncates by 6e-4
+    a_diff = central_columns(lambda y: pmap(y, u).x_next, x, range(len(x)))
+    b_diff = central_columns(lambda w: pmap(x, w).x_next, u, np.flatnonzero(inside), 1e-5)
+    assert np.abs(lin.A - a_diff).max() <= 1e-6 * max(1.0, np.abs(a_diff).max())
+    assert np.abs(lin.B[:, inside] - b_diff).max() <= 1e-6 * max(1.0, np.abs(b_diff).max())
+
+
+def test_the_nominal_law_needs_its_gait(tmp_path):
+    """Read from the graph alone the law has no step to follow, and says so; the gait NLP
+    solves the law-free orbit (the law adds nothing on it) and refuses --robust, whose
+    branches leave the orbit."""
+    from hybridkit.gait.solve import solve_gait
+
+    system = load_graph(graph_with_law(tmp_path, "running.yaml", "flight", NOMINAL_SWING))
+    gait = hybridkit.load_gait(ROOT / "gaits" / "running_level.json")
+    with pytest.raises(SimulationError, match="runs only with a gait"):
+        PoincareMap(system)(gait.x, gait.u)
+    with pytest.raises(SimulationError, match="--robust is not supported"):
+        solve_gait(system, GaitConstraints(speed=10.0, robust_perturb=0.05),
+                   initial=(gait.x, gait.u), progress=lambda m: None)

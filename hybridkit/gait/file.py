@@ -15,7 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import SpecError, quoted
+from ..errors import SimulationError, SpecError, quoted
+from ..laws.nominal import bind_nominal
 from ..files import read_json_object, write_json_atomic
 from ..model.graph import ControlPhase, HybridSystem
 from ..model.spec import load_graph
@@ -83,6 +84,10 @@ def load_gait(path: str | Path) -> Gait:
         raise SpecError(path, "period", f"expected a positive integer, got {quoted(period)}")
     x = _vector(path, "x", data["x"], system.n_state * 1)
     u = _vector(path, "u", data["u"], system.n_controls * period)
+    try:                                  # laws toward the nominal step follow this gait's
+        system = bind_nominal(system, x, u[:system.n_controls])
+    except SimulationError as exc:
+        raise SpecError(path, "x", str(exc)) from None
     return Gait(path, system, x, u, period, data)
 
 

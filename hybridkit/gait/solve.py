@@ -22,6 +22,7 @@ import casadi as ca
 import numpy as np
 
 from ..errors import SimulationError
+from ..laws.nominal import without_laws
 from ..map.linearize import linearize
 from ..map.newton import damped_newton
 from ..map.poincare import PoincareMap
@@ -299,6 +300,7 @@ def solve_gait(system: HybridSystem, constraints: GaitConstraints = GaitConstrai
     message names its most violated constraint (:func:`worst_constraint`).
     """
     progress = progress or (lambda msg: print(msg, file=sys.stderr, flush=True))
+    system = _orbit_system(system, constraints)
     monitor = SolveMonitor(progress, verbose=verbose, time_limit=time_limit)
     pmap = PoincareMap(system, tolerances)
     robust = constraints.robust_perturb > 0
@@ -369,6 +371,20 @@ def solve_gait(system: HybridSystem, constraints: GaitConstraints = GaitConstrai
                       best.iterations, time.perf_counter() - t_start, len(candidates),
                       tuple(history), rounds=best.rounds if best.success else kept[2],
                       kept=kept[0], kept_round=kept[1])
+
+
+def _orbit_system(system: HybridSystem, constraints: GaitConstraints) -> HybridSystem:
+    """The system whose fixed points the NLP finds: without its laws when each of them
+    tracks the nominal step (they add nothing on the orbit, so the gait is a fixed point
+    with them too, :mod:`hybridkit.laws.nominal`); the closed-loop branches of --robust
+    leave the orbit, where such a law acts, so they are refused with one."""
+    laws = {name: mode.law for name, mode in system.modes.items() if mode.law is not None}
+    if not laws or any(getattr(law, "reference", None) != "nominal" for law in laws.values()):
+        return system                    # none, or one the NLP refuses (MultipleShooting)
+    if constraints.robust_perturb > 0:
+        raise SimulationError(f"mode '{next(iter(laws))}' has a law toward the nominal step, "
+                              f"which acts off the orbit: --robust is not supported with it")
+    return without_laws(system)
 
 
 def _confirmed_start(pmap, shooting, z0, constraints, progress) -> FixedPoint | None:

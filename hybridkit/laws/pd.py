@@ -1,54 +1,76 @@
-"""``pd``: a PD servo of chosen motors' coordinates toward Bezier references in the mode's
-normalised time (issue 30 item 1),
+"""``pd``: a PD servo of chosen motors' coordinates toward references in the mode's time
+(issue 30 item 1),
 
-    tau_m = kp_m (h_m(s) - theta_m) + kd_m (h_m'(s) ds/dt - theta_dot_m),
-    s = t / duration (clamped to [0, 1]; past it h_m(1) holds, ds/dt = 0),
+    tau_m = kp_m (h_m(t) - theta_m) + kd_m (h_m'(t) - theta_dot_m),
 
-theta_m = c_m . q the motor's coordinate (a joint, or a joint difference), h_m a Bezier
-polynomial (:func:`~hybridkit.laws.bezier.bezier`). Other motors get no torque from it.
+theta_m = c_m . q the motor's coordinate (a joint, or a joint difference). Other motors get
+no torque from it. The reference h_m is either
+
+- a Bezier polynomial in s = t / duration (:func:`~hybridkit.laws.bezier.bezier`; s clamped
+  to [0, 1]: past the duration h_m(1) holds, with no rate), or
+- ``reference: nominal``: the gait's own step, theta_m(t) of the step from (x*, u*) in this
+  mode (:mod:`hybridkit.laws.nominal`), so that on the orbit the law adds nothing and (x*,
+  u*) stays a fixed point: the law only acts off it. The gait binds it when it is loaded.
+
 YAML::
 
     law:
       type: pd
-      duration: 0.16                 # s, the phase variable's span
+      duration: 0.16                 # s, the Bezier phase variable's span
       motors:
         knee_2_motor: {kp: 200, kd: 10, bezier: [-1.2, -1.0, -0.6]}   # N m/rad, N m s/rad, rad
+
+    law: {type: pd, reference: nominal, motors: {hip_motor: {kp: 20, kd: 1}}}
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
+from ..errors import SimulationError
 from .base import ControlLaw
 from .bezier import bezier
 
-__all__ = ["PDLaw"]
+__all__ = ["PDLaw", "REFERENCES"]
+
+REFERENCES = ("bezier", "nominal")
+"""The reference kinds of a ``pd`` law."""
 
 
 @dataclass(frozen=True)
 class PDLaw(ControlLaw):
-    """The graph's motor ``names``, ``indices`` of the driven ones among them, their ``rows`` c_m (driven, nv),
-    gains ``kp``, ``kd`` (driven,), Bezier coefficients ``alphas`` (one array per motor) and
-    the phase span ``duration`` (s)."""
+    """The graph's motor ``names``, ``indices`` of the driven ones among them, their
+    ``rows`` c_m (driven, nv), gains ``kp``, ``kd`` (driven,), the ``reference`` kind, with
+    Bezier coefficients ``alphas`` (one array per motor) and the phase span ``duration`` (s),
+    or the nominal ``track`` (t -> (h, dh/dt, d2h/dt2) of the driven motors; None until a
+    gait binds it, :meth:`bound`)."""
 
     kind = "pd"
-    keys = frozenset({"duration", "motors"})
+    keys = frozenset({"duration", "motors", "reference"})
 
     names: tuple[str, ...]
     indices: tuple[int, ...]
     rows: np.ndarray
     kp: np.ndarray
     kd: np.ndarray
-    alphas: tuple[np.ndarray, ...]
-    duration: float
+    alphas: tuple[np.ndarray, ...] | None
+    duration: float | None
+    reference: str = "bezier"
+    track: object = None
 
     @classmethod
     def from_spec(cls, reader, doc, path, motors, coordinates):
+        reference = doc.get("reference", "bezier")
+        reader.name(reference, path + ("reference",), list(REFERENCES), "reference kind")
+        nominal = reference == "nominal"
+        if nominal and "duration" in doc:
+            raise reader.src.error(path + ("duration",), "a nominal reference lasts as the "
+                                   "gait's own mode does; expected no duration")
         duration = reader.number(doc.get("duration"), path + ("duration",), positive=True) \
             if "duration" in doc else None
-        if duration is None:
+        if duration is None and not nominal:
             raise reader.src.error(path, "expected 'duration: <s>', the span of the phase "
                                    "variable s = t / duration")
         table = doc.get("motors")
@@ -60,10 +82,13 @@ class PDLaw(ControlLaw):
         for motor, entry in table.items():
             mpath = path + ("motors", motor)
             reader.name(motor, mpath, list(motors), "motor of the graph's controls")
-            entry = reader.mapping(entry, mpath, {"kp", "kd", "bezier"}, {"kp", "kd", "bezier"})
+            keys = {"kp", "kd"} if nominal else {"kp", "kd", "bezier"}
+            entry = reader.mapping(entry, mpath, keys, keys)
             indices.append(list(motors).index(motor))
             kp.append(reader.number(entry["kp"], mpath + ("kp",), minimum=0.0))
             kd.append(reader.number(entry["kd"], mpath + ("kd",), minimum=0.0))
+            if nominal:
+                continue
             coefficients = reader.sequence(entry["bezier"], mpath + ("bezier",))
             if len(coefficients) < 2:
                 raise reader.src.error(mpath + ("bezier",), f"expected at least two Bezier "
@@ -71,10 +96,21 @@ class PDLaw(ControlLaw):
             alphas.append(np.array([reader.number(a, mpath + ("bezier", k))
                                     for k, a in enumerate(coefficients)]))
         return cls(tuple(motors), tuple(indices), np.asarray(coordinates)[indices],
-                   np.array(kp), np.array(kd), tuple(alphas), duration)
+                   np.array(kp), np.array(kd), None if nominal else tuple(alphas), duration,
+                   reference)
+
+    def bound(self, track) -> "PDLaw":
+        """This law toward the nominal ``track`` (t -> (h, dh/dt, d2h/dt2), one entry per
+        driven motor)."""
+        return replace(self, track=track)
 
     def _reference(self, t: float):
         """(h, dh/dt, d2h/dt2) of each driven motor at t (s into the mode)."""
+        if self.reference == "nominal":
+            if self.track is None:
+                raise SimulationError("a pd law toward the nominal step runs only with a gait "
+                                      "(load_gait binds it to the gait's own step)")
+            return self.track(t)
         inside = 0.0 <= t <= self.duration
         s = min(max(t / self.duration, 0.0), 1.0)
         rate = 1.0 / self.duration if inside else 0.0
@@ -100,5 +136,7 @@ class PDLaw(ControlLaw):
         return dq, dv, dt
 
     def describe(self):
-        return (f"pd on {', '.join(self.names[i] for i in self.indices)} toward Bezier "
-                f"references over {self.duration:g} s")
+        driven = ", ".join(self.names[i] for i in self.indices)
+        if self.reference == "nominal":
+            return f"pd on {driven} toward the gait's own step"
+        return f"pd on {driven} toward Bezier references over {self.duration:g} s"
