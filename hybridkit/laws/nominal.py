@@ -43,7 +43,9 @@ class NominalTrack:
         self.end = (rows @ q_end, rows @ v_end,
                     rows @ dyn.acceleration(q_end, v_end, pieces[-1][2]))
 
-    def __call__(self, t: float):
+    def __call__(self, t: float, acceleration: bool = True):
+        """(h, dh/dt, d2h/dt2) at t; without ``acceleration`` d2h/dt2 is None (the torque
+        needs no more: the mode's dynamics are solved for it only for the Jacobian)."""
         if t >= self.t_end:
             (value, rate, acc), tau = self.end, t - self.t_end
             return value + rate * tau + 0.5 * acc * tau ** 2, rate + acc * tau, acc.copy()
@@ -52,7 +54,8 @@ class NominalTrack:
         y = dense(t)
         nq = self.dyn.nq
         q, v = y[:nq], y[nq:]
-        return self.rows @ q, self.rows @ v, self.rows @ self.dyn.acceleration(q, v, tau)
+        return (self.rows @ q, self.rows @ v,
+                self.rows @ self.dyn.acceleration(q, v, tau) if acceleration else None)
 
 
 def without_laws(system):

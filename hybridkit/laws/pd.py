@@ -104,13 +104,14 @@ class PDLaw(ControlLaw):
         driven motor)."""
         return replace(self, track=track)
 
-    def _reference(self, t: float):
-        """(h, dh/dt, d2h/dt2) of each driven motor at t (s into the mode)."""
+    def _reference(self, t: float, acceleration: bool = True):
+        """(h, dh/dt, d2h/dt2) of each driven motor at t (s into the mode); a nominal
+        reference leaves d2h/dt2 None without ``acceleration``."""
         if self.reference == "nominal":
             if self.track is None:
                 raise SimulationError("a pd law toward the nominal step runs only with a gait "
                                       "(load_gait binds it to the gait's own step)")
-            return self.track(t)
+            return self.track(t, acceleration)
         inside = 0.0 <= t <= self.duration
         s = min(max(t / self.duration, 0.0), 1.0)
         rate = 1.0 / self.duration if inside else 0.0
@@ -119,7 +120,7 @@ class PDLaw(ControlLaw):
         return h, dh * rate, d2h * rate ** 2
 
     def torque(self, q, v, t):
-        h, dh, _ = self._reference(t)
+        h, dh, _ = self._reference(t, acceleration=False)
         out = np.zeros(len(self.names))
         out[list(self.indices)] = self.kp * (h - self.rows @ q) + self.kd * (dh - self.rows @ v)
         return out
