@@ -33,10 +33,16 @@ def test_shipped_gait_is_a_fixed_point(gait):
     assert min(result.min_margin.values()) > 0.0
 
 
+# Relative steps in u of the differences: jacobian_fd's 1e-4, except where the torques move
+# the state so much that it truncates: on the five-link walker (|B| ~ 100 x the biped's) the
+# differences are 4e-5 from the exact B at 1e-4, 4e-7 at 1e-5 and 1e-8 at 1e-6.
+STEP_U = {"five_link_walker.json": 1e-6}
+
+
 def test_exact_jacobian_at_shipped_gait(gait):
     pmap = PoincareMap(gait.system)
     exact = linearize(pmap, gait.x, gait.u)
-    a, b = pmap.jacobian_fd(gait.x, gait.u)
+    a, b = pmap.jacobian_fd(gait.x, gait.u, step_u=STEP_U.get(gait.path.name, 1e-4))
     assert np.linalg.norm(exact.A - a) <= 1e-6 * np.linalg.norm(a)
     assert np.linalg.norm(exact.B - b) <= 1e-6 * np.linalg.norm(b)
 
