@@ -17,6 +17,7 @@ import hybridkit
 from hybridkit import SpecError, load_graph
 from hybridkit.errors import SimulationError
 from hybridkit.gait.shooting import GaitConstraints, MultipleShooting
+from hybridkit.gait.verify import PERIODIC_RESIDUAL
 from hybridkit.laws import ControlLaw, bezier, register_law, unregister_law
 from hybridkit.map.linearize import linearize
 from hybridkit.map.poincare import PoincareMap
@@ -150,8 +151,8 @@ def test_torques_beyond_an_effort_are_clipped_and_the_step_says_so(tmp_path):
 
 
 def test_bad_laws_are_refused_at_their_line(tmp_path):
-    """An unknown motor or kind, a missing duration, and a law in a mode whose guard reads
-    the torque (the biped's stance ends at contact_release) are SpecErrors naming the key."""
+    """An unknown motor or kind, a missing duration, too few Bezier coefficients, a duration
+    with a nominal reference are SpecErrors naming the key."""
     cases = [
         ({"type": "pd", "duration": 0.1, "motors": {"ankle": {"kp": 1, "kd": 0,
                                                              "bezier": [0, 0]}}},
@@ -162,7 +163,8 @@ def test_bad_laws_are_refused_at_their_line(tmp_path):
         ({"type": "pd", "duration": 0.1, "motors": {"hip_motor": {"kp": 1, "kd": 0,
                                                                  "bezier": [0]}}},
          "flight", "at least two Bezier coefficients"),
-        (BIPED_LAW, "stance", "events depend on the motor torque (contact_release)"),
+        ({"type": "pd", "reference": "nominal", "duration": 0.1,
+          "motors": {"hip_motor": {"kp": 1, "kd": 0}}}, "flight", "expected no duration"),
     ]
     for k, (law, mode, message) in enumerate(cases):
         path = graph_with_law(tmp_path, "running.yaml", mode, law, f"bad{k}.yaml")
@@ -238,19 +240,28 @@ NOMINAL_SWING = {"type": "pd", "reference": "nominal",
                  "motors": {"hip_motor": {"kp": 200, "kd": 20}}}
 
 
-@pytest.mark.parametrize("graph, mode, gait_file, motor", [
-    ("running.yaml", "flight", "running_level_table3.json", "hip_motor"),
-    ("five_link_walker.yaml", "stance", "five_link_walker.json", "knee_2_motor")])
+# The relative tolerance of the differences: 1e-6, but 1e-5 in the biped's stance, where the
+# damping term's reference rate comes from the nominal step's dense output between its
+# accepted steps: the map carries ~3e-9 of that interpolation (its residual on the orbit is
+# 4e-9 with kd = 20, 3e-13 with kd = 0), so differences at a relative step h carry ~3e-9 / h
+# (2e-3 at h = 1e-6 and 1e-7 on |A| = 257; 6e-4, 2.3e-6 of |A|, at h = 1e-5, used here).
+@pytest.mark.parametrize("graph, mode, gait_file, motor, tolerance, a_step", [
+    ("running.yaml", "flight", "running_level_table3.json", "hip_motor", 1e-6, 1e-6),
+    ("running.yaml", "stance", "running_level_table3.json", "knee_2_motor", 1e-5, 1e-5),
+    ("five_link_walker.yaml", "stance", "five_link_walker.json", "knee_2_motor", 1e-6, 1e-6)])
 def test_a_law_toward_the_nominal_step_keeps_the_fixed_point(tmp_path, graph, mode, gait_file,
-                                                             motor):
+                                                             motor, tolerance, a_step):
     """On the orbit the law adds nothing: (x*, u*) is still a fixed point (to the
-    integration's accuracy, far inside the 1e-8 of a periodic gait); off it the law acts,
-    and the exact (A, B) through it agree with central differences."""
+    integration's accuracy: 1e-10 in flight, 4e-9 in the biped's stance, within the 1e-8 of
+    a periodic gait, PERIODIC_RESIDUAL); off it the law acts,
+    and the exact (A, B) through it agree with central differences. In the biped's stance
+    the take-off guard reads the torque (contact_release: N = 0), the law's: its crossing is
+    located, and its gradient taken, with the law's torque at each state."""
     law = {"type": "pd", "reference": "nominal", "motors": {motor: {"kp": 200, "kd": 20}}}
     gait = gait_with_law(tmp_path, graph, gait_file, mode, law)
     plain = hybridkit.load_gait(ROOT / "gaits" / gait_file)
     pmap = PoincareMap(gait.system)
-    assert np.abs(pmap(gait.x, gait.u).x_next - gait.x).max() < 1e-9
+    assert np.abs(pmap(gait.x, gait.u).x_next - gait.x).max() < PERIODIC_RESIDUAL
     lin = linearize(pmap, gait.x, gait.u)
     lin_plain = linearize(PoincareMap(plain.system), plain.x, plain.u)
     assert np.abs(lin.A - lin_plain.A).max() > 1e-3                 # the law acts off it
@@ -260,10 +271,10 @@ def test_a_law_toward_the_nominal_step_keeps_the_fixed_point(tmp_path, graph, mo
     # on the biped's B (a control of 1.58 N m: h = 1.6e-6), at 1e-5 the differences agree
     # to 3e-8, at 1e-4 to 7e-7 (truncation); A (|A| up to 251) by 1e-6, where 1e-5
     # truncates by 6e-4
-    a_diff = central_columns(lambda y: pmap(y, u).x_next, x, range(len(x)))
+    a_diff = central_columns(lambda y: pmap(y, u).x_next, x, range(len(x)), a_step)
     b_diff = central_columns(lambda w: pmap(x, w).x_next, u, np.flatnonzero(inside), 1e-5)
-    assert np.abs(lin.A - a_diff).max() <= 1e-6 * max(1.0, np.abs(a_diff).max())
-    assert np.abs(lin.B[:, inside] - b_diff).max() <= 1e-6 * max(1.0, np.abs(b_diff).max())
+    assert np.abs(lin.A - a_diff).max() <= tolerance * max(1.0, np.abs(a_diff).max())
+    assert np.abs(lin.B[:, inside] - b_diff).max() <= tolerance * max(1.0, np.abs(b_diff).max())
 
 
 def test_the_nominal_law_needs_its_gait(tmp_path):

@@ -4,9 +4,11 @@ The variational equations d/dt Phi = F(y) Phi + G(y) are integrated along each p
 step, with F, G from Pinocchio's analytic derivatives of the (constrained) forward dynamics.
 At each event the moving event time is accounted for by the saltation update
 
-    dt = -(g_y Phi + g_u) / (g_y f-),     Phi+ = R_y (Phi + f- dt),
+    dt = -(g_y Phi + g_u) / (g_y f- + g_t),     Phi+ = R_y (Phi + f- dt),
 
-with g the guard, f- the flow before the event and R_y the Jacobian of the resets (plastic
+with g the guard, f- the flow before the event, g_t the guard's explicit rate in time (a
+guard that reads the torque under a control law, which depends on the mode's time; else 0)
+and R_y the Jacobian of the resets (plastic
 impact from ``computeImpulseDynamicsDerivatives``, relabelling a permutation). Phi+ compares
 states at equal *phase* time: each mode's torque intervals count from the mode's start, so
 the next phase starts its clock at the perturbed event (the usual ``- f+ dt`` term of
@@ -85,19 +87,26 @@ def linearize(pmap: PoincareMap, x: np.ndarray, u: np.ndarray) -> LinearMap:
             y, phi = _flow_sensitivity(dyn, y, phi, torques[i], cols, bounds[i], bounds[i + 1],
                                        sim.tolerances)
         active = len(bounds) - 2                              # the interval at the event
-        tau = dyn.motor_matrix @ (torques[active] if dyn.mode.law is None else dyn.law_torques(
-            torques[active], tr.q_before, tr.v_before, duration)[0])
         q_m, v_m = tr.q_before, tr.v_before
-        a = dyn.derivatives(q_m, v_m, tau)[0]
+        motor_torque, inside = torques[active], np.ones(n_motors, dtype=bool)
+        if dyn.mode.law is not None:
+            motor_torque, inside = dyn.law_torques(torques[active], q_m, v_m, duration)
+        a = dyn.derivatives(q_m, v_m, dyn.motor_matrix @ motor_torque)[0]
         f_minus = np.concatenate((v_m, a))
         dt_row = np.zeros(ncol)
         if not tr.at_switch:
             guard = system.transition(tr.source, tr.target).guard
-            g_y, g_u = guard.gradient(sim.kinematics, dyn, q_m, v_m, torques[active])
+            g_y, g_u = guard.gradient(sim.kinematics, dyn, q_m, v_m, motor_torque)
+            g_t = 0.0                        # the guard's explicit rate in time
+            if dyn.mode.law is not None:     # a guard that reads the torque reads the law's,
+                g_u = g_u * inside           # which moves with the state and the mode's time
+                dq_law, dv_law, dt_law = dyn.mode.law.jacobian(q_m, v_m, duration)
+                g_y = g_y + g_u @ np.hstack((dq_law, dv_law))
+                g_t = g_u @ dt_law
             g_cols = np.zeros(ncol)
             if phase is not None:
                 g_cols[n + sl.start + active * n_motors: n + sl.start + (active + 1) * n_motors] = g_u
-            dt_row = -(g_y @ phi + g_cols) / (g_y @ f_minus)
+            dt_row = -(g_y @ phi + g_cols) / (g_y @ f_minus + g_t)
         transition = system.transition(tr.source, tr.target)
         _, _, r_y = reset_jacobian(sim, transition, tr.q_before, tr.v_before)
         events.append(phi + np.outer(f_minus, dt_row))

@@ -118,7 +118,7 @@ class GraphReader:
         for name, body in modes_doc.items():
             if isinstance(body, dict) and "law" in body:
                 modes[name] = replace(modes[name], law=self.read_law(
-                    body["law"], ("modes", name, "law"), modes[name], motors))
+                    body["law"], ("modes", name, "law"), motors))
         gait = self.read_gait(doc.get("gait", {}))
         system = HybridSystem(path=Path(self.src.file), robot=self.robot, terrain=terrain,
                               modes=modes, section=section, motors=motors, phases=phases,
@@ -332,18 +332,10 @@ class GraphReader:
         cls = self.event_kind(value, path, RESET_KINDS, "reset type")
         return cls.from_spec(self, value, path)
 
-    def read_law(self, value: Any, path: tuple, mode: Mode, motors: tuple[str, ...]):
+    def read_law(self, value: Any, path: tuple, motors: tuple[str, ...]):
         """A mode's control law of a registered kind (:mod:`hybridkit.laws.registry`), read
-        by its class. Refused in a mode with a guard that depends on the torque or a stop
-        holding a joint (their events read the constant torque of the interval)."""
+        by its class."""
         cls = self.event_kind(value, path, LAW_KINDS, "control law type")
-        torque_events = [tr.guard.kind for tr in mode.transitions if tr.guard.depends_on_torque]
-        torque_events += [f"the stop holding {j}" for j, _, side in mode.locked if side != 0]
-        if torque_events:
-            raise self.src.error(path, f"a control law in a mode whose events depend on the "
-                                 f"motor torque ({', '.join(torque_events)}) is not supported; "
-                                 f"expected it in a mode whose guards are heights or angles "
-                                 f"(flight, a walker's stance)")
         coordinates = np.array([self.robot.motor(m).coefficients for m in motors]).reshape(
             len(motors), self.robot.nv)
         return cls.from_spec(self, value, path, motors, coordinates)

@@ -226,7 +226,9 @@ class Simulator:
                 if force <= 0.0:
                     return _Outcome(Status.NO_CONTACT_FORCE, f"mode '{mode}': normal force "
                                     f"{force:.6g} N at the start is not positive", q, v, t)
-            switched = events.fired_by_switch(q, v, tau) if i > 0 else None
+            switched = events.fired_by_switch(q, v, tau if spec.law is None else (
+                dyn.motor_matrix @ dyn.law_torques(torques[i], q, v, t - t0)[0])) \
+                if i > 0 else None
             if switched is not None:                 # a torque switch drops a guard: it fires
                 self._store(segments, mode, dyn, samples_t, samples_y, samples_i, torques, t0)
                 return _Outcome(Status.OK, "", q.copy(), v.copy(), t, switched, True)
@@ -283,9 +285,15 @@ class Simulator:
         if law_u is None:
             def work(t_a, motors_a, t_b, motors_b, dense_):
                 return self._work(abs_u, t_a, motors_a, t_b, motors_b, dense_)
+            torque = tau                             # the events' torque: constant
         else:
             def work(t_a, _motors_a, t_b, _motors_b, dense_):
                 return self._law_work(dyn, law_u, t0, t_a, t_b, dense_, record)
+
+            def torque(t_at, y_at):                  # the law's, where an event is evaluated
+                return dyn.motor_matrix @ dyn.law_torques(law_u, y_at[:nq], y_at[nq:],
+                                                          t_at - t0)[0]
+            tau = torque(t, y)
         g_old, r_old = events.values_and_rates(y[:nq], y[nq:], tau)
         events.record_margins(record, g_old)
         if samples is not None:
@@ -311,10 +319,10 @@ class Simulator:
                 dense = solver.dense_output()
             t_cross = t_new
             if dip:
-                t_cross = events.interior_crossing(j, dense, t_old, t_new, tau)
+                t_cross = events.interior_crossing(j, dense, t_old, t_new, torque)
                 if t_cross is None:
                     return None
-            return events.locate(j, dense, lo, t_cross, tau)
+            return events.locate(j, dense, lo, t_cross, torque)
 
         while solver.status == "running":
             if self._steps_left <= 0:
@@ -327,6 +335,8 @@ class Simulator:
             if solver.status == "failed" or not isfinite(solver.y).all():
                 return Status.INTEGRATION, message or "non-finite state", solver.t, solver.y, None
             t_new, y_new = solver.t, solver.y
+            if law_u is not None:
+                tau = torque(t_new, y_new)
             g_new, r_new = events.values_and_rates(y_new[:nq], y_new[nq:], tau, True)
             dense, best = None, None
             for j, min_time in checks:
@@ -355,7 +365,8 @@ class Simulator:
                 y_ev = dense(t_ev)
                 record.work += work(t_old, motors_old, t_ev,
                                     (y_ev.reshape(2, nq) @ motor_cols).tolist(), dense)
-                events.record_margins(record, events.values(y_ev[:nq], y_ev[nq:], tau))
+                events.record_margins(record, events.values(
+                    y_ev[:nq], y_ev[nq:], tau if law_u is None else torque(t_ev, y_ev)))
                 if samples is not None:
                     samples[0].append(t_ev)
                     samples[1].append(y_ev.copy())
@@ -627,7 +638,7 @@ class _Events:
                 return self.events[j][1]
         return None
 
-    def interior_crossing(self, j: int, dense, lo: float, hi: float, tau: np.ndarray):
+    def interior_crossing(self, j: int, dense, lo: float, hi: float, tau):
         """End of the bracket of event ``j``'s first crossing inside [lo, hi], where its
         value is positive at both ends and its rate goes from negative to positive: the
         minimum of the interpolant (Brent's method on the rate), or None when the minimum is
@@ -635,20 +646,27 @@ class _Events:
         rate = self.rate
 
         def fun(s):
-            return rate(j, dense(s), tau)
+            y = dense(s)
+            return rate(j, y, _torque_at(tau, s, y))
         if not fun(lo) < 0.0 < fun(hi):             # the interpolant's end rates round
             return None                              # to a minimum at an end, above zero
         t_min = brentq(fun, lo, hi, xtol=EVENT_TIME_TOLERANCE, rtol=4 * np.finfo(float).eps)
-        return t_min if self.value(j, dense(t_min), tau) <= 0.0 else None
+        y_min = dense(t_min)
+        return t_min if self.value(j, y_min, _torque_at(tau, t_min, y_min)) <= 0.0 else None
 
-    def locate(self, j: int, dense, lo: float, hi: float, tau: np.ndarray):
+    def locate(self, j: int, dense, lo: float, hi: float, tau):
         """Crossing time of event ``j`` in [lo, hi] on the dense output (Brent's method), or
-        None when the guard does not accept a crossing there (a scuff)."""
+        None when the guard does not accept a crossing there (a scuff). ``tau`` is the
+        generalised motor torque, or under a law the function (t, y) -> it."""
         value = self.value
-        f_lo = value(j, dense(lo), tau)
+        y_lo = dense(lo)
+        f_lo = value(j, y_lo, _torque_at(tau, lo, y_lo))
 
         def fun(s):                                  # Brent's method starts at lo again
-            return f_lo if s == lo else value(j, dense(s), tau)
+            if s == lo:
+                return f_lo
+            y = dense(s)
+            return value(j, y, _torque_at(tau, s, y))
         t_root = lo if f_lo <= 0.0 else brentq(fun, lo, hi, xtol=EVENT_TIME_TOLERANCE,
                                                rtol=4 * np.finfo(float).eps)
         if self.events[j][0] == "guard" and not self.guard(j).accepts(
@@ -663,6 +681,11 @@ class _Events:
         margins = record.min_margin
         for j, frame in self.margin_frames:
             margins[frame] = min(margins.get(frame, np.inf), values[j])
+
+
+def _torque_at(tau, t: float, y: np.ndarray) -> np.ndarray:
+    """The generalised motor torque at (t, y): ``tau`` itself, or under a law ``tau(t, y)``."""
+    return tau(t, y) if callable(tau) else tau
 
 
 def _nearer_stop(x: float, lo: float, hi: float) -> tuple[float, float]:
