@@ -90,6 +90,24 @@ def test_pd_law_torque_and_jacobians(tmp_path):
     assert late[0] == pytest.approx(20 * (1.9 - theta[0]) - dtheta[0])
 
 
+def test_a_pd_law_may_servo_another_joint_than_its_motors(tmp_path):
+    """``joint: hip_2``: the hip motor (on hip_2 - hip_1) servoes the swing thigh's own
+    angle, tau = kp (h - q[hip_2]) + kd (h' - v[hip_2]); its Jacobians in q and v are that
+    joint's unit row."""
+    law = {"type": "pd", "duration": 0.16,
+           "motors": {"hip_motor": {"kp": 20, "kd": 1, "bezier": [0.5, 0.5], "joint": "hip_2"}}}
+    system = load_graph(graph_with_law(tmp_path, "running.yaml", "flight", law))
+    pd_law = system.modes["flight"].law
+    j = system.robot.coordinate("hip_2")
+    rng = np.random.default_rng(1)
+    q, v = rng.normal(size=system.robot.nq), rng.normal(size=system.robot.nv)
+    assert pd_law.torque(q, v, 0.05)[0] == pytest.approx(20 * (0.5 - q[j]) - v[j])
+    dq, dv, _ = pd_law.jacobian(q, v, 0.05)
+    expected = np.zeros(system.robot.nv)
+    expected[j] = 1.0
+    assert np.array_equal(dq[0], -20 * expected) and np.array_equal(dv[0], -expected)
+
+
 def test_validate_names_the_law(tmp_path, capsys):
     from hybridkit.cli import main
 

@@ -3,8 +3,10 @@
 
     tau_m = kp_m (h_m(t) - theta_m) + kd_m (h_m'(t) - theta_dot_m),
 
-theta_m = c_m . q the motor's coordinate (a joint, or a joint difference). Other motors get
-no torque from it. The reference h_m is either
+theta_m = c_m . q the motor's coordinate (a joint, or a joint difference), or with ``joint:
+NAME`` that joint's coordinate (the motor then servoes another angle than its own, e.g. the
+biped's hip motor, on the thigh difference, servoes the swing thigh's absolute angle). Other
+motors get no torque from it. The reference h_m is either
 
 - a Bezier polynomial in s = t / duration (:func:`~hybridkit.laws.bezier.bezier`; s clamped
   to [0, 1]: past the duration h_m(1) holds, with no rate), or
@@ -20,7 +22,7 @@ YAML::
       motors:
         knee_2_motor: {kp: 200, kd: 10, bezier: [-1.2, -1.0, -0.6]}   # N m/rad, N m s/rad, rad
 
-    law: {type: pd, reference: nominal, motors: {hip_motor: {kp: 20, kd: 1}}}
+    law: {type: pd, reference: nominal, motors: {hip_motor: {kp: 20, kd: 1, joint: hip_2}}}
 """
 
 from __future__ import annotations
@@ -41,8 +43,8 @@ REFERENCES = ("bezier", "nominal")
 
 @dataclass(frozen=True)
 class PDLaw(ControlLaw):
-    """The graph's motor ``names``, ``indices`` of the driven ones among them, their
-    ``rows`` c_m (driven, nv), gains ``kp``, ``kd`` (driven,), the ``reference`` kind, with
+    """The graph's motor ``names``, ``indices`` of the driven ones among them, the rows
+    ``rows`` c_m (driven, nv) of the coordinates they servo, gains ``kp``, ``kd`` (driven,), the ``reference`` kind, with
     Bezier coefficients ``alphas`` (one array per motor) and the phase span ``duration`` (s),
     or the nominal ``track`` (t -> (h, dh/dt, d2h/dt2) of the driven motors; None until a
     gait binds it, :meth:`bound`)."""
@@ -78,13 +80,19 @@ class PDLaw(ControlLaw):
             raise reader.src.error(path + ("motors",), "expected a mapping of motor: {kp, kd, "
                                    "bezier} for at least one of the graph's motors "
                                    f"({', '.join(motors)})")
-        indices, kp, kd, alphas = [], [], [], []
+        indices, kp, kd, alphas, rows = [], [], [], [], []
         for motor, entry in table.items():
             mpath = path + ("motors", motor)
             reader.name(motor, mpath, list(motors), "motor of the graph's controls")
             keys = {"kp", "kd"} if nominal else {"kp", "kd", "bezier"}
-            entry = reader.mapping(entry, mpath, keys, keys)
+            entry = reader.mapping(entry, mpath, keys | {"joint"}, keys)
             indices.append(list(motors).index(motor))
+            row = np.asarray(coordinates)[indices[-1]].copy()
+            if "joint" in entry:
+                joint = reader.joint(entry["joint"], mpath + ("joint",))
+                row = np.zeros(row.shape)
+                row[reader.robot.coordinate(joint)] = 1.0
+            rows.append(row)
             kp.append(reader.number(entry["kp"], mpath + ("kp",), minimum=0.0))
             kd.append(reader.number(entry["kd"], mpath + ("kd",), minimum=0.0))
             if nominal:
@@ -95,7 +103,7 @@ class PDLaw(ControlLaw):
                                        f"coefficients (rad or m), got {len(coefficients)}")
             alphas.append(np.array([reader.number(a, mpath + ("bezier", k))
                                     for k, a in enumerate(coefficients)]))
-        return cls(tuple(motors), tuple(indices), np.asarray(coordinates)[indices],
+        return cls(tuple(motors), tuple(indices), np.array(rows),
                    np.array(kp), np.array(kd), None if nominal else tuple(alphas), duration,
                    reference)
 
