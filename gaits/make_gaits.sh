@@ -1,13 +1,13 @@
 #!/usr/bin/env bash
 # Regenerates the shipped gait files with the project's own command (run from the repo root):
-#   bash gaits/make_gaits.sh [default|basin10|mincot|pp|pp-slope5|var|var-chain|friction|table3|table3-10pct|compass|hopper|walker|five-link|metrics|all]
+#   bash gaits/make_gaits.sh [default|basin10|mincot|pp|pp-slope5|var|var-chain|friction|table3|table3-10pct|compass|hopper|walker|five-link|swing-pd|metrics|all]
 # Each file's provenance repeats its command.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 case "${1:-all}" in
-  default|basin10|mincot|pp|pp-slope5|var|var-chain|friction|table3|table3-10pct|compass|hopper|walker|five-link|metrics|all) ;;
+  default|basin10|mincot|pp|pp-slope5|var|var-chain|friction|table3|table3-10pct|compass|hopper|walker|five-link|swing-pd|metrics|all) ;;
   *) echo "make_gaits.sh: unknown target '$1'; expected default, basin10, mincot, pp, pp-slope5," \
-       "var, var-chain, friction, table3, table3-10pct, compass, hopper, walker, five-link, metrics or all" >&2; exit 2 ;;
+       "var, var-chain, friction, table3, table3-10pct, compass, hopper, walker, five-link, swing-pd, metrics or all" >&2; exit 2 ;;
 esac
 # The constraints of the pole-placement gaits (pp, pp-slope5): one family, level and uphill.
 PP="--min-duration stance=0.052 --clearance 0.1 --lift-acceleration 150 --max-iter 1000"
@@ -202,5 +202,12 @@ case "${1:-all}" in
       --posture knee_2=-0.5 --step-length 0.3 --step-duration 0.45 -o $T/guess.json
     hybridkit gait solve gaits/five_link_walker.yaml --warm-start $T/guess.json \
       --clearance-of stance:foot_2=0.02 -o gaits/five_link_walker.json
-    rm -r "$T" ;;
+    rm -r "$T" ;;&
+  swing-pd|all)
+    # The Table 3 gait's orbit under gaits/running_swing_pd.yaml (a stance law toward the
+    # gait's own step: the NLP is the law-free one, so this is the Table 3 gait, x* within
+    # 3e-11), re-solved from it under its own constraints; run after table3.
+    hybridkit gait solve gaits/running_swing_pd.yaml --warm-start gaits/running_level_table3.json \
+      --max-torque 200 --clearance 0.04 --clearance-of stance:foot_2=0.05 \
+      -o gaits/running_level_swing_pd.json ;;
 esac

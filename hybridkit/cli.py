@@ -271,7 +271,9 @@ def _gait_solve(args: argparse.Namespace) -> int:
         print(dumps_strict(summary) if args.json else _not_found_text(outcome, args, written))
         return 1
     from .gait.metrics import gait_metrics, mode_durations_text
-    metrics = gait_metrics(_pmap(system), fp.x, fp.u, args.period)
+    from .laws.nominal import bind_nominal
+    metrics = gait_metrics(_pmap(bind_nominal(system, fp.x, fp.u[:system.n_controls])), fp.x,
+                           fp.u, args.period)
     summary["metrics"] = metrics.to_json()
     if written is not None:
         summary["output"] = str(written)

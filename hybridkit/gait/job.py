@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..laws.nominal import bind_nominal
 from ..model.graph import HybridSystem
 from ..results import FixedPoint
 from .file import Gait, save_gait
@@ -141,7 +142,8 @@ class GaitOutcome:
             return None
         from ..map.poincare import PoincareMap
 
-        metrics = gait_metrics(PoincareMap(job.system), gait.x, gait.u, job.period)
+        system = bind_nominal(job.system, gait.x, gait.u[:job.system.n_controls])
+        metrics = gait_metrics(PoincareMap(system), gait.x, gait.u, job.period)
         save_gait(target, job.system, gait.x, gait.u, metrics.file_block(),
                   job.provenance(gait, **extra), period=job.period)
         return target
@@ -175,13 +177,15 @@ def solve_job(job: GaitJob, progress=None) -> GaitOutcome:
                         robust_rounds=job.robust_rounds, verbose=job.verbose,
                         time_limit=job.time_limit,
                         robust_from_start=job.robust_from_warm_start)
-    pmap = PoincareMap(system)
     recorded = job.recorded_constraints
-    violations = (tuple(constraint_violations(pmap, fp.x, fp.u, recorded, job.period))
-                  if fp.success else ())
+
+    def checked_map(gait):           # the map with the graph's laws toward this gait's step
+        return PoincareMap(bind_nominal(system, gait.x, gait.u[:system.n_controls]))
+    violations = (tuple(constraint_violations(checked_map(fp), fp.x, fp.u, recorded,
+                                              job.period)) if fp.success else ())
     kept = None
     if not fp.success and fp.kept is not None and not constraint_violations(
-            pmap, fp.kept.x, fp.kept.u, replace(recorded, robust_perturb=0.0)):
+            checked_map(fp.kept), fp.kept.x, fp.kept.u, replace(recorded, robust_perturb=0.0)):
         kept = fp.kept
     return GaitOutcome(job, fp, violations, kept)
 

@@ -19,6 +19,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..errors import SimulationError
+from ..laws.nominal import without_laws
 from ..map.poincare import PoincareMap
 from ..simulation.trajectory import simulate_steps
 from .joint_speeds import fastest_joints
@@ -67,7 +68,9 @@ def constraint_violations(pmap: PoincareMap, x, u, constraints: GaitConstraints,
         found.append(Violation(f"periodicity ||P(x, u) - x|| at most {PERIODIC_RESIDUAL:g}",
                                residual - PERIODIC_RESIDUAL))
     nominal = replace(constraints, robust_perturb=0.0)
-    shooting = MultipleShooting(pmap, nominal)
+    # the NLP's rows on the step as simulated; laws toward the nominal step add nothing on
+    # it (its periodicity under them is checked above), so the rows are the law-free NLP's
+    shooting = MultipleShooting(_orbit_map(pmap), nominal)
     try:
         z = shooting.initial_guess(x, u)
         e = shooting.evaluate(z)
@@ -80,6 +83,14 @@ def constraint_violations(pmap: PoincareMap, x, u, constraints: GaitConstraints,
               if not abs(g) <= ROW_TOLERANCE and not label.startswith("periodicity")]
     found += between_samples_violations(pmap, x, u, constraints)
     return sorted(found, key=lambda v: -v.amount)
+
+
+def _orbit_map(pmap: PoincareMap) -> PoincareMap:
+    """``pmap``, or the law-free map of its system when every law follows the nominal step."""
+    laws = [m.law for m in pmap.system.modes.values() if m.law is not None]
+    if laws and all(getattr(law, "reference", None) == "nominal" for law in laws):
+        return PoincareMap(without_laws(pmap.system), pmap.simulator.tolerances)
+    return pmap
 
 
 def between_samples_violations(pmap: PoincareMap, x, u,
