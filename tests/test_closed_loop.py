@@ -97,7 +97,9 @@ def test_failed_step_ends_the_run(gait):
     ("running_slope5.json", 0.05, 16), ("running_slope5.json", -0.05, 16),
     ("running_level_basin10.json", 0.1, 20), ("running_level_basin10.json", -0.1, 20),
     ("running_slope5_basin10.json", 0.1, 20), ("running_slope5_basin10.json", -0.1, 20),
-    ("running_level_var8.json", 0.05, 6), ("running_level_var8.json", -0.05, 6)])
+    # the 8 + 8 interval gait's design screens its eigenvectors on the full model (48 s): slow
+    pytest.param("running_level_var8.json", 0.05, 6, marks=pytest.mark.slow),
+    pytest.param("running_level_var8.json", -0.05, 6, marks=pytest.mark.slow)])
 def test_pole_placement_brings_the_gaits_back_from_5_percent(name, perturb, within):
     """The shipped pole placement spec (poles in [0, 0.2], the paper's section 4.1) on the
     full model brings the default level and 5 deg gaits (least-effort eigenvectors) back from

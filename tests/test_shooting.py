@@ -94,6 +94,7 @@ def test_solver_keeps_its_best_feasible_iterate():
     assert np.allclose(problem.best_feasible[1], z, rtol=1e-14, atol=0.0)
 
 
+@pytest.mark.slow          # 57 s; the redesigned-gain branches' check below covers the rows fast
 def test_robust_branches_jacobians_match_finite_differences():
     """The closed-loop branches from x* (1 +- p) under u* - K (x - x*), two steps each: exact Jacobians of
     their rows (guards, junctions, heights, forces, lift-off) against central differences."""
