@@ -12,26 +12,16 @@ graph with the law added, in a temporary folder), and their ratio.
 
 import json
 import tempfile
-import time
 from pathlib import Path
 
-import numpy as np
 import yaml
+from bench_poincare import median_time          # this folder's timer (run as a script)
 
 from hybridkit import PoincareMap, linearize, load_gait
 
 ROOT = Path(__file__).resolve().parent.parent
 CASES = (("running_level_table3.json", "running.yaml", "flight", "knee_2_motor"),
          ("five_link_walker.json", "five_link_walker.yaml", "stance", "knee_2_motor"))
-
-
-def median_time(fn, repeats):
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return float(np.median(times))
 
 
 def with_law(folder: Path, gait_file: str, graph: str, mode: str, motor: str):

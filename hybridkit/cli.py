@@ -272,8 +272,7 @@ def _gait_solve(args: argparse.Namespace) -> int:
         return 1
     from .gait.metrics import gait_metrics, mode_durations_text
     from .laws.nominal import bind_nominal
-    metrics = gait_metrics(_pmap(bind_nominal(system, fp.x, fp.u[:system.n_controls])), fp.x,
-                           fp.u, args.period)
+    metrics = gait_metrics(_pmap(bind_nominal(system, fp.x, fp.u)), fp.x, fp.u, args.period)
     summary["metrics"] = metrics.to_json()
     if written is not None:
         summary["output"] = str(written)

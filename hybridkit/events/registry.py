@@ -15,7 +15,7 @@ from .plastic_impact import PlasticImpact
 from .relabel import Relabel
 from .touchdown import Touchdown
 
-__all__ = ["GUARD_KINDS", "RESET_KINDS", "register_guard", "register_reset",
+__all__ = ["GUARD_KINDS", "RESET_KINDS", "register_guard", "register_kind", "register_reset",
            "unregister_guard", "unregister_reset"]
 
 GUARD_KINDS: dict[str, type[Guard]] = {}
@@ -24,13 +24,16 @@ RESET_KINDS: dict[str, type[Reset]] = {}
 """Reset classes by their ``kind``."""
 
 
-def _register(table: dict, base: type, cls: type) -> type:
+def register_kind(table: dict, base: type, cls: type, what: str | None = None) -> type:
+    """Enter ``cls``, a subclass of ``base`` with a non-empty ``kind``, in ``table`` under its
+    kind (the guards', resets' and control laws' registries); ``what`` names the kind in
+    the error when another class holds that kind already (default: the base's name)."""
     if not (isinstance(cls, type) and issubclass(cls, base)):
         raise TypeError(f"expected a subclass of {base.__name__}, got {cls!r}")
     if not cls.kind or not isinstance(cls.kind, str):
         raise ValueError(f"{cls.__name__}.kind: expected a non-empty name, got {cls.kind!r}")
     if table.get(cls.kind, cls) is not cls:
-        raise ValueError(f"{base.__name__.lower()} kind '{cls.kind}' is already registered "
+        raise ValueError(f"{what or base.__name__.lower()} kind '{cls.kind}' is already registered "
                          f"to {table[cls.kind].__name__}")
     table[cls.kind] = cls
     return cls
@@ -38,12 +41,12 @@ def _register(table: dict, base: type, cls: type) -> type:
 
 def register_guard(cls: type[Guard]) -> type[Guard]:
     """Make ``cls`` the guard of ``type: <cls.kind>`` (usable as a class decorator)."""
-    return _register(GUARD_KINDS, Guard, cls)
+    return register_kind(GUARD_KINDS, Guard, cls)
 
 
 def register_reset(cls: type[Reset]) -> type[Reset]:
     """Make ``cls`` the reset of ``type: <cls.kind>`` (usable as a class decorator)."""
-    return _register(RESET_KINDS, Reset, cls)
+    return register_kind(RESET_KINDS, Reset, cls)
 
 
 def unregister_guard(kind: str) -> None:

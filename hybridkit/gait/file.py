@@ -85,7 +85,7 @@ def load_gait(path: str | Path) -> Gait:
     x = _vector(path, "x", data["x"], system.n_state * 1)
     u = _vector(path, "u", data["u"], system.n_controls * period)
     try:                                  # laws toward the nominal step follow this gait's
-        system = bind_nominal(system, x, u[:system.n_controls])
+        system = bind_nominal(system, x, u)
     except SimulationError as exc:
         raise SpecError(path, "x", str(exc)) from None
     return Gait(path, system, x, u, period, data)

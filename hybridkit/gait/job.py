@@ -142,7 +142,7 @@ class GaitOutcome:
             return None
         from ..map.poincare import PoincareMap
 
-        system = bind_nominal(job.system, gait.x, gait.u[:job.system.n_controls])
+        system = bind_nominal(job.system, gait.x, gait.u)
         metrics = gait_metrics(PoincareMap(system), gait.x, gait.u, job.period)
         save_gait(target, job.system, gait.x, gait.u, metrics.file_block(),
                   job.provenance(gait, **extra), period=job.period)
@@ -180,7 +180,7 @@ def solve_job(job: GaitJob, progress=None) -> GaitOutcome:
     recorded = job.recorded_constraints
 
     def checked_map(gait):           # the map with the graph's laws toward this gait's step
-        return PoincareMap(bind_nominal(system, gait.x, gait.u[:system.n_controls]))
+        return PoincareMap(bind_nominal(system, gait.x, gait.u))
     violations = (tuple(constraint_violations(checked_map(fp), fp.x, fp.u, recorded,
                                               job.period)) if fp.success else ())
     kept = None

@@ -22,7 +22,7 @@ import casadi as ca
 import numpy as np
 
 from ..errors import SimulationError
-from ..laws.nominal import without_laws
+from ..laws.nominal import only_nominal_laws, without_laws
 from ..map.linearize import linearize
 from ..map.newton import damped_newton
 from ..map.poincare import PoincareMap
@@ -377,13 +377,14 @@ def _orbit_system(system: HybridSystem, constraints: GaitConstraints) -> HybridS
     """The system whose fixed points the NLP finds: without its laws when each of them
     tracks the nominal step (they add nothing on the orbit, so the gait is a fixed point
     with them too, :mod:`hybridkit.laws.nominal`); the closed-loop branches of --robust
-    leave the orbit, where such a law acts, so they are refused with one."""
-    laws = {name: mode.law for name, mode in system.modes.items() if mode.law is not None}
-    if not laws or any(getattr(law, "reference", None) != "nominal" for law in laws.values()):
-        return system                    # none, or one the NLP refuses (MultipleShooting)
+    leave the orbit, where such a law acts, so they are refused with one. Other laws are
+    left for the NLP to refuse (MultipleShooting)."""
+    if not only_nominal_laws(system):
+        return system
     if constraints.robust_perturb > 0:
-        raise SimulationError(f"mode '{next(iter(laws))}' has a law toward the nominal step, "
-                              f"which acts off the orbit: --robust is not supported with it")
+        mode = next(name for name, m in system.modes.items() if m.law is not None)
+        raise SimulationError(f"mode '{mode}' has a law toward the nominal step, which acts "
+                              f"off the orbit: --robust is not supported with it")
     return without_laws(system)
 
 

@@ -19,7 +19,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..errors import SimulationError
-from ..laws.nominal import without_laws
+from ..laws.nominal import only_nominal_laws, without_laws
 from ..map.poincare import PoincareMap
 from ..simulation.trajectory import simulate_steps
 from .joint_speeds import fastest_joints
@@ -87,8 +87,7 @@ def constraint_violations(pmap: PoincareMap, x, u, constraints: GaitConstraints,
 
 def _orbit_map(pmap: PoincareMap) -> PoincareMap:
     """``pmap``, or the law-free map of its system when every law follows the nominal step."""
-    laws = [m.law for m in pmap.system.modes.values() if m.law is not None]
-    if laws and all(getattr(law, "reference", None) == "nominal" for law in laws):
+    if only_nominal_laws(pmap.system):
         return PoincareMap(without_laws(pmap.system), pmap.simulator.tolerances)
     return pmap
 

@@ -24,7 +24,7 @@ import numpy as np
 
 from ..errors import SimulationError
 
-__all__ = ["NominalTrack", "bind_nominal", "without_laws"]
+__all__ = ["NominalTrack", "bind_nominal", "only_nominal_laws", "without_laws"]
 
 
 class NominalTrack:
@@ -58,6 +58,19 @@ class NominalTrack:
                 self.rows @ self.dyn.acceleration(q, v, tau) if acceleration else None)
 
 
+def _nominal_laws(system) -> dict:
+    """{mode: law} of the system's laws that follow the nominal step."""
+    return {name: mode.law for name, mode in system.modes.items()
+            if mode.law is not None and getattr(mode.law, "reference", None) == "nominal"}
+
+
+def only_nominal_laws(system) -> bool:
+    """Whether the system has laws and each follows the nominal step: they add nothing on
+    the orbit, so its fixed points and the NLP's rows are those of :func:`without_laws`."""
+    with_law = [mode for mode in system.modes.values() if mode.law is not None]
+    return bool(with_law) and len(_nominal_laws(system)) == len(with_law)
+
+
 def without_laws(system):
     """The system with every mode's law set aside."""
     return replace(system, modes={name: replace(mode, law=None)
@@ -89,15 +102,16 @@ def _visit_pieces(sim, dyn, system, name, y0, duration, u) -> list:
 
 def bind_nominal(system, x: np.ndarray, u: np.ndarray):
     """``system`` with each law toward the nominal step bound to the step from (x, u) (see
-    the module); ``system`` itself when it has none. SimulationError when that step fails."""
+    the module; u's first step, for a gait of several); ``system`` itself when it has none.
+    SimulationError when that step fails."""
     from ..map.poincare import PoincareMap
-    from ..simulation.dynamics import frame_position
+    from ..simulation.dynamics import ModeDynamics, frame_position
     from ..simulation.simulate import StepRecord
 
-    nominal = {name: mode.law for name, mode in system.modes.items()
-               if mode.law is not None and getattr(mode.law, "reference", None) == "nominal"}
+    nominal = _nominal_laws(system)
     if not nominal:
         return system
+    u = np.asarray(u, dtype=float)[:system.n_controls]
     bare = without_laws(system)
     pmap = PoincareMap(bare)
     sim = pmap.simulator
@@ -113,7 +127,7 @@ def bind_nominal(system, x: np.ndarray, u: np.ndarray):
             raise SimulationError(f"mode '{name}' has a law toward the nominal step, which "
                                   f"does not visit it")
         visit = visits[0]
-        dyn = type(sim.dynamics[name])(bare, name)             # its own workspace and anchor
+        dyn = ModeDynamics(bare, name)                          # its own workspace and anchor
         if dyn.contact_frame is not None:
             dyn.set_anchor(frame_position(sim.model, sim.data,
                                           bare.robot.frame_id(dyn.contact_frame), visit.q[0]))

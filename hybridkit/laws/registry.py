@@ -7,6 +7,7 @@ module imported before the graph is loaded, as for guards and resets.
 
 from __future__ import annotations
 
+from ..events.registry import register_kind
 from .base import ControlLaw
 from .pd import PDLaw
 
@@ -18,15 +19,7 @@ LAW_KINDS: dict[str, type[ControlLaw]] = {}
 
 def register_law(cls: type[ControlLaw]) -> type[ControlLaw]:
     """Make ``cls`` the law of ``law: {type: <cls.kind>}``."""
-    if not (isinstance(cls, type) and issubclass(cls, ControlLaw)):
-        raise TypeError(f"expected a subclass of ControlLaw, got {cls!r}")
-    if not cls.kind or not isinstance(cls.kind, str):
-        raise ValueError(f"{cls.__name__}.kind: expected a non-empty name, got {cls.kind!r}")
-    if LAW_KINDS.get(cls.kind, cls) is not cls:
-        raise ValueError(f"control law kind '{cls.kind}' is already registered to "
-                         f"{LAW_KINDS[cls.kind].__name__}")
-    LAW_KINDS[cls.kind] = cls
-    return cls
+    return register_kind(LAW_KINDS, ControlLaw, cls, "control law")
 
 
 def unregister_law(kind: str) -> None:
