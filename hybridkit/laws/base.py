@@ -49,6 +49,12 @@ class ControlLaw:
         """(d tau/dq (motors, nv), d tau/dv (motors, nv), d tau/dt (motors,)) at (q, v, t)."""
         raise NotImplementedError
 
+    def with_dynamics(self, dynamics) -> "ControlLaw":
+        """This law bound to its mode's :class:`~hybridkit.simulation.dynamics.ModeDynamics`
+        (a law that needs the mode's M and h, as input-output linearisation does); the
+        simulator calls it once per mode. The default needs nothing and returns self."""
+        return self
+
     def describe(self) -> str:
         """One line for ``hybridkit validate``."""
         return self.kind

@@ -10,6 +10,7 @@ from __future__ import annotations
 from ..events.registry import register_kind
 from .base import ControlLaw
 from .pd import PDLaw
+from .virtual_constraints import VirtualConstraintsLaw
 
 __all__ = ["LAW_KINDS", "register_law", "unregister_law"]
 
@@ -28,3 +29,4 @@ def unregister_law(kind: str) -> None:
 
 
 register_law(PDLaw)
+register_law(VirtualConstraintsLaw)

@@ -100,7 +100,7 @@ def linearize(pmap: PoincareMap, x: np.ndarray, u: np.ndarray) -> LinearMap:
             g_t = 0.0                        # the guard's explicit rate in time
             if dyn.mode.law is not None:     # a guard that reads the torque reads the law's,
                 g_u = g_u * inside           # which moves with the state and the mode's time
-                dq_law, dv_law, dt_law = dyn.mode.law.jacobian(q_m, v_m, duration)
+                dq_law, dv_law, dt_law = dyn.law.jacobian(q_m, v_m, duration)
                 g_y = g_y + g_u @ np.hstack((dq_law, dv_law))
                 g_t = g_u @ dt_law
             g_cols = np.zeros(ncol)

@@ -90,6 +90,8 @@ class ModeDynamics:
             pin.initConstraintDynamics(self.model, self.data, self.constraints, self.constraint_data)
             self.prox = pin.ProximalSettings(1e-14, 1e-10, 20)
         self.normal = system.terrain.normal
+        self.law = None if self.mode.law is None else self.mode.law.with_dynamics(self)
+        """The mode's control law bound to these dynamics (None: torques open loop)."""
 
     # -- contact ----------------------------------------------------------------------
     def set_anchor(self, p_world: np.ndarray) -> None:
@@ -340,7 +342,7 @@ class ModeDynamics:
                     t_mode: float) -> tuple[np.ndarray, np.ndarray]:
         """(motor torques clip(u + tau_law(q, v, t_mode), -effort, effort), mask of the
         motors inside their efforts) under the mode's law, t_mode s into the mode."""
-        raw = u_motors + self.mode.law.torque(q, v, t_mode)
+        raw = u_motors + self.law.torque(q, v, t_mode)
         torques = np.clip(raw, -self.efforts, self.efforts)
         return torques, torques == raw
 
@@ -368,7 +370,7 @@ class ModeDynamics:
         D the mask of unclipped motors, S selecting ``cols`` (the interval's controls)."""
         nq = self.nq
         ny = 2 * nq
-        motors, law = self.motor_matrix, self.mode.law
+        motors, law = self.motor_matrix, self.law
         selection = np.zeros((len(u_motors), shape[1]))
         selection[:, cols] = np.eye(len(u_motors))
 

@@ -425,7 +425,7 @@ class Simulator:
             q, v = y[:self.nq], y[self.nq:]
             torques, inside = dyn.law_torques(u_motors, q, v, t - t0)
             if not inside.all():
-                asked = np.abs(u_motors + dyn.mode.law.torque(q, v, t - t0)) - dyn.efforts
+                asked = np.abs(u_motors + dyn.law.torque(q, v, t - t0)) - dyn.efforts
                 record.clipped = max(record.clipped, float(asked.max()))
             total += weight * half * float(np.abs(torques * (dyn.motor_matrix.T @ v)).sum())
         return total
