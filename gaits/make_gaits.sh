@@ -1,13 +1,14 @@
 #!/usr/bin/env bash
 # Regenerates the shipped gait files with the project's own command (run from the repo root):
-#   bash gaits/make_gaits.sh [default|basin10|mincot|pp|pp-slope5|var|var-chain|friction|table3|table3-10pct|compass|hopper|walker|five-link|swing-pd|metrics|all]
+#   bash gaits/make_gaits.sh [default|basin10|mincot|pp|pp-slope5|var|var-chain|friction|table3|table3-10pct|compass|hopper|walker|five-link|five-link-hzd|swing-pd|metrics|all]
 # Each file's provenance repeats its command.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 case "${1:-all}" in
-  default|basin10|mincot|pp|pp-slope5|var|var-chain|friction|table3|table3-10pct|compass|hopper|walker|five-link|swing-pd|metrics|all) ;;
+  default|basin10|mincot|pp|pp-slope5|var|var-chain|friction|table3|table3-10pct|compass|hopper|walker|five-link|five-link-hzd|swing-pd|metrics|all) ;;
   *) echo "make_gaits.sh: unknown target '$1'; expected default, basin10, mincot, pp, pp-slope5," \
-       "var, var-chain, friction, table3, table3-10pct, compass, hopper, walker, five-link, swing-pd, metrics or all" >&2; exit 2 ;;
+       "var, var-chain, friction, table3, table3-10pct, compass, hopper, walker, five-link, five-link-hzd," \
+       "swing-pd, metrics or all" >&2; exit 2 ;;
 esac
 # The constraints of the pole-placement gaits (pp, pp-slope5): one family, level and uphill.
 PP="--min-duration stance=0.052 --clearance 0.1 --lift-acceleration 150 --max-iter 1000"
@@ -203,6 +204,13 @@ case "${1:-all}" in
     hybridkit gait solve gaits/five_link_walker.yaml --warm-start $T/guess.json \
       --clearance-of stance:foot_2=0.02 -o gaits/five_link_walker.json
     rm -r "$T" ;;&
+  five-link-hzd|all)
+    # The five-link walker under virtual constraints fitted to the gait above
+    # (gaits/five_link_walker_hzd.yaml): Newton's method on the map with the law in the loop,
+    # from that gait's section state with zero constant torques, after 60 steps of the map
+    # (about 30 s); run after five-link.
+    hybridkit gait solve gaits/five_link_walker_hzd.yaml --warm-start gaits/five_link_walker.json \
+      --warm-start-state-only -o gaits/five_link_walker_hzd.json ;;&
   swing-pd|all)
     # The Table 3 gait's orbit under gaits/running_swing_pd.yaml (a stance law toward the
     # gait's own step: the NLP is the law-free one, so this is the Table 3 gait, x* within

@@ -253,6 +253,7 @@ def _gait_solve(args: argparse.Namespace) -> int:
                   robust_controller=args.robust_controller,
                   robust_rounds=ROBUST_ROUNDS if args.robust_rounds is None else args.robust_rounds,
                   robust_from_warm_start=args.robust_from_warm_start,
+                  warm_state_only=args.warm_start_state_only,
                   command=" ".join(args.command_line))
     outcome = solve_job(job, _progress)
     fp = outcome.fixed_point
@@ -314,21 +315,30 @@ def _not_found_text(outcome, args, written) -> str:
 
 def _check_solve_options(args, system) -> None:
     """The option combinations ``gait solve`` refuses (SpecError naming the option)."""
-    if args.period > 1 and args.robust:
-        raise SpecError(system.path, "--period", "the robustness check is for period-one gaits; "
-                        "expected no --robust with --period > 1")
-    unheld = _unheld_by_period(args) if args.period > 1 else []
+    from .laws.nominal import laws_on_the_orbit
+
+    with_law = laws_on_the_orbit(system)
+    newton = (f"--period {args.period}" if args.period > 1 else
+              f"mode '{with_law[0]}''s control law" if with_law else None)
+    if newton and args.robust:
+        raise SpecError(system.path, "--robust", f"{newton}: the gait is solved by Newton's "
+                        "method on the map, and the robustness check is the NLP's; expected no "
+                        "--robust")
+    unheld = _unheld_by_period(args) if newton else []
     if unheld:
-        raise SpecError(system.path, unheld[0], "--period > 1 solves the p-step map by Newton's "
-                        "method, which holds the periodicity and the speed only; expected no "
-                        f"{unheld[0]} with --period {args.period}")
-    declared = [name for name in PROBLEM_OPTIONS if args.period > 1
+        raise SpecError(system.path, unheld[0], f"{newton}: the gait is solved by Newton's "
+                        "method on the map, which holds the periodicity and the speed only; "
+                        f"expected no {unheld[0]}")
+    declared = [name for name in PROBLEM_OPTIONS if newton
                 and getattr(system.gait, name) not in (None, (), "cot")]
     if declared:                                   # the graph's gait problem, likewise
-        raise SpecError(system.path, f"gait.{declared[0]}", "--period > 1 holds the "
-                        "periodicity and the speed only, not the gait problem the graph "
-                        f"declares; expected a graph without gait.{declared[0]} with --period "
-                        f"{args.period}")
+        raise SpecError(system.path, f"gait.{declared[0]}", f"{newton}: the gait is solved by "
+                        "Newton's method on the map, which holds the periodicity and the speed "
+                        "only, not the gait problem the graph declares; expected a graph "
+                        f"without gait.{declared[0]}")
+    if args.warm_start_state_only and not args.warm_start:
+        raise SpecError(system.path, "--warm-start-state-only", "it takes the section state of "
+                        "--warm-start's gait; expected --warm-start GAIT.json with it")
     if args.robust_from_warm_start and not (args.robust and args.warm_start):
         raise SpecError(system.path, "--robust-from-warm-start", "it hands the warm start to "
                         "--robust's rounds as it is; expected --robust P and --warm-start with it")
@@ -693,6 +703,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--starts", type=positive_int, default=8, help="random starts (default 8)")
     p.add_argument("--seed", type=non_negative_int, default=0, help="random seed of the starts")
     p.add_argument("--warm-start", metavar="GAIT.json", help="start from this gait instead")
+    p.add_argument("--warm-start-state-only", action="store_true", help="with --warm-start: "
+                   "its section state, with zero controls (a graph whose control law makes "
+                   "the torques, its controls offsets to it, from another graph's gait)")
     p.add_argument("--period", type=positive_int, default=1, metavar="P", help="steps of the map whose "
                    "fixed point is sought (default 1; 2: a period-two gait, by Newton's method "
                    "from a start that has followed the map)")

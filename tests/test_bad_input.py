@@ -819,7 +819,8 @@ def test_period_refuses_the_constraints_newton_does_not_hold(capsys, option):
     """--period 2 is Newton's method on the two-step map: an NLP constraint given with it would
     be recorded in the provenance and not met; it is refused, naming the option."""
     refused(capsys, "gait", "solve", GRAPH, "--period", "2", *option, start=str(GRAPH),
-            contains=f"{option[0]}: --period > 1 solves the p-step map by Newton's method")
+            contains=f"{option[0]}: --period 2: the gait is solved by Newton's method on the map, "
+                     "which holds the periodicity and the speed only")
 
 
 # -- a warm start of another robot or size (issue 28 item 3) ---------------------------------

@@ -317,7 +317,8 @@ def test_a_bad_problem_in_the_graph_names_its_key(tmp_path, block, needle, key, 
      "expected more than min_step_length (3), got 2"),
     (["--stop-margin", "4"], "--stop-margin", "URDF stops of hip_1"),
     (["--period", "2", "--max-step-duration", "0.3"], "--max-step-duration",
-     "expected no --max-step-duration with --period 2"),
+     "--period 2: the gait is solved by Newton's method on the map, which holds the "
+     "periodicity and the speed only; expected no --max-step-duration"),
 ])
 def test_gait_solve_refuses_a_bad_problem_before_any_work(capsys, argv, option, message):
     assert main(["gait", "solve", str(GRAPH), *argv]) == 2
@@ -330,7 +331,8 @@ def test_period_two_refuses_a_declared_problem(tmp_path, capsys):
                                                              "  friction: null")])
     assert main(["gait", "solve", str(graph), "--period", "2"]) == 2
     line = capsys.readouterr().err
-    assert "gait.stop_margin: --period > 1 holds the periodicity and the speed only" in line
+    assert ("gait.stop_margin: --period 2: the gait is solved by Newton's method on the map, "
+            "which holds the periodicity and the speed only, not the gait problem") in line
 
 
 def test_the_walker_example_of_the_docs_loads_on_the_five_link_walker(tmp_path):

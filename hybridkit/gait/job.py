@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..laws.nominal import bind_nominal
+from ..laws.nominal import bind_nominal, laws_on_the_orbit
 from ..model.graph import HybridSystem
 from ..results import FixedPoint
 from .file import Gait, save_gait
@@ -35,8 +35,10 @@ __all__ = ["GaitJob", "GaitOutcome", "solve_job", "solve_period_gait"]
 class GaitJob:
     """What ``gait solve`` solves: ``system`` (slope and control phases applied) under
     ``constraints``, from ``starts`` random starts (``seed``) or from ``warm_start`` (a gait
-    file, with ``jitter``: more starts around it), as a fixed point of the ``period``-step map
-    (> 1: Newton's method, which holds the periodicity and the speed only). A robust job
+    file, with ``jitter``: more starts around it; with ``warm_state_only`` its section state
+    and zero controls), as a fixed point of the ``period``-step map. A period > 1, or a mode
+    whose law acts on the orbit (:attr:`newton`), is solved by Newton's method on the map,
+    which holds the periodicity and the speed only. A robust job
     (``constraints.robust_perturb`` > 0) checks its gaits with ``robust_controller`` (default
     :data:`~hybridkit.gait.robust.DEFAULT_ROBUST_CONTROLLER`) over ``robust_rounds`` rounds.
     ``command`` is recorded in the written file's provenance."""
@@ -54,6 +56,7 @@ class GaitJob:
     robust_controller: str | None = None
     robust_rounds: int = ROBUST_ROUNDS
     robust_from_warm_start: bool = False
+    warm_state_only: bool = False
     command: str | None = None
 
     def __post_init__(self):
@@ -63,13 +66,19 @@ class GaitJob:
             check_gain_controller(self.robust_controller)
 
     @property
+    def newton(self) -> bool:
+        """Whether Newton's method on the map solves this job (a period > 1, or a law on the
+        orbit, which the NLP does not integrate) rather than the gait NLP."""
+        return self.period > 1 or bool(laws_on_the_orbit(self.system))
+
+    @property
     def robust(self) -> bool:
         return self.constraints.robust_perturb > 0
 
     @property
     def recorded_constraints(self) -> GaitConstraints:
-        """The constraints a written gait records and meets (a period-p solve: the speed)."""
-        return self.constraints if self.period == 1 else GaitConstraints(
+        """The constraints a written gait records and meets (Newton's method: the speed)."""
+        return self.constraints if not self.newton else GaitConstraints(
             speed=self.constraints.speed)
 
     def provenance(self, fp: FixedPoint, **robust_extra) -> dict:
@@ -77,18 +86,22 @@ class GaitJob:
         import casadi
 
         return {"solver": f"IPOPT via CasADi {casadi.__version__}, multiple shooting, exact "
-                          f"Jacobians, limited-memory Hessian" if self.period == 1 else
-                          f"Newton's method on the {self.period}-step map, exact Jacobians",
+                          f"Jacobians, limited-memory Hessian" if not self.newton else
+                          f"Newton's method on the {self.period}-step map, exact Jacobians"
+                          + (", the control laws in the loop (modes "
+                             f"{', '.join(laws_on_the_orbit(self.system))})"
+                             if laws_on_the_orbit(self.system) else ""),
                 "command": self.command,
                 **({"warm_start_chain": warm_start_chain(self.warm_start)}
                    if self.warm_start is not None else {}),
                 "seed": self.seed, "starts": fp.starts, "seconds": round(fp.seconds, 2),
-                "constraints": (self.constraints.to_record() if self.period == 1
+                **({"warm_state_only": True} if self.warm_state_only else {}),
+                "constraints": (self.constraints.to_record() if not self.newton
                                 else {"speed": self.constraints.speed}),
                 **({"objective": objective_label(self.constraints.objective,
                                                  self.constraints.objective_weights,
                                                  self.constraints.regularise)}
-                   if self.period == 1 else {}),
+                   if not self.newton else {}),
                 "robust": None if not self.robust else {
                     "perturb": self.constraints.robust_perturb, "rounds": self.robust_rounds,
                     "controller": self.robust_controller or DEFAULT_ROBUST_CONTROLLER,
@@ -150,21 +163,22 @@ class GaitOutcome:
 
 
 def solve_job(job: GaitJob, progress=None) -> GaitOutcome:
-    """Solve ``job`` (:func:`~hybridkit.gait.solve.solve_gait`, or Newton's method for a
-    period > 1) and check its gait against the constraints it records. ``progress(msg)``
-    gets the progress lines (default: stderr)."""
+    """Solve ``job`` (:func:`~hybridkit.gait.solve.solve_gait`, or Newton's method,
+    :attr:`GaitJob.newton`) and check its gait against the constraints it records.
+    ``progress(msg)`` gets the progress lines (default: stderr)."""
     from ..map.poincare import PoincareMap
     from .solve import solve_gait
 
     progress = progress or (lambda msg: print(msg, file=sys.stderr, flush=True))
     system, constraints = job.system, job.constraints
     initial = None if job.warm_start is None else (
-        job.warm_start.x, resample_controls(job.warm_start, system))
+        job.warm_start.x, np.zeros(system.n_controls) if job.warm_state_only
+        else resample_controls(job.warm_start, system))
     n_starts = job.starts if initial is None or job.jitter > 0 else 1
     speed = "free speed" if constraints.speed is None else f"speed {constraints.speed:g} m/s"
     progress(f"solving {system.path} at slope {system.terrain.slope_deg:g} deg, {speed}, "
              f"{system.n_controls} controls, {n_starts} start(s)")
-    if job.period > 1:
+    if job.newton:
         fp = solve_period_gait(system, job.period, constraints.speed, initial, job.seed, progress)
     else:
         accept, gain = (robustness_check(system, constraints.robust_perturb,

@@ -19,7 +19,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..errors import SimulationError
-from ..laws.nominal import only_nominal_laws, without_laws
+from ..laws.nominal import laws_on_the_orbit, only_nominal_laws, without_laws
 from ..map.poincare import PoincareMap
 from ..simulation.trajectory import simulate_steps
 from .joint_speeds import fastest_joints
@@ -54,10 +54,11 @@ class Violation:
 def constraint_violations(pmap: PoincareMap, x, u, constraints: GaitConstraints,
                           period: int = 1) -> list[Violation]:
     """The constraints of ``constraints`` that the gait (x, u) does not meet, worst first
-    (an empty list: it meets them all). ``period`` > 1 gaits (Newton's method on the p-step
-    map) record and are checked for their periodicity and speed only."""
+    (an empty list: it meets them all). Newton's method's gaits (``period`` > 1, or a mode's
+    law acting on the orbit, :func:`~hybridkit.laws.nominal.laws_on_the_orbit`) record and
+    are checked for their periodicity and speed only."""
     x, u = np.asarray(x, dtype=float), np.asarray(u, dtype=float)
-    if period > 1:
+    if period > 1 or laws_on_the_orbit(pmap.system):     # Newton's gaits (GaitJob.newton)
         return _periodic_violations(pmap, x, u, constraints.speed, period)
     result = pmap(x, u)
     if not result.ok:

@@ -24,7 +24,8 @@ import numpy as np
 
 from ..errors import SimulationError
 
-__all__ = ["NominalTrack", "bind_nominal", "only_nominal_laws", "without_laws"]
+__all__ = ["NominalTrack", "bind_nominal", "laws_on_the_orbit", "only_nominal_laws",
+           "without_laws"]
 
 
 class NominalTrack:
@@ -69,6 +70,15 @@ def only_nominal_laws(system) -> bool:
     the orbit, so its fixed points and the NLP's rows are those of :func:`without_laws`."""
     with_law = [mode for mode in system.modes.values() if mode.law is not None]
     return bool(with_law) and len(_nominal_laws(system)) == len(with_law)
+
+
+def laws_on_the_orbit(system) -> tuple[str, ...]:
+    """The modes whose law acts on the orbit too (not toward the nominal step): the gait is
+    a fixed point of the map with those laws in the loop, which the gait NLP does not
+    integrate (``gait solve`` finds it by Newton's method on the map instead)."""
+    nominal = _nominal_laws(system)
+    return tuple(name for name, mode in system.modes.items()
+                 if mode.law is not None and name not in nominal)
 
 
 def without_laws(system):
