@@ -5,12 +5,15 @@
 # (y_ddot = -400 y - 40 y_dot in the constrained dynamics). The references are fitted to the
 # open-loop gait's own step (gaits/five_link_walker.json) by
 #   python scripts/fit_virtual_constraints.py gaits/five_link_walker.json --mode stance \
-#     --phase hip_1=1 --phase knee_1=0.5 --degree 8 --kp 400 --kd 40
-# (tests/test_virtual_constraints.py re-runs it against the block below). The controls are
-# constant torques added to the law's over the stance, the step-to-step controls u; the gait
-# (gaits/five_link_walker_hzd.json, bash gaits/make_gaits.sh five-link-hzd) is a fixed point
-# of the map with the law in the loop, found by Newton's method, and it is stable with no
-# step-to-step controller (max |eig| < 1).
+#     --phase hip_1=1 --phase knee_1=0.5 --degree 8 --kp 400 --kd 40 \
+#     --control hip_2_motor=7,8 --control knee_2_motor=7,8
+# (tests/test_virtual_constraints.py re-runs it against the block below). The step-to-step
+# controls u are constant torques added to the law's over the stance (4), then offsets of the
+# swing leg's last two Bezier coefficients of hip_2 and knee_2 (4, rad: event-based updates of
+# where the swing leg lands). The gait (gaits/five_link_walker_hzd.json, bash
+# gaits/make_gaits.sh five-link-hzd) is a fixed point of the map with the law in the loop,
+# found by Newton's method; it is stable with no step-to-step controller (max |eig| < 1), and
+# controllers/five_link_walker_hzd_dlqr.yaml updates the references to settle faster.
 format: hybridkit.graph/1
 name: five_link_walker_hzd
 robot: ../urdf/five_link_walker.urdf   # relative to this file
@@ -58,6 +61,9 @@ modes:
         knee_2_motor:
           bezier: [-0.216952, -0.279911, -0.810662, -0.156427, -2.306441, -0.265772, -0.880292,
             -0.427179, -0.234435]
+      controls:
+        hip_2_motor: [7, 8]
+        knee_2_motor: [7, 8]
     transitions:
       - guard: {type: touchdown, frame: foot_2, ahead_of: foot_1, min_ahead: 0.05}
         resets:

@@ -76,7 +76,8 @@ def _validate(args: argparse.Namespace) -> int:
                     + [f"d{c}" for c in system.section.coordinates]},
         "controls": {"motors": list(system.motors), "n_controls": system.n_controls,
                      "phases": [{"mode": p.mode, "intervals": p.intervals, "dt": p.dt}
-                                for p in system.phases]},
+                                for p in system.phases],
+                     "law_parameters": [f"{mode}:{name}" for mode, name in system.law_parameters]},
         "step_cycle": list(system.step_cycle()),
     }
     if args.json:
@@ -103,8 +104,10 @@ def _validate(args: argparse.Namespace) -> int:
         print(f"  motor      {m['name']} on {m['acts_on']}")
     print(f"  section    entry of '{system.section.mode}', anchor {system.section.anchor} at the "
           f"origin, x = [{', '.join(summary['section']['state'])}]")
+    laws = summary["controls"]["law_parameters"]
     print(f"  controls   {system.n_controls} per step: "
-          + ", ".join(f"{p.mode} {p.intervals} x {p.dt if p.dt else 'whole phase'}" for p in system.phases))
+          + ", ".join(f"{p.mode} {p.intervals} x {p.dt if p.dt else 'whole phase'}" for p in system.phases)
+          + (f"; then law parameters {', '.join(laws)} (offsets)" if laws else ""))
     return 0
 
 

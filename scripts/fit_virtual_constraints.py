@@ -3,10 +3,12 @@
 
 Usage: python scripts/fit_virtual_constraints.py GAIT.json --mode MODE
        --phase JOINT=WEIGHT [--phase ...] --degree M --kp KP --kd KD
+       [--control MOTOR=K,K ...]
 
 The phase variable is theta = sum of WEIGHT * JOINT (monotone over the mode), normalised from
 its value at the mode's start to its value at its end; each motor's coordinate gets a Bezier
-polynomial of degree M in it, by least squares over the step's samples. The block made
+polynomial of degree M in it, by least squares over the step's samples. ``--control`` declares
+that motor's coefficients K (from 0) as step-to-step controls (event-based updates). The block made
 gaits/five_link_walker_hzd.yaml's law (its header repeats the command; a test re-runs it).
 """
 
@@ -26,6 +28,14 @@ def _weight(text: str) -> tuple[str, float]:
     return joint, float(weight)
 
 
+def _controls(text: str) -> tuple[str, list[int]]:
+    motor, sep, indices = text.partition("=")
+    try:
+        return motor, [int(k) for k in indices.split(",")] if sep else []
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected MOTOR=K,K, got '{text}'") from None
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("gait")
@@ -35,6 +45,8 @@ def main(argv=None) -> int:
     parser.add_argument("--degree", type=int, required=True)
     parser.add_argument("--kp", type=float, required=True, help="1/s^2")
     parser.add_argument("--kd", type=float, required=True, help="1/s")
+    parser.add_argument("--control", type=_controls, action="append", default=[],
+                        metavar="MOTOR=K,K")
     args = parser.parse_args(argv)
     gait = load_gait(args.gait)
     try:
@@ -43,7 +55,8 @@ def main(argv=None) -> int:
     except ValueError as exc:
         parser.error(str(exc))
     block = {"law": {"type": "virtual_constraints", "phase": law["phase"], "kp": args.kp,
-                     "kd": args.kd, "outputs": law["outputs"]}}
+                     "kd": args.kd, "outputs": law["outputs"],
+                     **({"controls": dict(args.control)} if args.control else {})}}
     print(f"# fitted to {args.gait}, mode {args.mode}: largest gap {gap:.4f} rad",
           file=sys.stderr)
     print(yaml.safe_dump(block, sort_keys=False, default_flow_style=None, width=80), end="")

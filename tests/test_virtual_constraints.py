@@ -34,7 +34,8 @@ GRAPH = ROOT / "gaits" / "five_link_walker_hzd.yaml"
 GAIT = ROOT / "gaits" / "five_link_walker_hzd.json"
 FIT_COMMAND = ["scripts/fit_virtual_constraints.py", "gaits/five_link_walker.json", "--mode",
                "stance", "--phase", "hip_1=1", "--phase", "knee_1=0.5", "--degree", "8",
-               "--kp", "400", "--kd", "40"]
+               "--kp", "400", "--kd", "40", "--control", "hip_2_motor=7,8", "--control",
+               "knee_2_motor=7,8"]
 
 
 @pytest.fixture(scope="module")
@@ -55,7 +56,9 @@ def gait():
 class IndependentLaw:
     """The graph's virtual constraints on the independent model's pinned coordinates q =
     (torso, hip_1, knee_1, hip_2, knee_2): outputs S^T q - h(s) (S its motor columns, eq.
-    W4), s = (c . q - start) / (end - start), Bezier sums written out here."""
+    W4), s = (c . q - start) / (end - start), Bezier sums written out here; the controls u
+    are the 4 constant torques, then the offsets of the coefficients the law's ``controls``
+    lists (in its order)."""
 
     def __init__(self, walker):
         law = yaml.safe_load(GRAPH.read_text())["modes"]["stance"]["law"]
@@ -65,8 +68,11 @@ class IndependentLaw:
             self.c[walker.section.index(joint)] = weight
         self.start, self.span = phase["start"], phase["end"] - phase["start"]
         self.alpha = np.array([law["outputs"][m]["bezier"] for m in walker.motors])
+        self.controlled = [(walker.motors.index(m), k) for m, ks in law["controls"].items()
+                           for k in ks]
         self.kp, self.kd = law["kp"], law["kd"]
         self.walker = walker
+        self.base = self.alpha.copy()
 
     def references(self, s):
         """(h, dh/ds, d2h/ds2), each (4,)."""
@@ -92,9 +98,14 @@ class IndependentLaw:
         return np.linalg.solve(jac @ minv @ w.motor_matrix, rhs)
 
     def step(self, x, u):
-        """P(x, u) under the law plus the constant torques u: stance until touchdown, the
-        impact (eq. W5), the relabelling. Returns (x_next, stance time, step length)."""
+        """P(x, u) under the law plus the constant torques u[:4], its coefficients offset by
+        u[4:]: stance until touchdown, the impact (eq. W5), the relabelling. Returns (x_next,
+        stance time, step length)."""
         w = self.walker
+        self.alpha = self.base.copy()
+        for (j, k), offset in zip(self.controlled, u[4:]):
+            self.alpha[j, k] += offset
+        u = np.asarray(u[:4], dtype=float)
 
         def rhs(_t, y):
             q, dq = y[:5], y[5:]
@@ -200,16 +211,26 @@ def test_a_time_phase_law_in_flight_has_exact_jacobians(tmp_path):
 
 def test_exact_a_and_b_through_the_law_match_central_differences(system, gait):
     """dP/dx and dP/du of the HZD walker at x* (1 + 2 %), off the orbit: the variational flow
-    through the law's Jacobians, the saltation at touchdown. B is small (the law takes up
-    most of a constant torque: |B| <= 0.14), so its differences take h = 1e-3 N m (measured
-    against the exact B: 1.1e-8 at 1e-3, 1.6e-7 at 1e-4, 1.2e-6 at 1e-5: rounding below)."""
+    through the law's Jacobians, the saltation at touchdown; B's last four columns through
+    the law's parameters (event-based updates of Bezier coefficients, d tau/d alpha). The
+    torque columns are small (the law takes up most of a constant torque: |B| <= 0.14), so
+    their differences take h = 1e-3 N m (against the exact B: 1.1e-8 at 1e-3, 1.6e-7 at 1e-4,
+    1.2e-6 at 1e-5: rounding below); the coefficients' (|B| up to 53 per rad) truncate
+    instead (4.3e-2 at 1e-3, 4.3e-4 at 1e-4, 3.8e-6 at 1e-5: h^2), so they take h = 1e-5."""
     pmap = PoincareMap(system)
     x, u = gait.x * 1.02, gait.u
     lin = linearize(pmap, x, u)
+    torques = system.n_torque_controls
+    assert system.n_controls == torques + 4
     a_diff = central_columns(lambda y: pmap(y, u).x_next, x, range(len(x)), 1e-5)
-    b_diff = central_columns(lambda w: pmap(x, w).x_next, u, range(len(u)), 1e-3)
+    b_diff = np.hstack((central_columns(lambda w: pmap(x, w).x_next, u, range(torques), 1e-3),
+                        central_columns(lambda w: pmap(x, w).x_next, u,
+                                        range(torques, len(u)), 1e-5)))
     assert np.abs(lin.A - a_diff).max() <= 1e-6 * np.abs(a_diff).max()
-    assert np.abs(lin.B - b_diff).max() <= 1e-6 * np.abs(b_diff).max()
+    assert np.abs(lin.B[:, :torques] - b_diff[:, :torques]).max() <= 1e-6 * 0.15
+    assert np.abs(lin.B[:, torques:] - b_diff[:, torques:]).max() <= 1e-6 * np.abs(
+        b_diff[:, torques:]).max()
+    assert np.abs(lin.B[:, torques:]).max() > 10.0
 
 
 # -- the shipped HZD gait -----------------------------------------------------------------
@@ -225,7 +246,6 @@ def test_the_hzd_gait_is_periodic_in_the_independent_model(walker, independent_l
     assert metrics["speed"] == pytest.approx(0.7, abs=1e-9)
 
 
-@pytest.mark.slow
 def test_the_hzd_gaits_map_is_stable_in_the_independent_model(independent_law, gait):
     """The independent model's step map, differentiated by central differences: every
     eigenvalue inside the unit circle, its largest hybridkit's exact one (0.744)."""
@@ -244,14 +264,17 @@ def test_the_hzd_gait_is_stable_with_no_step_to_step_controller(gait):
     assert np.abs(gait.u).max() < 1e-3
 
 
-@pytest.mark.parametrize("perturb", [0.05, -0.05, 0.1, -0.1])
-def test_the_hzd_gait_settles_open_loop_on_the_full_model(gait, perturb):
-    """From x* (1 +- 5 %) and x* (1 +- 10 %), kept on the section surface, the constant
-    controls u* (controllers/open_loop.yaml) and the law settle within 30 steps."""
-    controller = hybridkit.design_controller(
-        load_controller(ROOT / "controllers" / "open_loop.yaml")[0], gait)
-    run = hybridkit.run_closed_loop(gait, controller, perturb, 30)
-    assert run.status is RunStatus.SETTLED and run.settled_at <= 30
+def test_event_based_updates_settle_sooner_than_the_law_alone(gait):
+    """controllers/five_link_walker_hzd_dlqr.yaml offsets the swing leg's last Bezier
+    coefficients once a step: on the full model it settles from x* (1 +- 5 %) in at most 3
+    steps and from x* (1 +- 10 %) in 3, where the law alone takes 8 and 10."""
+    for spec, most in (("five_link_walker_hzd_dlqr.yaml", (3, 3, 3, 3)),
+                       ("open_loop.yaml", (8, 8, 10, 10))):
+        controller = hybridkit.design_controller(
+            load_controller(ROOT / "controllers" / spec)[0], gait)
+        for perturb, steps in zip((0.05, -0.05, 0.1, -0.1), most):
+            run = hybridkit.run_closed_loop(gait, controller, perturb, 12)
+            assert run.status is RunStatus.SETTLED and run.settled_at <= steps, (spec, perturb)
 
 
 def test_the_graphs_law_is_the_fit_script_s_output():
@@ -300,6 +323,8 @@ def test_the_make_gaits_command_reproduces_the_shipped_gait(tmp_path, gait):
      "hip_9"),
     (("hip_2_motor:", "hip_3_motor:"), "hip_3_motor", "hip_3_motor"),
     (("      kd: 40.0\n", ""), "law", "needs 'kd:'"),
+    (("hip_2_motor: [7, 8]", "hip_2_motor: [7, 9]"), "controls", "from 0 to 8, got 9"),
+    (("hip_2_motor: [7, 8]", "hip_9_motor: [7, 8]"), "controls", "hip_9_motor"),
 ])
 def test_a_bad_law_is_refused_at_its_line(tmp_path, edit, key, expected):
     text = GRAPH.read_text().replace("../urdf", str(ROOT / "urdf"))

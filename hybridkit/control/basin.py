@@ -6,7 +6,9 @@ a and b on an evenly spaced grid over [-range, range] (a coordinate with x*_i = 
 not moved). Default axes: the first and the last section rate (on the running biped 4 and 7,
 dhip_1 and dknee_2, its two largest). Each cell is a run of ``steps`` steps on the full nonlinear model
 (hybridkit.control.closed_loop.run_closed_loop), reported by steps to settle or its failure (``fell``,
-``diverged``, ``not_settled``). Cells are independent tasks for an executor
+``diverged``, ``not_settled``); a run stops once its error is where the linear closed loop
+cannot leave the settling tolerance (``settled_for_good``, as Table 3's runs), so
+``steps_run`` may be fewer than ``steps``. Cells are independent tasks for an executor
 (hybridkit.executor); a worker rebuilds and caches the gait and the designed controller.
 """
 
@@ -77,13 +79,14 @@ def _designed(gait_path: str, spec_path: str):
 
 def run_cell(task) -> dict:
     """Worker: one grid point. ``task`` = (gait, spec, name, (i, j), (a, b), steps, offset)."""
-    from .closed_loop import run_closed_loop
+    from .closed_loop import run_closed_loop, settled_for_good
 
     gait_path, spec_path, name, (i, j), (a, b), steps, offset = task
     gait, pmap, controller = _designed(gait_path, spec_path)
     p = np.zeros(len(gait.x))
     p[i], p[j] = a, b
-    run = run_closed_loop(gait, controller, p, steps, offset=np.array(offset), pmap=pmap)
+    run = run_closed_loop(gait, controller, p, steps, offset=np.array(offset), pmap=pmap,
+                          stop_within=settled_for_good(controller))
     return {"controller": name, "a": a, "b": b, "status": run.status.value,
             "settled_at": run.settled_at, "steps_run": len(run.steps) - 1,
             "final_error": run.steps[-1]["error"]}

@@ -37,7 +37,8 @@ def check_warm_start(gait: Gait, system: HybridSystem) -> None:
 def resample_controls(gait: Gait, system: HybridSystem) -> np.ndarray:
     """Controls of ``gait`` on the control phases of ``system`` (interval by interval, the
     torque active at each new interval's start; past a phase's last interval, the last
-    interval's torque holds)."""
+    interval's torque holds); ``system``'s law parameters declared as controls start at zero
+    offset (the graph's own values)."""
     out = []
     n_m = len(system.motors)
     for phase in system.phases:
@@ -47,7 +48,7 @@ def resample_controls(gait: Gait, system: HybridSystem) -> np.ndarray:
             t = 0.0 if phase.dt is None else k * phase.dt
             j = 0 if old.dt is None else min(int(t / old.dt + 1e-9), old.intervals - 1)
             out.append(old_u[j])
-    return np.concatenate(out) if out else np.zeros(0)
+    return np.concatenate(out + [np.zeros(len(system.law_parameters))])
 
 
 def warm_start_chain(gait: Gait) -> list[str]:

@@ -49,6 +49,22 @@ class ControlLaw:
         """(d tau/dq (motors, nv), d tau/dv (motors, nv), d tau/dt (motors,)) at (q, v, t)."""
         raise NotImplementedError
 
+    @property
+    def parameters(self) -> tuple[str, ...]:
+        """Names of the law's parameters declared as step-to-step controls (event-based
+        updates: u's entries after the torques offset them, once a step); none by default."""
+        return ()
+
+    def with_parameters(self, offsets: np.ndarray) -> "ControlLaw":
+        """This law with its declared parameters offset by ``offsets`` (one per
+        :attr:`parameters`, from the graph's values)."""
+        return self
+
+    def parameter_jacobian(self, q: np.ndarray, v: np.ndarray, t: float) -> np.ndarray:
+        """d tau/d(offsets) at (q, v, t): shape (motors, len(parameters)); called only for a
+        law with parameters, which must implement it."""
+        raise NotImplementedError
+
     def with_dynamics(self, dynamics) -> "ControlLaw":
         """This law bound to its mode's :class:`~hybridkit.simulation.dynamics.ModeDynamics`
         (a law that needs the mode's M and h, as input-output linearisation does); the

@@ -24,6 +24,13 @@ YAML::
       outputs:
         knee_2_motor: {bezier: [-0.21, -0.4, -1.5, -0.7, -0.23]}   # rad
         ...
+      controls: {knee_2_motor: [4]}   # optional: coefficients the step-to-step controls offset
+
+With ``controls`` the listed Bezier coefficients (index from 0) are step-to-step controls too:
+u's entries after the torques add to them, once a step (an event-based update of the
+references, as HZD's outer loops do); d tau/d alpha_jk follows from d Phi/d alpha_jk = e_j
+(-b_k'(s) sigma . a - b_k''(s) s_dot^2 - kp b_k(s) - kd b_k'(s) s_dot), b_k the Bernstein
+polynomial of the coefficient.
 """
 
 from __future__ import annotations
@@ -48,7 +55,7 @@ class VirtualConstraintsLaw(ControlLaw):
     :class:`~hybridkit.simulation.dynamics.ModeDynamics` once bound (:meth:`with_dynamics`)."""
 
     kind = "virtual_constraints"
-    keys = frozenset({"phase", "kp", "kd", "outputs"})
+    keys = frozenset({"phase", "kp", "kd", "outputs", "controls"})
 
     names: tuple[str, ...]
     indices: tuple[int, ...]
@@ -57,6 +64,10 @@ class VirtualConstraintsLaw(ControlLaw):
     phase: Phase
     kp: float
     kd: float
+    controlled: tuple[tuple[int, int], ...] = ()
+    """(output, coefficient) of each coefficient declared as a step-to-step control."""
+    offsets: np.ndarray | None = None
+    """The step's offsets of those coefficients (None: none applied)."""
     dynamics: object = None
 
     @classmethod
@@ -90,10 +101,47 @@ class VirtualConstraintsLaw(ControlLaw):
                                        f"coefficients (rad or m), got {len(coefficients)}")
             alphas.append(np.array([reader.number(a, mpath + ("bezier", k))
                                     for k, a in enumerate(coefficients)]))
-        return cls(tuple(motors), tuple(indices), np.array(rows), tuple(alphas), phase, kp, kd)
+        controlled = []
+        driven = [motors[i] for i in indices]
+        table = doc.get("controls", {})
+        if not isinstance(table, dict):
+            raise reader.src.error(path + ("controls",), "expected a mapping of output motor: "
+                                   "[coefficient indices]")
+        for motor, entry in table.items():
+            cpath = path + ("controls", motor)
+            reader.name(motor, cpath, driven, "output of the law")
+            j = driven.index(motor)
+            for k in reader.sequence(entry, cpath):
+                if not isinstance(k, int) or isinstance(k, bool) or not 0 <= k < len(alphas[j]):
+                    raise reader.src.error(cpath, f"expected coefficient indices from 0 to "
+                                           f"{len(alphas[j]) - 1}, got {k!r}")
+                if (j, k) in controlled:
+                    raise reader.src.error(cpath, f"coefficient {k} given twice")
+                controlled.append((j, k))
+        return cls(tuple(motors), tuple(indices), np.array(rows), tuple(alphas), phase, kp, kd,
+                   tuple(controlled))
 
     def __post_init__(self):
-        object.__setattr__(self, "_curves", BezierCurves(self.alphas))
+        alphas = [a.copy() for a in self.alphas]
+        if self.offsets is not None:
+            for (j, k), offset in zip(self.controlled, self.offsets):
+                alphas[j][k] += offset
+        object.__setattr__(self, "_curves", BezierCurves(alphas))
+        if self.controlled:                    # each coefficient's Bernstein polynomial
+            units = []
+            for j, k in self.controlled:
+                unit = np.zeros(len(self.alphas[j]))
+                unit[k] = 1.0
+                units.append(unit)
+            object.__setattr__(self, "_bases", BezierCurves(units))
+
+    @property
+    def parameters(self):
+        return tuple(f"{self.names[self.indices[j]]}.bezier[{k}]" for j, k in self.controlled)
+
+    def with_parameters(self, offsets):
+        moved = replace(self, offsets=np.array(offsets, dtype=float))
+        return moved if self.dynamics is None else moved.with_dynamics(self.dynamics)
 
     def with_dynamics(self, dynamics) -> "VirtualConstraintsLaw":
         bound = replace(self, dynamics=dynamics)
@@ -117,14 +165,18 @@ class VirtualConstraintsLaw(ControlLaw):
                                   "(ModeDynamics binds it)")
         return self.dynamics
 
-    def _driven_torque(self, q, v, t):
-        """tau of the driven motors, (driven,)."""
+    def _solve(self, q, v, t):
+        """(tau of the driven motors, s_dot, J, G, a_0) at (q, v, t)."""
         acceleration = self._bound().acceleration
         s_dot, jac, y, y_dot, h = self._outputs(q, v, t, 2)
         a0 = acceleration(q, v, self._zero)
         gain = np.column_stack([acceleration(q, v, c) for c in self._torques]) - a0[:, None]
         kappa = -h[2] * s_dot ** 2 + self.kp * y + self.kd * y_dot
-        return -np.linalg.solve(jac @ gain, jac @ a0 + kappa)
+        return -np.linalg.solve(jac @ gain, jac @ a0 + kappa), s_dot, jac, gain, a0
+
+    def _driven_torque(self, q, v, t):
+        """tau of the driven motors, (driven,)."""
+        return self._solve(q, v, t)[0]
 
     def torque(self, q, v, t):
         out = np.zeros(len(self.names))
@@ -150,7 +202,22 @@ class VirtualConstraintsLaw(ControlLaw):
         dq[idx], dv[idx], dt[idx] = solved[:, :nv], solved[:, nv:2 * nv], solved[:, -1]
         return dq, dv, dt
 
+    def parameter_jacobian(self, q, v, t):
+        tau, s_dot, jac, gain, a0 = self._solve(q, v, t)
+        phase = self.phase
+        b = self._bases(phase.row @ q + phase.rate * t + phase.offset, 2)
+        sigma_a = phase.row @ (a0 + gain @ tau)
+        outputs = [j for j, _ in self.controlled]
+        dphi = np.zeros((len(self.indices), len(self.controlled)))
+        dphi[outputs, np.arange(len(outputs))] = (-b[1] * sigma_a - b[2] * s_dot ** 2
+                                                  - self.kp * b[0] - self.kd * b[1] * s_dot)
+        out = np.zeros((len(self.names), len(self.controlled)))
+        out[list(self.indices)] = -np.linalg.solve(jac @ gain, dphi)
+        return out
+
     def describe(self):
         driven = ", ".join(self.names[i] for i in self.indices)
+        controls = (f"; step-to-step controls {', '.join(self.parameters)}"
+                    if self.controlled else "")
         return (f"virtual_constraints on {driven} (kp {self.kp:g}, kd {self.kd:g}) in "
-                f"s = {self.phase.label}")
+                f"s = {self.phase.label}{controls}")

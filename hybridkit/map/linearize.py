@@ -73,6 +73,10 @@ def linearize(pmap: PoincareMap, x: np.ndarray, u: np.ndarray) -> LinearMap:
             dyn.set_anchor(frame_position(sim.model, sim.data,
                                           system.robot.frame_id(dyn.contact_frame), q))
         phase, sl = system.phase(mode)
+        law_sl = system.law_slice(mode)
+        if law_sl.stop > law_sl.start:
+            dyn.set_law_parameters(u[law_sl])
+        law_cols = slice(n + law_sl.start, n + law_sl.stop)
         torques = (u[sl].reshape(phase.intervals, n_motors) if phase is not None
                    else np.zeros((1, n_motors)))
         duration = tr.time - t_start
@@ -85,7 +89,7 @@ def linearize(pmap: PoincareMap, x: np.ndarray, u: np.ndarray) -> LinearMap:
             cols = slice(n + sl.start + i * n_motors, n + sl.start + (i + 1) * n_motors) \
                 if phase is not None else slice(0, 0)
             y, phi = _flow_sensitivity(dyn, y, phi, torques[i], cols, bounds[i], bounds[i + 1],
-                                       sim.tolerances)
+                                       sim.tolerances, law_cols)
         active = len(bounds) - 2                              # the interval at the event
         q_m, v_m = tr.q_before, tr.v_before
         motor_torque, inside = torques[active], np.ones(n_motors, dtype=bool)
@@ -106,6 +110,8 @@ def linearize(pmap: PoincareMap, x: np.ndarray, u: np.ndarray) -> LinearMap:
             g_cols = np.zeros(ncol)
             if phase is not None:
                 g_cols[n + sl.start + active * n_motors: n + sl.start + (active + 1) * n_motors] = g_u
+            if law_sl.stop > law_sl.start:   # a guard reading the torque moves with the parameters
+                g_cols[law_cols] = g_u @ dyn.law.parameter_jacobian(q_m, v_m, duration)
             dt_row = -(g_y @ phi + g_cols) / (g_y @ f_minus + g_t)
         transition = system.transition(tr.source, tr.target)
         _, _, r_y = reset_jacobian(sim, transition, tr.q_before, tr.v_before)
@@ -139,7 +145,8 @@ def reset_jacobian(sim, transition, q: np.ndarray, v: np.ndarray):
 
 
 def _flow_sensitivity(dyn: ModeDynamics, y: np.ndarray, phi: np.ndarray, torque: np.ndarray,
-                      cols: slice, t_start: float, t_end: float, tolerances):
+                      cols: slice, t_start: float, t_end: float, tolerances,
+                      law_cols: slice = slice(0, 0)):
     """Integrate y and Phi = dy/d(x, u) from ``t_start`` to ``t_end`` (s into the mode)
     with constant motor torque, or under the mode's control law plus that torque."""
     nq = dyn.nq
@@ -150,7 +157,7 @@ def _flow_sensitivity(dyn: ModeDynamics, y: np.ndarray, phi: np.ndarray, torque:
         rhs = dyn.variational_flow(dyn.motor_matrix @ torque, shape, cols)
         t_start, t_end = 0.0, t_end - t_start            # autonomous: the same floats as before
     else:
-        rhs = dyn.law_variational_flow(torque, shape, cols)
+        rhs = dyn.law_variational_flow(torque, shape, cols, law_cols)
     solver = LeanDOP853(rhs, t_start, np.concatenate((y, phi.ravel())), t_end,
                         rtol=tolerances.rtol, atol=tolerances.atol)
     for _ in range(MAX_INTEGRATOR_STEPS):           # bounded, as the step's own integration

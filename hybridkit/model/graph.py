@@ -127,8 +127,32 @@ class HybridSystem:
 
     @property
     def n_controls(self) -> int:
-        """Number of controls of one step, len(u) (eq. 22)."""
+        """Number of controls of one step, len(u): the torques of eq. 22, then the law
+        parameters declared as controls (:attr:`law_parameters`)."""
+        return self.n_torque_controls + len(self.law_parameters)
+
+    @property
+    def n_torque_controls(self) -> int:
+        """The torque controls of one step (eq. 22), the first entries of u."""
         return len(self.motors) * sum(p.intervals for p in self.phases)
+
+    @property
+    def law_parameters(self) -> tuple[tuple[str, str], ...]:
+        """(mode, parameter) of each law parameter a mode's law declares as a step-to-step
+        control (its ``controls:``, an event-based update: issue 30), in the order of u after
+        the torques."""
+        return tuple((name, parameter) for name, mode in self.modes.items()
+                     if mode.law is not None for parameter in mode.law.parameters)
+
+    def law_slice(self, mode: str) -> slice:
+        """The slice of u holding ``mode``'s law parameters (empty without)."""
+        start = self.n_torque_controls
+        for name, m in self.modes.items():
+            width = 0 if m.law is None else len(m.law.parameters)
+            if name == mode:
+                return slice(start, start + width)
+            start += width
+        return slice(start, start)
 
     @property
     def n_state(self) -> int:
@@ -178,7 +202,7 @@ class HybridSystem:
     def control_efforts(self, max_torque: float | None = None, *,
                         motor_max_torques: tuple[tuple[str, str, float], ...] = ()) -> np.ndarray:
         """Each control's motor effort limit from the URDF, in the order of u (N m or N;
-        inf for a motor without one), at most ``max_torque`` when given; an entry
+        inf for a motor without one, and for a law parameter), at most ``max_torque`` when given; an entry
         (phase mode, motor, N m) of ``motor_max_torques`` bounds that motor in that phase's
         intervals instead of ``max_torque``. ValueError for an unknown phase or motor, a
         bound that is not positive or above the URDF effort, or a pair given twice."""
@@ -199,10 +223,9 @@ class HybridSystem:
                 raise ValueError(f"{mode}:{motor} given twice")
             apart[(mode, motor)] = float(limit)
         bound = np.inf if max_torque is None else float(max_torque)
-        return np.array([min(self.robot.motor(name).effort or np.inf,
-                             apart.get((phase.mode, name), bound))
-                         for phase in self.phases for _ in range(phase.intervals)
-                         for name in self.motors], dtype=float)
+        torques = [min(self.robot.motor(name).effort or np.inf, apart.get((phase.mode, name), bound))
+                   for phase in self.phases for _ in range(phase.intervals) for name in self.motors]
+        return np.array(torques + [np.inf] * len(self.law_parameters), dtype=float)
 
     def joint_stops_in(self, mode: str) -> tuple[tuple[str, int, int, float], ...]:
         """The URDF stops (joint, index in q, side, limit) that a joint of ``mode`` must not

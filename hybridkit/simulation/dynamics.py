@@ -359,7 +359,12 @@ class ModeDynamics:
             out[nq:] = acceleration(q, v, motors @ law_torques(u_motors, q, v, t - t0)[0])
         return f_in_place
 
-    def law_variational_flow(self, u_motors: np.ndarray, shape: tuple[int, int], cols: slice):
+    def set_law_parameters(self, offsets: np.ndarray) -> None:
+        """Apply one step's offsets of the law's parameters declared as controls."""
+        self.law = self.mode.law.with_parameters(offsets).with_dynamics(self)
+
+    def law_variational_flow(self, u_motors: np.ndarray, shape: tuple[int, int], cols: slice,
+                             law_cols: slice = slice(0, 0)):
         """:meth:`variational_flow` under the mode's law, t the time in the mode: the motor
         torque tau_m = u_m + tau_law(q, v, t) (inside its effort; a clipped motor's torque is
         constant) moves with the state, so
@@ -367,7 +372,8 @@ class ModeDynamics:
             dPhi_v/dt = da/dq Phi_q + da/dv Phi_v + da/dtau B D (S + dtau_law/dq Phi_q
                         + dtau_law/dv Phi_v),
 
-        D the mask of unclipped motors, S selecting ``cols`` (the interval's controls)."""
+        D the mask of unclipped motors, S selecting ``cols`` (the interval's controls); the
+        columns ``law_cols`` (the law's parameters declared as controls) add dtau_law/dp."""
         nq = self.nq
         ny = 2 * nq
         motors, law = self.motor_matrix, self.law
@@ -380,7 +386,11 @@ class ModeDynamics:
             torques, inside = self.law_torques(u_motors, q, v, t)
             a, da_dq, da_dv, da_dtau, _ = self.derivatives(q, v, motors @ torques)
             dq_law, dv_law, _ = law.jacobian(q, v, t)
-            dtorque = inside[:, None] * (selection + dq_law @ p[:nq] + dv_law @ p[nq:])
+            forcing = selection
+            if law_cols.stop > law_cols.start:
+                forcing = selection.copy()
+                forcing[:, law_cols] = law.parameter_jacobian(q, v, t)
+            dtorque = inside[:, None] * (forcing + dq_law @ p[:nq] + dv_law @ p[nq:])
             out = np.empty(ny + shape[0] * shape[1])
             out[:nq], out[nq:ny] = v, a
             dp = out[ny:].reshape(shape)
