@@ -7,7 +7,10 @@ On the Table 3 gait (gaits/running_level_table3.json) with a swing-knee PD towar
 own step in flight (kp = 50, kd = 5; docs/control_laws.md), and on the five-link walker
 (gaits/five_link_walker.json) with one on its swing knee in stance: the median wall time of
 30 evaluations of P and of 10 linearisations, without the law and with it (the gait's own
-graph with the law added, in a temporary folder), and their ratio.
+graph with the law added, in a temporary folder), and their ratio. Then the HZD walker
+(gaits/five_link_walker_hzd.json, virtual constraints in stance by input-output
+linearisation) beside the open-loop walker it was fitted to: another gait of the same robot,
+each step about as long.
 """
 
 import json
@@ -49,6 +52,16 @@ def main():
             (p0, l0), (p1, l1) = rows
             print(f"{gait_file} ({mode} PD on {motor}): P {p0 * 1e3:.1f} -> {p1 * 1e3:.1f} ms "
                   f"({p1 / p0:.1f}x), (A, B) {l0 * 1e3:.1f} -> {l1 * 1e3:.1f} ms ({l1 / l0:.1f}x)")
+    rows = []
+    for gait_file in ("five_link_walker.json", "five_link_walker_hzd.json"):
+        gait = load_gait(ROOT / "gaits" / gait_file)
+        pmap = PoincareMap(gait.system)
+        rows.append((median_time(lambda: pmap(gait.x, gait.u), 10),
+                     median_time(lambda: linearize(pmap, gait.x, gait.u), 3)))
+    (p0, l0), (p1, l1) = rows
+    print(f"five_link_walker.json -> five_link_walker_hzd.json (virtual constraints): P "
+          f"{p0 * 1e3:.1f} -> {p1 * 1e3:.1f} ms ({p1 / p0:.1f}x), (A, B) {l0 * 1e3:.1f} -> "
+          f"{l1 * 1e3:.1f} ms ({l1 / l0:.1f}x)")
 
 
 if __name__ == "__main__":

@@ -37,6 +37,15 @@ WALKER_LAW = {"type": "pd", "duration": 0.45,
               "motors": {"knee_2_motor": {"kp": 10, "kd": 0.5,
                                           "bezier": [-0.232, -0.328, -1.638, -0.745, -0.238]}}}
 
+# The same servo in the stance leg's angle (a configuration phase variable, unclamped), toward
+# the HZD graph's degree-8 fit of that knee (gaits/five_link_walker_hzd.yaml).
+WALKER_PHASE_LAW = {"type": "pd",
+                    "phase": {"coordinates": {"hip_1": 1.0, "knee_1": 0.5}, "start": 0.191492,
+                              "end": -0.197297},
+                    "motors": {"knee_2_motor": {"kp": 10, "kd": 0.5, "bezier": [
+                        -0.216952, -0.279911, -0.810662, -0.156427, -2.306441, -0.265772,
+                        -0.880292, -0.427179, -0.234435]}}}
+
 
 def graph_with_law(tmp_path, graph: str, mode: str, law: dict, name: str = "g.yaml"):
     """A copy of gaits/GRAPH with ``law`` in ``mode`` (the robot path made absolute)."""
@@ -90,6 +99,23 @@ def test_pd_law_torque_and_jacobians(tmp_path):
     assert late[0] == pytest.approx(20 * (1.9 - theta[0]) - dtheta[0])
 
 
+def test_a_pd_law_in_a_configuration_phase_has_exact_jacobians(tmp_path):
+    """tau = kp (h(s) - theta) + kd (h'(s) s_dot - theta_dot), s the stance leg's normalised
+    angle: its Jacobians in q, v (and t: none) against central differences."""
+    system = load_graph(graph_with_law(tmp_path, "five_link_walker.yaml", "stance",
+                                       WALKER_PHASE_LAW))
+    law = system.modes["stance"].law
+    q = np.zeros(system.robot.nq)
+    q[2:] = [0.2, -0.2, -0.1, -0.3, 0.1]
+    v = np.linspace(-1.0, 1.0, system.robot.nv)
+    dq, dv, dt = law.jacobian(q, v, 0.1)
+    fd_q = central_columns(lambda z: law.torque(z, v, 0.1), q, range(len(q)))
+    fd_v = central_columns(lambda z: law.torque(q, z, 0.1), v, range(len(v)))
+    assert np.abs(dq - fd_q).max() < 1e-6 and np.abs(dv - fd_v).max() < 1e-6
+    assert np.abs(fd_q).max() > 1.0 and np.all(dt == 0.0)
+    assert "in s = (1 hip_1 + 0.5 knee_1" in law.describe()
+
+
 def test_a_pd_law_may_servo_another_joint_than_its_motors(tmp_path):
     """``joint: hip_2``: the hip motor (on hip_2 - hip_1) servoes the swing thigh's own
     angle, tau = kp (h - q[hip_2]) + kd (h' - v[hip_2]); its Jacobians in q and v are that
@@ -134,7 +160,9 @@ def test_a_law_with_zero_gains_adds_nothing(tmp_path):
 
 @pytest.mark.parametrize("graph, mode, law, gait_file", [
     ("running.yaml", "flight", BIPED_LAW, "running_level.json"),
-    ("five_link_walker.yaml", "stance", WALKER_LAW, "five_link_walker.json")])
+    ("five_link_walker.yaml", "stance", WALKER_LAW, "five_link_walker.json"),
+    ("five_link_walker.yaml", "stance", WALKER_PHASE_LAW, "five_link_walker.json")],
+    ids=["biped-flight", "walker-stance", "walker-stance-phase"])
 def test_exact_jacobians_through_the_law_match_central_differences(tmp_path, graph, mode, law,
                                                                      gait_file):
     """A = dP/dx and B = dP/du under the law: the variational flow carries the law's

@@ -9,7 +9,9 @@ biped's hip motor, on the thigh difference, servoes the swing thigh's absolute a
 motors get no torque from it. The reference h_m is either
 
 - a Bezier polynomial in s = t / duration (:func:`~hybridkit.laws.bezier.bezier`; s clamped
-  to [0, 1]: past the duration h_m(1) holds, with no rate), or
+  to [0, 1]: past the duration h_m(1) holds, with no rate), or in a ``phase:`` variable
+  (:mod:`hybridkit.laws.phase`: time, or a configuration quantity such as a stance leg's
+  angle, unclamped), tau_m = kp_m (h_m(s) - theta_m) + kd_m (h_m'(s) s_dot - theta_dot_m), or
 - ``reference: nominal``: the gait's own step, theta_m(t) of the step from (x*, u*) in this
   mode (:mod:`hybridkit.laws.nominal`), so that on the orbit the law adds nothing and (x*,
   u*) stays a fixed point: the law only acts off it. The gait binds it when it is loaded.
@@ -23,6 +25,12 @@ YAML::
         knee_2_motor: {kp: 200, kd: 10, bezier: [-1.2, -1.0, -0.6]}   # N m/rad, N m s/rad, rad
 
     law: {type: pd, reference: nominal, motors: {hip_motor: {kp: 20, kd: 1, joint: hip_2}}}
+
+    law:
+      type: pd
+      phase: {coordinates: {hip_1: 1, knee_1: 0.5}, start: 0.19, end: -0.2}
+      motors:
+        knee_2_motor: {kp: 200, kd: 10, bezier: [-0.2, -1.0, -0.3]}
 """
 
 from __future__ import annotations
@@ -33,7 +41,8 @@ import numpy as np
 
 from ..errors import SimulationError
 from .base import ControlLaw
-from .bezier import bezier
+from .bezier import BezierCurves, bezier
+from .phase import Phase, read_phase
 
 __all__ = ["PDLaw", "REFERENCES"]
 
@@ -50,7 +59,7 @@ class PDLaw(ControlLaw):
     gait binds it, :meth:`bound`)."""
 
     kind = "pd"
-    keys = frozenset({"duration", "motors", "reference"})
+    keys = frozenset({"duration", "phase", "motors", "reference"})
 
     names: tuple[str, ...]
     indices: tuple[int, ...]
@@ -61,6 +70,7 @@ class PDLaw(ControlLaw):
     duration: float | None
     reference: str = "bezier"
     track: object = None
+    phase: Phase | None = None
 
     @classmethod
     def from_spec(cls, reader, doc, path, motors, coordinates):
@@ -70,11 +80,19 @@ class PDLaw(ControlLaw):
         if nominal and "duration" in doc:
             raise reader.src.error(path + ("duration",), "a nominal reference lasts as the "
                                    "gait's own mode does; expected no duration")
+        if nominal and "phase" in doc:
+            raise reader.src.error(path + ("phase",), "a nominal reference follows the gait's "
+                                   "own step in time; expected no phase")
+        if "duration" in doc and "phase" in doc:
+            raise reader.src.error(path + ("phase",), "expected either 'duration:' (s = t / "
+                                   "duration, clamped) or 'phase:', not both")
         duration = reader.number(doc.get("duration"), path + ("duration",), positive=True) \
             if "duration" in doc else None
-        if duration is None and not nominal:
+        phase = read_phase(reader, doc["phase"], path + ("phase",),
+                           np.asarray(coordinates).shape[1]) if "phase" in doc else None
+        if duration is None and phase is None and not nominal:
             raise reader.src.error(path, "expected 'duration: <s>', the span of the phase "
-                                   "variable s = t / duration")
+                                   "variable s = t / duration, or 'phase:'")
         table = doc.get("motors")
         if not isinstance(table, dict) or not table:
             raise reader.src.error(path + ("motors",), "expected a mapping of motor: {kp, kd, "
@@ -105,7 +123,11 @@ class PDLaw(ControlLaw):
                                     for k, a in enumerate(coefficients)]))
         return cls(tuple(motors), tuple(indices), np.array(rows),
                    np.array(kp), np.array(kd), None if nominal else tuple(alphas), duration,
-                   reference)
+                   reference, phase=phase)
+
+    def __post_init__(self):
+        if self.phase is not None:
+            object.__setattr__(self, "_curves", BezierCurves(self.alphas))
 
     def bound(self, track) -> "PDLaw":
         """This law toward the nominal ``track`` (t -> (h, dh/dt, d2h/dt2), one entry per
@@ -127,13 +149,27 @@ class PDLaw(ControlLaw):
             (b[0][0], b[1][0], b[2][0]) for b in (bezier(a, s) for a in self.alphas))))
         return h, dh * rate, d2h * rate ** 2
 
+    def _phase_terms(self, q, v, t, derivatives):
+        """(s_dot, [h, h', ...]) of the driven motors in the phase variable."""
+        phase = self.phase
+        s = phase.row @ q + phase.rate * t + phase.offset
+        return phase.row @ v + phase.rate, self._curves(s, derivatives)
+
     def torque(self, q, v, t):
+        if self.phase is not None:
+            s_dot, h = self._phase_terms(q, v, t, 1)
+            out = np.zeros(len(self.names))
+            out[list(self.indices)] = (self.kp * (h[0] - self.rows @ q)
+                                       + self.kd * (h[1] * s_dot - self.rows @ v))
+            return out
         h, dh, _ = self._reference(t, acceleration=False)
         out = np.zeros(len(self.names))
         out[list(self.indices)] = self.kp * (h - self.rows @ q) + self.kd * (dh - self.rows @ v)
         return out
 
     def jacobian(self, q, v, t):
+        if self.phase is not None:
+            return self._phase_jacobian(q, v, t)
         _, dh, d2h = self._reference(t)
         nv = self.rows.shape[1]
         n = len(self.names)
@@ -144,8 +180,23 @@ class PDLaw(ControlLaw):
         dt[idx] = self.kp * dh + self.kd * d2h
         return dq, dv, dt
 
+    def _phase_jacobian(self, q, v, t):
+        """d tau/dq = kp (h' sigma^T - C) + kd h'' s_dot sigma^T, d tau/dv = kd (h' sigma^T -
+        C), d tau/dt = sigma_t (kp h' + kd h'' s_dot)."""
+        sigma, sigma_t = self.phase.row, self.phase.rate
+        s_dot, h = self._phase_terms(q, v, t, 2)
+        along = np.outer(h[1], sigma) - self.rows
+        n, nv, idx = len(self.names), len(q), list(self.indices)
+        dq, dv, dt = np.zeros((n, nv)), np.zeros((n, nv)), np.zeros(n)
+        dq[idx] = self.kp[:, None] * along + np.outer(self.kd * h[2] * s_dot, sigma)
+        dv[idx] = self.kd[:, None] * along
+        dt[idx] = sigma_t * (self.kp * h[1] + self.kd * h[2] * s_dot)
+        return dq, dv, dt
+
     def describe(self):
         driven = ", ".join(self.names[i] for i in self.indices)
+        if self.phase is not None:
+            return f"pd on {driven} toward Bezier references in s = {self.phase.label}"
         if self.reference == "nominal":
             return f"pd on {driven} toward the gait's own step"
         return f"pd on {driven} toward Bezier references over {self.duration:g} s"
