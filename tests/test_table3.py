@@ -49,9 +49,11 @@ def test_full_table3(tmp_path):
     assert len(rows) == 10
 
 
+@pytest.mark.slow
 def test_table3_on_more_controls_than_states(monkeypatch, tmp_path):
     """A 48-control gait: generalised OGY cannot be designed (m > n), so its cells are
-    Divergent with the reason in the runs, while pole placement still runs."""
+    Divergent with the reason in the runs, while pole placement still runs. Slow (130 s: the
+    pole-placement screen on 48 controls); OGY's refusal itself is tests/test_controllers.py's."""
     import hybridkit.control.table3 as t3
     from hybridkit.executor import LocalExecutor
 

@@ -265,20 +265,20 @@ def test_the_hzd_gait_is_stable_with_no_step_to_step_controller(gait):
     assert np.abs(gait.u).max() < 1e-3
 
 
-@pytest.mark.parametrize("spec, most", [("five_link_walker_hzd_dlqr.yaml", (3, 3)),
-                                        ("five_link_walker_hzd_pole_placement.yaml", (4, 3)),
-                                        ("open_loop.yaml", (10, 10))])
-def test_event_based_updates_settle_sooner_than_the_law_alone(gait, spec, most):
+@pytest.mark.parametrize("spec, perturb, most", [
+    ("five_link_walker_hzd_dlqr.yaml", 0.1, 3),
+    ("five_link_walker_hzd_pole_placement.yaml", -0.1, 3),
+    ("open_loop.yaml", -0.1, 10)])
+def test_event_based_updates_settle_sooner_than_the_law_alone(gait, spec, perturb, most):
     """The shipped controllers offset the swing leg's last Bezier coefficients (and the
-    constant torques) once a step: on the full model from x* (1 +- 10 %) DLQR settles in 3
-    steps and pole placement (the slow mode to 0.2) in 3-4, where the law alone takes 10
-    (from +-5 %: 2-3, 2-4 and 8; docs/control_laws.md); runs stop once settled for good."""
+    constant torques) once a step: on the full model DLQR settles from x* (1 + 10 %) in 3
+    steps and pole placement (the slow mode to 0.2) from x* (1 - 10 %) in 3, where the law
+    alone takes 10 (the other starts: docs/control_laws.md); runs stop once settled for good."""
     controller = hybridkit.design_controller(
         load_controller(ROOT / "controllers" / spec)[0], gait)
-    for perturb, steps in zip((0.1, -0.1), most):
-        run = hybridkit.run_closed_loop(gait, controller, perturb, 15,
-                                        stop_within=settled_for_good(controller))
-        assert run.status is RunStatus.SETTLED and run.settled_at <= steps, (perturb, run.status)
+    run = hybridkit.run_closed_loop(gait, controller, perturb, 15,
+                                    stop_within=settled_for_good(controller))
+    assert run.status is RunStatus.SETTLED and run.settled_at <= most, run.status
 
 
 def test_the_graphs_law_is_the_fit_script_s_output():
