@@ -174,6 +174,9 @@ class StepMPC(Controller):
         """:meth:`Controller.attach`, a relative ``fallback`` read from :attr:`spec_folder`."""
         from . import _in_spec_folder
 
+        if pmap is not None and any(m.law is not None for m in pmap.system.modes.values()):
+            raise DesignError("StepMPC plans with the controls as the motors' torques; a "
+                              "graph with a control law in a mode is not supported")
         with _in_spec_folder(self.spec_folder):
             return super().attach(x_star, u_star, A, B, pmap=pmap)
 

@@ -321,8 +321,8 @@ def _check_solve_options(args, system) -> None:
     from .laws.nominal import laws_on_the_orbit
 
     with_law = laws_on_the_orbit(system)
-    newton = (f"--period {args.period}" if args.period > 1 else
-              f"mode '{with_law[0]}''s control law" if with_law else None)
+    newton = (f"--period {args.period}" if args.period > 1 else   # why Newton's method, if so
+              f"the control law of mode '{with_law[0]}'" if with_law else None)
     if newton and args.robust:
         raise SpecError(system.path, "--robust", f"{newton}: the gait is solved by Newton's "
                         "method on the map, and the robustness check is the NLP's; expected no "
@@ -381,8 +381,9 @@ def _spec_inputs(spec, n_state: int, n_controls: int) -> dict:
 
 
 def _unheld_by_period(args) -> list[str]:
-    """The NLP's options given on the command line, which ``--period p`` > 1 (Newton's method
-    on the p-step map) does not hold: they are refused rather than recorded unmet."""
+    """The NLP's options given on the command line, which Newton's method on the map
+    (``--period p`` > 1, or a law on the orbit) does not hold: they are refused rather than
+    recorded unmet."""
     given = (("--clearance", args.clearance is not None), ("--clearance-of", args.clearance_of),
              ("--friction", args.friction is not None), ("--entry-force", args.entry_force),
              ("--lift-acceleration", args.lift_acceleration is not None),

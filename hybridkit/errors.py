@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import re
 
-__all__ = ["HybridkitError", "SpecError", "UrdfError", "SimulationError", "ControlError",
-           "MAX_MESSAGE", "capped", "quoted"]
+__all__ = ["HybridkitError", "SpecError", "UrdfError", "SimulationError", "LawFailure",
+           "ControlError", "MAX_MESSAGE", "capped", "quoted"]
 
 MAX_MESSAGE = 400
 """Characters of a message kept after the file and key: a message never echoes a file."""
@@ -61,3 +61,8 @@ class SimulationError(HybridkitError, RuntimeError):
 
 class ControlError(HybridkitError, RuntimeError):
     """A controller that returned controls the step cannot use (wrong size, not finite)."""
+
+
+class LawFailure(SimulationError):
+    """A mode's control law cannot give a torque at a state it reached (a singular
+    decoupling matrix): the simulated step fails there, with this message."""

@@ -18,6 +18,7 @@ import sys
 import yaml
 
 from hybridkit import load_gait
+from hybridkit.errors import SimulationError
 from hybridkit.laws.fit import fit_virtual_constraints
 
 
@@ -52,7 +53,7 @@ def main(argv=None) -> int:
     try:
         law, gap = fit_virtual_constraints(gait.system, gait.x, gait.u, args.mode,
                                            dict(args.phase), args.degree)
-    except ValueError as exc:
+    except (ValueError, SimulationError) as exc:
         parser.error(str(exc))
     block = {"law": {"type": "virtual_constraints", "phase": law["phase"], "kp": args.kp,
                      "kd": args.kd, "outputs": law["outputs"],

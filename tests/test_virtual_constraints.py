@@ -292,6 +292,26 @@ def test_the_graphs_law_is_the_fit_script_s_output():
 
 # -- what gait solve does with a law on the orbit ---------------------------------------
 
+def test_a_guess_leaves_the_law_parameters_at_the_graphs_values(system):
+    """A posture guess's controls: its holding torques, then zero offsets of the law's
+    coefficients (the graph's references)."""
+    from hybridkit.gait.guess import posture_guess
+
+    _, u = posture_guess(system, {"knee_1": -0.3, "knee_2": -0.5}, 0.45, step_length=0.3)
+    assert u.shape == (system.n_controls,) and np.all(u[system.n_torque_controls:] == 0.0)
+    assert np.abs(u[:system.n_torque_controls]).max() > 1.0
+
+
+def test_step_mpc_refuses_a_graph_with_a_law(gait):
+    """StepMPC plans with u as the motors' torques, which a law's graph does not have."""
+    from hybridkit.controllers import DesignError, StepMPC
+
+    with pytest.raises(DesignError, match="a graph with a control law"):
+        hybridkit.design_controller(StepMPC(fallback=str(
+            ROOT / "controllers" / "five_link_walker_hzd_dlqr.yaml")), gait)
+
+
+
 @pytest.mark.parametrize("argv, option, message", [
     (["--robust", "0.05"], "--robust", "the robustness check is the NLP's"),
     (["--clearance", "0.02"], "--clearance", "holds the periodicity and the speed only"),
@@ -302,7 +322,7 @@ def test_gait_solve_refuses_what_newtons_method_does_not_hold(capsys, argv, opti
     line = capsys.readouterr().err.strip()
     assert line.startswith(f"{GRAPH}: {option}: ") and message in line, line
     if option != "--warm-start-state-only":
-        assert "mode 'stance''s control law: the gait is solved by Newton's method" in line
+        assert "the control law of mode 'stance': the gait is solved by Newton's method" in line
 
 
 @pytest.mark.slow
@@ -329,6 +349,11 @@ def test_the_make_gaits_command_reproduces_the_shipped_gait(tmp_path, gait):
     (("      kd: 40.0\n", ""), "law", "needs 'kd:'"),
     (("hip_2_motor: [7, 8]", "hip_2_motor: [7, 9]"), "controls", "from 0 to 8, got 9"),
     (("hip_2_motor: [7, 8]", "hip_9_motor: [7, 8]"), "controls", "hip_9_motor"),
+    (("coordinates: {hip_1: 1.0, knee_1: 0.5}", "coordinates: {hip_1: 0, knee_1: 0}"),
+     "coordinates", "expected a weight other than 0"),
+    (("        knee_2_motor:\n          bezier:",
+      "        knee_2_motor:\n          joint: knee_1\n          bezier:"), "outputs",
+     "expected outputs on independent coordinates"),
 ])
 def test_a_bad_law_is_refused_at_its_line(tmp_path, edit, key, expected):
     text = GRAPH.read_text().replace("../urdf", str(ROOT / "urdf"))

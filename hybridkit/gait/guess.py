@@ -124,7 +124,7 @@ def _holding_torques(pmap, x, q_end_sec, step_duration) -> np.ndarray:
             tau = np.linalg.lstsq(unknowns, gravity, rcond=None)[0][:len(system.motors)]
             u.append(tau)
         start += phase.intervals * dt if phase.dt is not None else step_duration
-    u = np.concatenate(u) if u else np.zeros(0)
+    u = np.concatenate(u + [np.zeros(len(system.law_parameters))])   # law offsets zero
     return np.clip(u, -efforts, efforts)
 
 

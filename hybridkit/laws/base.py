@@ -68,7 +68,8 @@ class ControlLaw:
     def with_dynamics(self, dynamics) -> "ControlLaw":
         """This law bound to its mode's :class:`~hybridkit.simulation.dynamics.ModeDynamics`
         (a law that needs the mode's M and h, as input-output linearisation does); the
-        simulator calls it once per mode. The default needs nothing and returns self."""
+        dynamics call it when built and again with each step's :meth:`with_parameters`. The
+        default needs nothing and returns self."""
         return self
 
     def describe(self) -> str:

@@ -1,4 +1,5 @@
-"""Bezier polynomials in a phase variable s in [0, 1], the references of HZD-style laws
+"""Bezier polynomials in a phase variable s (normally in [0, 1]; a configuration phase may
+pass its ends, where the polynomial continues), the references of HZD-style laws
 (Westervelt, Grizzle et al., Feedback Control of Dynamic Bipedal Robot Locomotion, 2007,
 section 6.3): h(s) = sum_k alpha_k C(M, k) s^k (1 - s)^(M - k), with h(0) = alpha_0,
 h(1) = alpha_M, and its derivatives in s."""
@@ -9,15 +10,13 @@ from math import comb, perm
 
 import numpy as np
 
-__all__ = ["BezierCurves", "bezier"]
+__all__ = ["BezierCurves", "bernstein", "bezier", "elevate"]
 
 
-def _basis(m: int, s: float, binomial: bool = False) -> np.ndarray:
-    """The Bernstein polynomials of degree m at s, shape (m + 1,); with ``binomial`` their
-    binomial coefficients C(m, k) only."""
+def bernstein(m: int, s: float) -> np.ndarray:
+    """The Bernstein polynomials of degree m at s, shape (m + 1,)."""
     k = np.arange(m + 1)
-    binomials = np.array([comb(m, j) for j in k], dtype=float)
-    return binomials if binomial else binomials * s ** k * (1.0 - s) ** (m - k)
+    return np.array([comb(m, j) for j in k], dtype=float) * s ** k * (1.0 - s) ** (m - k)
 
 
 def bezier(alpha: np.ndarray, s: float, derivatives: int = 2) -> tuple[np.ndarray, ...]:
@@ -27,7 +26,7 @@ def bezier(alpha: np.ndarray, s: float, derivatives: int = 2) -> tuple[np.ndarra
     the k-th differences of the coefficients."""
     alpha = np.atleast_2d(np.asarray(alpha, dtype=float))
     order = alpha.shape[1] - 1
-    return tuple(perm(order, k) * np.diff(alpha, n=k, axis=1) @ _basis(order - k, s)
+    return tuple(perm(order, k) * np.diff(alpha, n=k, axis=1) @ bernstein(order - k, s)
                  if k <= order else np.zeros(len(alpha)) for k in range(derivatives + 1))
 
 

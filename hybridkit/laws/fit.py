@@ -12,11 +12,10 @@ monotone over the mode (a stance leg's absolute angle is, while the robot walks 
 
 from __future__ import annotations
 
-from math import comb
-
 import numpy as np
 
 from ..errors import SimulationError
+from .bezier import bernstein
 
 __all__ = ["fit_virtual_constraints"]
 
@@ -54,9 +53,11 @@ def fit_virtual_constraints(system, x: np.ndarray, u: np.ndarray, mode: str,
                          f"'{mode}' ({theta.min():.4g} to {theta.max():.4g}, turning back); "
                          "expected a quantity that only grows or only falls over the step")
     start, end = round(float(theta[0]), decimals), round(float(theta[-1]), decimals)
+    if start == end:
+        raise ValueError(f"the phase variable {phase_coordinates} moves less than "
+                         f"1e-{decimals} over mode '{mode}'; expected one that sweeps the step")
     s = (theta - start) / (end - start)
-    basis = np.array([[comb(degree, k) * si ** k * (1 - si) ** (degree - k)
-                       for k in range(degree + 1)] for si in s])
+    basis = np.array([bernstein(degree, si) for si in s])
     targets = q @ system.motor_matrix()
     alpha = np.round(np.linalg.lstsq(basis, targets, rcond=None)[0].T, decimals)
     gap = float(np.abs(basis @ alpha.T - targets).max())

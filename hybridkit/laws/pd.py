@@ -43,6 +43,7 @@ from ..errors import SimulationError
 from .base import ControlLaw
 from .bezier import BezierCurves, bezier
 from .phase import Phase, read_phase
+from .reading import bezier_coefficients, driven_row
 
 __all__ = ["PDLaw", "REFERENCES"]
 
@@ -53,9 +54,10 @@ REFERENCES = ("bezier", "nominal")
 @dataclass(frozen=True)
 class PDLaw(ControlLaw):
     """The graph's motor ``names``, ``indices`` of the driven ones among them, the rows
-    ``rows`` c_m (driven, nv) of the coordinates they servo, gains ``kp``, ``kd`` (driven,), the ``reference`` kind, with
-    Bezier coefficients ``alphas`` (one array per motor) and the phase span ``duration`` (s),
-    or the nominal ``track`` (t -> (h, dh/dt, d2h/dt2) of the driven motors; None until a
+    ``rows`` c_m (driven, nv) of the coordinates they servo, gains ``kp``, ``kd`` (driven,),
+    the ``reference`` kind, with Bezier coefficients ``alphas`` (one array per motor) and the
+    phase span ``duration`` (s) or a ``phase`` variable (:mod:`hybridkit.laws.phase`), or the
+    nominal ``track`` (t -> (h, dh/dt, d2h/dt2) of the driven motors; None until a
     gait binds it, :meth:`bound`)."""
 
     kind = "pd"
@@ -105,22 +107,11 @@ class PDLaw(ControlLaw):
             keys = {"kp", "kd"} if nominal else {"kp", "kd", "bezier"}
             entry = reader.mapping(entry, mpath, keys | {"joint"}, keys)
             indices.append(list(motors).index(motor))
-            row = np.asarray(coordinates)[indices[-1]].copy()
-            if "joint" in entry:
-                joint = reader.joint(entry["joint"], mpath + ("joint",))
-                row = np.zeros(row.shape)
-                row[reader.robot.coordinate(joint)] = 1.0
-            rows.append(row)
+            rows.append(driven_row(reader, entry, mpath, coordinates, indices[-1]))
             kp.append(reader.number(entry["kp"], mpath + ("kp",), minimum=0.0))
             kd.append(reader.number(entry["kd"], mpath + ("kd",), minimum=0.0))
-            if nominal:
-                continue
-            coefficients = reader.sequence(entry["bezier"], mpath + ("bezier",))
-            if len(coefficients) < 2:
-                raise reader.src.error(mpath + ("bezier",), f"expected at least two Bezier "
-                                       f"coefficients (rad or m), got {len(coefficients)}")
-            alphas.append(np.array([reader.number(a, mpath + ("bezier", k))
-                                    for k, a in enumerate(coefficients)]))
+            if not nominal:
+                alphas.append(bezier_coefficients(reader, entry["bezier"], mpath + ("bezier",)))
         return cls(tuple(motors), tuple(indices), np.array(rows),
                    np.array(kp), np.array(kd), None if nominal else tuple(alphas), duration,
                    reference, phase=phase)
@@ -151,9 +142,7 @@ class PDLaw(ControlLaw):
 
     def _phase_terms(self, q, v, t, derivatives):
         """(s_dot, [h, h', ...]) of the driven motors in the phase variable."""
-        phase = self.phase
-        s = phase.row @ q + phase.rate * t + phase.offset
-        return phase.row @ v + phase.rate, self._curves(s, derivatives)
+        return self.phase.speed(v), self._curves(self.phase.value(q, t), derivatives)
 
     def torque(self, q, v, t):
         if self.phase is not None:

@@ -56,6 +56,9 @@ def read_phase(reader, doc, path: tuple, nv: int) -> Phase:
     for joint, weight in weights.items():
         j = reader.joint(joint, path + ("coordinates", joint))
         c[reader.robot.coordinate(j)] += reader.number(weight, path + ("coordinates", joint))
+    if not c.any():
+        raise reader.src.error(path + ("coordinates",), "expected a weight other than 0 on at "
+                               "least one joint (theta = c . q would be constant)")
     start = reader.number(doc["start"], path + ("start",))
     end = reader.number(doc["end"], path + ("end",))
     if end == start:

@@ -39,10 +39,11 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..errors import SimulationError
+from ..errors import LawFailure, SimulationError
 from .base import ControlLaw
 from .bezier import BezierCurves
 from .phase import Phase, read_phase
+from .reading import bezier_coefficients, driven_row
 
 __all__ = ["VirtualConstraintsLaw"]
 
@@ -51,7 +52,8 @@ __all__ = ["VirtualConstraintsLaw"]
 class VirtualConstraintsLaw(ControlLaw):
     """The graph's motor ``names``, ``indices`` of the driven ones, their output rows S
     (driven, nv), Bezier coefficients ``alphas`` (one array per output), the ``phase``, gains
-    ``kp`` (1/s^2) and ``kd`` (1/s); ``dynamics`` is the mode's
+    ``kp`` (1/s^2) and ``kd`` (1/s), the coefficients declared as step-to-step controls
+    (``controlled``) and this step's ``offsets`` of them; ``dynamics`` is the mode's
     :class:`~hybridkit.simulation.dynamics.ModeDynamics` once bound (:meth:`with_dynamics`)."""
 
     kind = "virtual_constraints"
@@ -90,17 +92,12 @@ class VirtualConstraintsLaw(ControlLaw):
             reader.name(motor, mpath, list(motors), "motor of the graph's controls")
             entry = reader.mapping(entry, mpath, {"bezier", "joint"}, {"bezier"})
             indices.append(list(motors).index(motor))
-            row = np.asarray(coordinates)[indices[-1]].copy()
-            if "joint" in entry:
-                row = np.zeros(nv)
-                row[reader.robot.coordinate(reader.joint(entry["joint"], mpath + ("joint",)))] = 1.0
-            rows.append(row)
-            coefficients = reader.sequence(entry["bezier"], mpath + ("bezier",))
-            if len(coefficients) < 2:
-                raise reader.src.error(mpath + ("bezier",), f"expected at least two Bezier "
-                                       f"coefficients (rad or m), got {len(coefficients)}")
-            alphas.append(np.array([reader.number(a, mpath + ("bezier", k))
-                                    for k, a in enumerate(coefficients)]))
+            rows.append(driven_row(reader, entry, mpath, coordinates, indices[-1]))
+            alphas.append(bezier_coefficients(reader, entry["bezier"], mpath + ("bezier",)))
+        if np.linalg.matrix_rank(np.array(rows)) < len(rows):
+            raise reader.src.error(path + ("outputs",), "expected outputs on independent "
+                                   "coordinates (two outputs drive the same combination of "
+                                   "joints, so no torque holds both)")
         controlled = []
         driven = [motors[i] for i in indices]
         table = doc.get("controls", {})
@@ -140,6 +137,9 @@ class VirtualConstraintsLaw(ControlLaw):
         return tuple(f"{self.names[self.indices[j]]}.bezier[{k}]" for j, k in self.controlled)
 
     def with_parameters(self, offsets):
+        if len(offsets) != len(self.controlled):
+            raise ValueError(f"offsets: expected {len(self.controlled)} (the law's controls), "
+                             f"got {len(offsets)}")
         moved = replace(self, offsets=np.array(offsets, dtype=float))
         return moved if self.dynamics is None else moved.with_dynamics(self.dynamics)
 
@@ -153,10 +153,9 @@ class VirtualConstraintsLaw(ControlLaw):
 
     def _outputs(self, q, v, t, derivatives: int):
         """(s_dot, J, y, y_dot, [h, h', h'', ...]) at (q, v, t)."""
-        row = self.phase.row
-        s, s_dot = row @ q + self.phase.rate * t + self.phase.offset, row @ v + self.phase.rate
+        s, s_dot = self.phase.value(q, t), self.phase.speed(v)
         h = self._curves(s, derivatives)
-        jac = self.rows - np.outer(h[1], row)
+        jac = self.rows - np.outer(h[1], self.phase.row)
         return s_dot, jac, self.rows @ q - h[0], self.rows @ v - h[1] * s_dot, h
 
     def _bound(self):
@@ -172,7 +171,12 @@ class VirtualConstraintsLaw(ControlLaw):
         a0 = acceleration(q, v, self._zero)
         gain = np.column_stack([acceleration(q, v, c) for c in self._torques]) - a0[:, None]
         kappa = -h[2] * s_dot ** 2 + self.kp * y + self.kd * y_dot
-        return -np.linalg.solve(jac @ gain, jac @ a0 + kappa), s_dot, jac, gain, a0
+        decoupling = jac @ gain
+        if not np.isfinite(decoupling).all() or np.linalg.cond(decoupling) > 1e12:
+            raise LawFailure(f"virtual_constraints: the decoupling matrix J G is singular "
+                                  f"at s = {self.phase.value(q, t):.4g} (the outputs cannot be "
+                                  f"driven independently there)")
+        return -np.linalg.solve(decoupling, jac @ a0 + kappa), s_dot, jac, gain, a0
 
     def _driven_torque(self, q, v, t):
         """tau of the driven motors, (driven,)."""
@@ -204,9 +208,8 @@ class VirtualConstraintsLaw(ControlLaw):
 
     def parameter_jacobian(self, q, v, t):
         tau, s_dot, jac, gain, a0 = self._solve(q, v, t)
-        phase = self.phase
-        b = self._bases(phase.row @ q + phase.rate * t + phase.offset, 2)
-        sigma_a = phase.row @ (a0 + gain @ tau)
+        b = self._bases(self.phase.value(q, t), 2)
+        sigma_a = self.phase.row @ (a0 + gain @ tau)
         outputs = [j for j, _ in self.controlled]
         dphi = np.zeros((len(self.indices), len(self.controlled)))
         dphi[outputs, np.arange(len(outputs))] = (-b[1] * sigma_a - b[2] * s_dot ** 2

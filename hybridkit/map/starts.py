@@ -51,6 +51,7 @@ def random_start(pmap: PoincareMap, rng: np.random.Generator, speed: float | Non
     rate = np.minimum(START_RATE, [system.robot.velocity_limit(joint)   # rad/s or m/s
                                    for joint in system.section.coordinates])
     torque = np.minimum(START_TORQUE, system.control_efforts())           # N m or N
+    torque[system.n_torque_controls:] = 0.0       # law parameters start at the graph's values
     best, found = None, 0
     failures = Counter()
     frames = grounded_frames(system)

@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import brentq
 
+from ..errors import LawFailure
 from ..model.graph import HybridSystem, Transition
 from ..model.section import SectionMap
 from ..results import HybridTrajectory, Segment, Status, StepOutcome, TransitionRecord
@@ -237,8 +238,12 @@ class Simulator:
             t_end = t_limit if i == n_int - 1 else min(t0 + (i + 1) * dt, t_limit)
             if t_end <= t:
                 continue
-            result = self._integrate(dyn, y, t, t_end, tau, abs_u, events, t0, record, samples,
-                                     i, None if spec.law is None else torques[i])
+            try:
+                result = self._integrate(dyn, y, t, t_end, tau, abs_u, events, t0, record,
+                                         samples, i, None if spec.law is None else torques[i])
+            except LawFailure as exc:                # a law that cannot act (singular J G)
+                return _Outcome(Status.INTEGRATION, f"mode '{mode}': {exc}",
+                                y[:self.nq].copy(), y[self.nq:].copy(), t)
             status, message, t, y, fired = result
             if not status.ok or fired is not None:
                 self._store(segments, mode, dyn, samples_t, samples_y, samples_i, torques, t0)
