@@ -65,6 +65,14 @@ class ControlLaw:
         law with parameters, which must implement it."""
         raise NotImplementedError
 
+    def linearization(self, q: np.ndarray, v: np.ndarray, t: float, parameters: bool = False):
+        """(tau, (d tau/dq, d tau/dv, d tau/dt), d tau/d(offsets) or None without
+        ``parameters``) at (q, v, t): what the variational flow evaluates at each state. The
+        default calls :meth:`torque`, :meth:`jacobian` and :meth:`parameter_jacobian`; a law
+        whose three share their work computes it once."""
+        return (self.torque(q, v, t), self.jacobian(q, v, t),
+                self.parameter_jacobian(q, v, t) if parameters else None)
+
     def with_dynamics(self, dynamics) -> "ControlLaw":
         """This law bound to its mode's :class:`~hybridkit.simulation.dynamics.ModeDynamics`
         (a law that needs the mode's M and h, as input-output linearisation does); the

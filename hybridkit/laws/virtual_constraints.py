@@ -173,24 +173,34 @@ class VirtualConstraintsLaw(ControlLaw):
         kappa = -h[2] * s_dot ** 2 + self.kp * y + self.kd * y_dot
         decoupling = jac @ gain
         if not np.isfinite(decoupling).all() or np.linalg.cond(decoupling) > 1e12:
-            raise LawFailure(f"virtual_constraints: the decoupling matrix J G is singular "
-                                  f"at s = {self.phase.value(q, t):.4g} (the outputs cannot be "
-                                  f"driven independently there)")
+            raise LawFailure(f"virtual_constraints: the decoupling matrix J G is singular at "
+                             f"s = {self.phase.value(q, t):.4g} (the outputs cannot be driven "
+                             f"independently there)")
         return -np.linalg.solve(decoupling, jac @ a0 + kappa), s_dot, jac, gain, a0
 
-    def _driven_torque(self, q, v, t):
-        """tau of the driven motors, (driven,)."""
-        return self._solve(q, v, t)[0]
-
-    def torque(self, q, v, t):
+    def _motor_torque(self, driven):
+        """The graph's motors' torques, (motors,), from the driven ones'."""
         out = np.zeros(len(self.names))
-        out[list(self.indices)] = self._driven_torque(q, v, t)
+        out[list(self.indices)] = driven
         return out
 
+    def torque(self, q, v, t):
+        return self._motor_torque(self._solve(q, v, t)[0])
+
     def jacobian(self, q, v, t):
-        dyn = self._bound()
-        a, da_dq, da_dv, da_dtau, _ = dyn.derivatives(
-            q, v, self._columns @ self._driven_torque(q, v, t))
+        return self._jacobian(q, v, t, self._solve(q, v, t))
+
+    def parameter_jacobian(self, q, v, t):
+        return self._parameter_jacobian(q, v, t, self._solve(q, v, t))
+
+    def linearization(self, q, v, t, parameters=False):
+        solved = self._solve(q, v, t)                 # one solve for the three
+        return (self._motor_torque(solved[0]), self._jacobian(q, v, t, solved),
+                self._parameter_jacobian(q, v, t, solved) if parameters else None)
+
+    def _jacobian(self, q, v, t, solved):
+        """:meth:`jacobian` from :meth:`_solve`'s result at (q, v, t)."""
+        a, da_dq, da_dv, da_dtau, _ = self._bound().derivatives(q, v, self._columns @ solved[0])
         s_dot, jac, _, _, h = self._outputs(q, v, t, 3)
         sigma, sigma_t = self.phase.row, self.phase.rate
         sigma_a = float(sigma @ a)
@@ -206,8 +216,9 @@ class VirtualConstraintsLaw(ControlLaw):
         dq[idx], dv[idx], dt[idx] = solved[:, :nv], solved[:, nv:2 * nv], solved[:, -1]
         return dq, dv, dt
 
-    def parameter_jacobian(self, q, v, t):
-        tau, s_dot, jac, gain, a0 = self._solve(q, v, t)
+    def _parameter_jacobian(self, q, v, t, solved):
+        """:meth:`parameter_jacobian` from :meth:`_solve`'s result at (q, v, t)."""
+        tau, s_dot, jac, gain, a0 = solved
         b = self._bases(self.phase.value(q, t), 2)
         sigma_a = self.phase.row @ (a0 + gain @ tau)
         outputs = [j for j, _ in self.controlled]

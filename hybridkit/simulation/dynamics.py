@@ -342,7 +342,10 @@ class ModeDynamics:
                     t_mode: float) -> tuple[np.ndarray, np.ndarray]:
         """(motor torques clip(u + tau_law(q, v, t_mode), -effort, effort), mask of the
         motors inside their efforts) under the mode's law, t_mode s into the mode."""
-        raw = u_motors + self.law.torque(q, v, t_mode)
+        return self._clipped(u_motors + self.law.torque(q, v, t_mode))
+
+    def _clipped(self, raw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(raw clipped to the efforts, mask of the motors inside them)."""
         torques = np.clip(raw, -self.efforts, self.efforts)
         return torques, torques == raw
 
@@ -377,19 +380,18 @@ class ModeDynamics:
         nq = self.nq
         ny = 2 * nq
         motors, law = self.motor_matrix, self.law
-        selection = np.zeros((len(u_motors), shape[1]))
-        selection[:, cols] = np.eye(len(u_motors))
+        forcing = np.zeros((len(u_motors), shape[1]))  # S, and dtau_law/dp in law_cols
+        forcing[:, cols] = np.eye(len(u_motors))
+        parameters = law_cols.stop > law_cols.start
 
         def f(t, z):
             q, v = z[:nq], z[nq:ny]
             p = z[ny:].reshape(shape)
-            torques, inside = self.law_torques(u_motors, q, v, t)
+            tau_law, (dq_law, dv_law, _), dtau_dp = law.linearization(q, v, t, parameters)
+            torques, inside = self._clipped(u_motors + tau_law)
             a, da_dq, da_dv, da_dtau, _ = self.derivatives(q, v, motors @ torques)
-            dq_law, dv_law, _ = law.jacobian(q, v, t)
-            forcing = selection
-            if law_cols.stop > law_cols.start:
-                forcing = selection.copy()
-                forcing[:, law_cols] = law.parameter_jacobian(q, v, t)
+            if parameters:
+                forcing[:, law_cols] = dtau_dp
             dtorque = inside[:, None] * (forcing + dq_law @ p[:nq] + dv_law @ p[nq:])
             out = np.empty(ny + shape[0] * shape[1])
             out[:nq], out[nq:ny] = v, a
