@@ -318,11 +318,9 @@ def _not_found_text(outcome, args, written) -> str:
 
 def _check_solve_options(args, system) -> None:
     """The option combinations ``gait solve`` refuses (SpecError naming the option)."""
-    from .laws.nominal import laws_on_the_orbit
+    from .gait.verify import newton_reason
 
-    with_law = laws_on_the_orbit(system)
-    newton = (f"--period {args.period}" if args.period > 1 else   # why Newton's method, if so
-              f"the control law of mode '{with_law[0]}'" if with_law else None)
+    newton = newton_reason(system, args.period)    # why Newton's method solves it, if it does
     if newton and args.robust:
         raise SpecError(system.path, "--robust", f"{newton}: the gait is solved by Newton's "
                         "method on the map, and the robustness check is the NLP's; expected no "

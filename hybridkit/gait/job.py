@@ -25,7 +25,7 @@ from .problem import objective_label
 from .robust import (DEFAULT_ROBUST_CONTROLLER, ROBUST_ROUNDS, check_gain_controller,
                      robustness_check)
 from .shooting import GaitConstraints
-from .verify import Violation, constraint_violations
+from .verify import Violation, constraint_violations, newton_reason
 from .warm_start import check_warm_start, resample_controls, warm_start_chain
 
 __all__ = ["GaitJob", "GaitOutcome", "solve_job", "solve_period_gait"]
@@ -69,7 +69,7 @@ class GaitJob:
     def newton(self) -> bool:
         """Whether Newton's method on the map solves this job (a period > 1, or a law on the
         orbit, which the NLP does not integrate) rather than the gait NLP."""
-        return self.period > 1 or bool(laws_on_the_orbit(self.system))
+        return newton_reason(self.system, self.period) is not None
 
     @property
     def robust(self) -> bool:

@@ -26,7 +26,7 @@ from .joint_speeds import fastest_joints
 from .metrics import friction_ratios
 from .shooting import GaitConstraints, MultipleShooting
 
-__all__ = ["Violation", "constraint_violations", "bound_violations",
+__all__ = ["newton_reason", "Violation", "constraint_violations", "bound_violations",
            "between_samples_violations", "ROW_TOLERANCE",
            "PERIODIC_RESIDUAL"]
 
@@ -51,14 +51,24 @@ class Violation:
         return f"{self.constraint}: beyond by {self.amount:.3g}"
 
 
+def newton_reason(system, period: int) -> str | None:
+    """Why ``gait solve`` finds this system's gait by Newton's method on the map, which holds
+    the periodicity and the speed only, rather than by the NLP: ``--period P`` > 1, or a
+    mode's law acting on the orbit (:func:`~hybridkit.laws.nominal.laws_on_the_orbit`, which
+    the NLP does not integrate); None when the NLP solves it."""
+    if period > 1:
+        return f"--period {period}"
+    with_law = laws_on_the_orbit(system)
+    return f"the control law of mode '{with_law[0]}'" if with_law else None
+
+
 def constraint_violations(pmap: PoincareMap, x, u, constraints: GaitConstraints,
                           period: int = 1) -> list[Violation]:
     """The constraints of ``constraints`` that the gait (x, u) does not meet, worst first
-    (an empty list: it meets them all). Newton's method's gaits (``period`` > 1, or a mode's
-    law acting on the orbit, :func:`~hybridkit.laws.nominal.laws_on_the_orbit`) record and
-    are checked for their periodicity and speed only."""
+    (an empty list: it meets them all). Newton's method's gaits (:func:`newton_reason`)
+    record and are checked for their periodicity and speed only."""
     x, u = np.asarray(x, dtype=float), np.asarray(u, dtype=float)
-    if period > 1 or laws_on_the_orbit(pmap.system):     # Newton's gaits (GaitJob.newton)
+    if newton_reason(pmap.system, period):
         return _periodic_violations(pmap, x, u, constraints.speed, period)
     result = pmap(x, u)
     if not result.ok:
