@@ -145,14 +145,11 @@ class HybridSystem:
                      if mode.law is not None for parameter in mode.law.parameters)
 
     def law_slice(self, mode: str) -> slice:
-        """The slice of u holding ``mode``'s law parameters (empty without)."""
-        start = self.n_torque_controls
-        for name, m in self.modes.items():
-            width = 0 if m.law is None else len(m.law.parameters)
-            if name == mode:
-                return slice(start, start + width)
-            start += width
-        return slice(start, start)
+        """The slice of u holding ``mode``'s law parameters (empty without): a mode's are
+        consecutive in :attr:`law_parameters`."""
+        owners = [name for name, _ in self.law_parameters]
+        start = self.n_torque_controls + (owners.index(mode) if mode in owners else len(owners))
+        return slice(start, start + owners.count(mode))
 
     @property
     def n_state(self) -> int:
