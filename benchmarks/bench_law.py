@@ -10,7 +10,9 @@ own step in flight (kp = 50, kd = 5; docs/control_laws.md), and on the five-link
 graph with the law added, in a temporary folder), and their ratio. Then the HZD walker
 (gaits/five_link_walker_hzd.json, virtual constraints in stance by input-output
 linearisation) beside the open-loop walker it was fitted to: another gait of the same robot,
-each step about as long.
+each step about as long; and one evaluation of the gait NLP (objective, rows and their
+exact Jacobians) of each under the five-link walker's gait problem, the law in the loop for
+the HZD walker (hybridkit.simulation.law_phase_flow).
 """
 
 import json
@@ -21,6 +23,7 @@ import yaml
 from bench_poincare import median_time          # this folder's timer (run as a script)
 
 from hybridkit import PoincareMap, linearize, load_gait
+from hybridkit.gait.shooting import GaitConstraints, MultipleShooting
 
 ROOT = Path(__file__).resolve().parent.parent
 CASES = (("running_level_table3.json", "running.yaml", "flight", "knee_2_motor"),
@@ -53,15 +56,21 @@ def main():
             print(f"{gait_file} ({mode} PD on {motor}): P {p0 * 1e3:.1f} -> {p1 * 1e3:.1f} ms "
                   f"({p1 / p0:.1f}x), (A, B) {l0 * 1e3:.1f} -> {l1 * 1e3:.1f} ms ({l1 / l0:.1f}x)")
     rows = []
+    problem = GaitConstraints(speed=0.7, joint_bounds=(("stance", "torso", -0.2, 0.2),),
+                              min_step_length=0.3, stop_margin=0.05)
     for gait_file in ("five_link_walker.json", "five_link_walker_hzd.json"):
         gait = load_gait(ROOT / "gaits" / gait_file)
         pmap = PoincareMap(gait.system)
+        shooting = MultipleShooting(pmap, problem)
+        z = shooting.initial_guess(gait.x, gait.u)
         rows.append((median_time(lambda: pmap(gait.x, gait.u), 10),
-                     median_time(lambda: linearize(pmap, gait.x, gait.u), 3)))
-    (p0, l0), (p1, l1) = rows
+                     median_time(lambda: linearize(pmap, gait.x, gait.u), 3),
+                     median_time(lambda: shooting._evaluate(z), 3)))
+    (p0, l0, n0), (p1, l1, n1) = rows
     print(f"five_link_walker.json -> five_link_walker_hzd.json (virtual constraints): P "
           f"{p0 * 1e3:.1f} -> {p1 * 1e3:.1f} ms ({p1 / p0:.1f}x), (A, B) {l0 * 1e3:.1f} -> "
-          f"{l1 * 1e3:.1f} ms ({l1 / l0:.1f}x)")
+          f"{l1 * 1e3:.1f} ms ({l1 / l0:.1f}x), one NLP evaluation {n0 * 1e3:.0f} -> "
+          f"{n1 * 1e3:.0f} ms ({n1 / n0:.1f}x)")
 
 
 if __name__ == "__main__":

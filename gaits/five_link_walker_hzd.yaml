@@ -12,7 +12,7 @@
 # swing leg's last two Bezier coefficients of hip_2 and knee_2 (4, rad: event-based updates of
 # where the swing leg lands). The gait (gaits/five_link_walker_hzd.json, bash
 # gaits/make_gaits.sh five-link-hzd) is a fixed point of the map with the law in the loop,
-# found by Newton's method; it is stable with no step-to-step controller (max |eig| < 1), and
+# found by Newton's method (gait solve --newton); it is stable with no step-to-step controller (max |eig| < 1), and
 # controllers/five_link_walker_hzd_dlqr.yaml updates the references to settle faster.
 format: hybridkit.graph/1
 name: five_link_walker_hzd
@@ -28,7 +28,7 @@ section:
   anchor: foot_1
 
 gait:
-  speed: 0.7                           # m/s (Newton's method holds the periodicity and it)
+  speed: 0.7                           # m/s (--newton holds the periodicity and it)
 
 controls:
   motors: [hip_1_motor, knee_1_motor, hip_2_motor, knee_2_motor]

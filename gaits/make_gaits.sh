@@ -209,8 +209,9 @@ case "${1:-all}" in
     # (gaits/five_link_walker_hzd.yaml): Newton's method on the map with the law in the loop,
     # from that gait's section state with zero constant torques, after 60 steps of the map
     # (about 30 s); run after five-link.
-    hybridkit gait solve gaits/five_link_walker_hzd.yaml --warm-start gaits/five_link_walker.json \
-      --warm-start-state-only -o gaits/five_link_walker_hzd.json ;;&
+    hybridkit gait solve gaits/five_link_walker_hzd.yaml --newton \
+      --warm-start gaits/five_link_walker.json --warm-start-state-only \
+      -o gaits/five_link_walker_hzd.json ;;&
   swing-pd|all)
     # The Table 3 gait's orbit under gaits/running_swing_pd.yaml (a stance law toward the
     # gait's own step: the NLP is the law-free one, so this is the Table 3 gait, x* within

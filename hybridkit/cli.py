@@ -256,7 +256,7 @@ def _gait_solve(args: argparse.Namespace) -> int:
                   robust_controller=args.robust_controller,
                   robust_rounds=ROBUST_ROUNDS if args.robust_rounds is None else args.robust_rounds,
                   robust_from_warm_start=args.robust_from_warm_start,
-                  warm_state_only=args.warm_start_state_only,
+                  warm_state_only=args.warm_start_state_only, newton_method=args.newton,
                   command=" ".join(args.command_line))
     outcome = solve_job(job, _progress)
     fp = outcome.fixed_point
@@ -319,8 +319,18 @@ def _not_found_text(outcome, args, written) -> str:
 def _check_solve_options(args, system) -> None:
     """The option combinations ``gait solve`` refuses (SpecError naming the option)."""
     from .gait.verify import newton_reason
+    from .laws.nominal import laws_on_the_orbit
 
-    newton = newton_reason(system, args.period)    # why Newton's method solves it, if it does
+    newton = newton_reason(args.period, args.newton)   # why Newton's method solves it, if it does
+    with_law = laws_on_the_orbit(system)
+    if with_law and not newton and args.robust:
+        raise SpecError(system.path, "--robust", f"the control law of mode '{with_law[0]}': "
+                        "the NLP's robustness branches integrate piecewise-constant torques "
+                        "only; expected no --robust")
+    if with_law and not newton and args.segments != 1:
+        raise SpecError(system.path, "--segments", f"the control law of mode '{with_law[0]}': "
+                        "the NLP integrates a law's phase as one shooting segment; expected "
+                        "--segments 1")
     if newton and args.robust:
         raise SpecError(system.path, "--robust", f"{newton}: the gait is solved by Newton's "
                         "method on the map, and the robustness check is the NLP's; expected no "
@@ -711,6 +721,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--period", type=positive_int, default=1, metavar="P", help="steps of the map whose "
                    "fixed point is sought (default 1; 2: a period-two gait, by Newton's method "
                    "from a start that has followed the map)")
+    p.add_argument("--newton", action="store_true", help="find the gait by Newton's method on "
+                   "the map (the periodicity and the speed only; a control law's own orbit) "
+                   "rather than by the NLP")
     p.add_argument("--max-iter", type=positive_int, default=400, metavar="N",
                    help="IPOPT iterations per stage and refinement (default 400)")
     p.add_argument("--time-limit", type=positive_float, metavar="S",

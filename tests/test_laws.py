@@ -6,6 +6,8 @@ and on the five-link walker (a swing-knee servo in stance)."""
 
 from __future__ import annotations
 
+import re
+
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -218,10 +220,15 @@ def test_bad_laws_are_refused_at_their_line(tmp_path):
             load_graph(path)
 
 
-def test_the_gait_nlp_refuses_a_law_it_cannot_integrate(tmp_path):
-    system = load_graph(graph_with_law(tmp_path, "running.yaml", "flight", BIPED_LAW))
-    with pytest.raises(SimulationError, match="mode 'flight' has a control law"):
-        MultipleShooting(PoincareMap(system), GaitConstraints(speed=10.0))
+def test_the_gait_nlp_integrates_a_law_in_one_segment_without_branches(tmp_path):
+    """The NLP takes a law's phase whole (law_phase_flow) and has no robustness branches
+    through it: other settings are refused, naming the mode."""
+    pmap = PoincareMap(load_graph(graph_with_law(tmp_path, "running.yaml", "flight", BIPED_LAW)))
+    for setting, message in (({"segments": 2}, "as one shooting segment (segments 2 asked)"),
+                             ({"robust_perturb": 0.05}, "robustness branches integrate")):
+        with pytest.raises(SimulationError,
+                           match=f"mode 'flight' has a control law: .*{re.escape(message)}"):
+            MultipleShooting(pmap, GaitConstraints(speed=10.0, **setting))
 
 
 @dataclass(frozen=True)

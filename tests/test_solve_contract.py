@@ -13,7 +13,7 @@ import pytest
 from hybridkit import GaitConstraints, PoincareMap, load_gait, solve_gait
 from hybridkit.cli import main
 from hybridkit.gait.job import GaitJob, solve_job
-from hybridkit.gait.verify import constraint_violations
+from hybridkit.gait.verify import constraint_violations, solved_by_newton
 
 ROOT = Path(__file__).resolve().parent.parent
 GRAPH = ROOT / "gaits" / "running.yaml"
@@ -26,7 +26,7 @@ def test_every_shipped_gait_meets_its_recorded_constraints(name):
     gait = load_gait(ROOT / "gaits" / name)
     constraints = GaitConstraints.from_record(gait.data["provenance"]["constraints"])
     assert constraint_violations(PoincareMap(gait.system), gait.x, gait.u, constraints,
-                                 gait.period) == []
+                                 gait.period, solved_by_newton(gait)) == []
 
 
 def test_violations_name_the_constraint_with_its_units_worst_first():

@@ -313,16 +313,23 @@ def test_step_mpc_refuses_a_graph_with_a_law(gait):
 
 
 @pytest.mark.parametrize("argv, option, message", [
-    (["--robust", "0.05"], "--robust", "the robustness check is the NLP's"),
-    (["--clearance", "0.02"], "--clearance", "holds the periodicity and the speed only"),
+    (["--newton", "--robust", "0.05"], "--robust", "the robustness check is the NLP's"),
+    (["--newton", "--clearance", "0.02"], "--clearance",
+     "holds the periodicity and the speed only"),
     (["--warm-start-state-only"], "--warm-start-state-only", "expected --warm-start GAIT.json"),
+    (["--robust", "0.05"], "--robust", "the control law of mode 'stance': the NLP's robustness "
+     "branches integrate piecewise-constant torques only"),
+    (["--segments", "2"], "--segments", "the control law of mode 'stance': the NLP integrates "
+     "a law's phase as one shooting segment"),
 ])
-def test_gait_solve_refuses_what_newtons_method_does_not_hold(capsys, argv, option, message):
+def test_gait_solve_refuses_what_its_method_does_not_hold(capsys, argv, option, message):
+    """--newton holds the periodicity and the speed only; the NLP integrates a law's phase
+    whole, without robustness branches."""
     assert main(["gait", "solve", str(GRAPH), *argv]) == 2
     line = capsys.readouterr().err.strip()
     assert line.startswith(f"{GRAPH}: {option}: ") and message in line, line
-    if option != "--warm-start-state-only":
-        assert "the control law of mode 'stance': the gait is solved by Newton's method" in line
+    if "--newton" in argv:
+        assert "--newton: the gait is solved by Newton's method" in line
 
 
 @pytest.mark.slow
@@ -330,7 +337,7 @@ def test_the_make_gaits_command_reproduces_the_shipped_gait(tmp_path, gait):
     """make_gaits.sh five-link-hzd's command (Newton's method with the law in the loop) finds
     the shipped gait again; the provenance records the method and the speed only."""
     out = tmp_path / "hzd.json"
-    assert main(["gait", "solve", str(GRAPH), "--warm-start",
+    assert main(["gait", "solve", str(GRAPH), "--newton", "--warm-start",
                  str(ROOT / "gaits" / "five_link_walker.json"), "--warm-start-state-only",
                  "-o", str(out)]) == 0
     again = hybridkit.load_gait(out)

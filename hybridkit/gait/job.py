@@ -37,8 +37,9 @@ class GaitJob:
     ``constraints``, from ``starts`` random starts (``seed``) or from ``warm_start`` (a gait
     file, with ``jitter``: more starts around it; with ``warm_state_only`` its section state
     and zero controls), as a fixed point of the ``period``-step map. A period > 1, or a mode
-    whose law acts on the orbit (:attr:`newton`), is solved by Newton's method on the map,
-    which holds the periodicity and the speed only. A robust job
+    ``newton_method`` asked (:attr:`newton`: a law's own orbit), is solved by Newton's method
+    on the map, which holds the periodicity and the speed only; else the NLP, with any law
+    on the orbit in the loop. A robust job
     (``constraints.robust_perturb`` > 0) checks its gaits with ``robust_controller`` (default
     :data:`~hybridkit.gait.robust.DEFAULT_ROBUST_CONTROLLER`) over ``robust_rounds`` rounds.
     ``command`` is recorded in the written file's provenance."""
@@ -57,6 +58,7 @@ class GaitJob:
     robust_rounds: int = ROBUST_ROUNDS
     robust_from_warm_start: bool = False
     warm_state_only: bool = False
+    newton_method: bool = False
     command: str | None = None
 
     def __post_init__(self):
@@ -67,9 +69,9 @@ class GaitJob:
 
     @property
     def newton(self) -> bool:
-        """Whether Newton's method on the map solves this job (a period > 1, or a law on the
-        orbit, which the NLP does not integrate) rather than the gait NLP."""
-        return newton_reason(self.system, self.period) is not None
+        """Whether Newton's method on the map solves this job (a period > 1, or
+        ``newton_method``) rather than the gait NLP."""
+        return newton_reason(self.period, self.newton_method) is not None
 
     @property
     def robust(self) -> bool:
@@ -85,12 +87,12 @@ class GaitJob:
         """The ``provenance`` block of a gait this job found (DESIGN.md section 3)."""
         import casadi
 
-        return {"solver": f"IPOPT via CasADi {casadi.__version__}, multiple shooting, exact "
-                          f"Jacobians, limited-memory Hessian" if not self.newton else
-                          f"Newton's method on the {self.period}-step map, exact Jacobians"
-                          + (", the control laws in the loop (modes "
-                             f"{', '.join(laws_on_the_orbit(self.system))})"
-                             if laws_on_the_orbit(self.system) else ""),
+        laws = laws_on_the_orbit(self.system)
+        return {"solver": (f"IPOPT via CasADi {casadi.__version__}, multiple shooting, exact "
+                           f"Jacobians, limited-memory Hessian" if not self.newton else
+                           f"Newton's method on the {self.period}-step map, exact Jacobians")
+                          + (f", the control laws in the loop (modes {', '.join(laws)})"
+                             if laws else ""),
                 "command": self.command,
                 **({"warm_start_chain": warm_start_chain(self.warm_start)}
                    if self.warm_start is not None else {}),
@@ -196,7 +198,8 @@ def solve_job(job: GaitJob, progress=None) -> GaitOutcome:
     def checked_map(gait):           # the map with the graph's laws toward this gait's step
         return PoincareMap(bind_nominal(system, gait.x, gait.u))
     violations = (tuple(constraint_violations(checked_map(fp), fp.x, fp.u, recorded,
-                                              job.period)) if fp.success else ())
+                                              job.period, job.newton_method))
+                  if fp.success else ())
     kept = None
     if not fp.success and fp.kept is not None and not constraint_violations(
             checked_map(fp.kept), fp.kept.x, fp.kept.u, replace(recorded, robust_perturb=0.0)):

@@ -28,6 +28,7 @@ from ..map.section_surface import grounded_frames
 from ..model.terrain import PLANE_AXES, to_plane
 from ..results import Status
 from ..simulation.dynamics import FRICTION_FLOOR
+from ..simulation.law_phase_flow import law_phase_flow, law_torque_gradient
 from ..simulation.phase_flow import phase_flow
 from .problem import (
     PROBLEM_SETTINGS,
@@ -39,7 +40,7 @@ from .problem import (
     check_stop_margin,
 )
 
-__all__ = ["GaitConstraints", "MultipleShooting"]
+__all__ = ["GaitConstraints", "MultipleShooting", "check_law_modes"]
 
 RAMP = 0.125
 """Fraction of a phase over which the clearance margin of a lifting/landing foot ramps."""
@@ -372,6 +373,24 @@ SPEED_MARGIN = 1e-3
 its path samples (with ``urdf_velocity``): a rate's peak between two samples bulges past them
 by about this much (1 mrad/s did not do on a knee peaking at 30 rad/s)."""
 
+def check_law_modes(system, law_modes, constraints) -> None:
+    """What the NLP needs of the modes whose law it integrates: a control phase (its work
+    goes to the phase's work slacks), one shooting segment and no robustness branches."""
+    for mode in law_modes:
+        if system.phase(mode)[0] is None:
+            raise SimulationError(f"mode '{mode}' has a control law but no control phase: "
+                                  f"the gait NLP counts a law's work in its phase's torque "
+                                  f"controls; declare `controls: phases: [{{mode: {mode}, "
+                                  f"intervals: 1}}]`")
+    if law_modes and constraints.segments != 1:
+        raise SimulationError(f"mode '{law_modes[0]}' has a control law: the gait NLP "
+                              f"integrates a law's phase as one shooting segment (segments "
+                              f"{constraints.segments} asked)")
+    if law_modes and constraints.robust_perturb > 0:
+        raise SimulationError(f"mode '{law_modes[0]}' has a control law: the gait NLP's "
+                              f"robustness branches integrate piecewise-constant torques only")
+
+
 class MultipleShooting:
     """The NLP of a gait: objective COT (or another, ``GaitConstraints.objective``),
     constraints as above, with exact Jacobians.
@@ -390,11 +409,9 @@ class MultipleShooting:
         self.system = pmap.system
         self.spec = constraints
         self.cycle = self.system.step_cycle()
-        with_law = [m for m in self.cycle if self.system.modes[m].law is not None]
-        if with_law:
-            raise SimulationError(f"mode '{with_law[0]}' has a control law: the gait NLP "
-                                  f"integrates piecewise-constant torques only (issue 30 "
-                                  f"item 3, not built yet)")
+        self.law_modes = tuple(m for m in self.cycle if self.system.modes[m].law is not None)
+        """The modes whose law the NLP integrates (:func:`law_phase_flow`; issue 30)."""
+        check_law_modes(self.system, self.law_modes, constraints)
         grounded = grounded_frames(self.system)
         self.lifting_at_section = grounded[0] if grounded else None
         """The foot the first phase lifts off the ground (a walker's swing foot, on it at the
@@ -544,7 +561,7 @@ class MultipleShooting:
                 xb = perturbed.x_next if ok else x
         if pmap is not self.pmap or self.spec.urdf_velocity:
             self._hold_passed_stops(z)
-        z[self.iw] = np.abs(u) * self.evaluate(z)["variation"] + 1e-9 if self.uses_work else 0.0
+        z[self.iw] = self.evaluate(z)["work"] + 1e-9 if self.uses_work else 0.0
         return z
 
     def _fill_segments(self, z: np.ndarray) -> None:
@@ -647,7 +664,7 @@ class MultipleShooting:
         du[:, self.iu] = np.eye(self.nu)
         x_of_z = np.zeros((self.n, nz))
         x_of_z[:, self.ix] = np.eye(self.n)
-        variations, y_plus, dy_plus = self._step(z, rows, x, x_of_z, u, du, self.it,
+        works, y_plus, dy_plus = self._step(z, rows, x, x_of_z, u, du, self.it,
                                                  self.iy, nominal=True, context="",
                                                  segments=self.isegment)
         eq, deq, ineq, dineq = rows.eq, rows.deq, rows.ineq, rows.dineq
@@ -715,7 +732,7 @@ class MultipleShooting:
         return {"f": f, "df": df, "g_eq": np.array(eq), "dg_eq": np.array(deq),
                 "g_in": np.array(ineq), "dg_in": np.array(dineq).reshape(len(ineq), nz),
                 "eq_labels": eq.labels, "in_labels": ineq.labels,
-                "variation": variations, "step": step}
+                "work": works, "step": step}
 
     def _step_rows(self, z, length, dlength, rows) -> None:
         """The step length (m) within [min_step_length, max_step_length] and the step
@@ -744,10 +761,13 @@ class MultipleShooting:
             f, df = cot, dcot.copy()
         else:
             value, dvalue_du, dvalue_dt = self.torque_integral(u, durations)
-            f = value / length
+            law_value, dlaw_value = self.law_squares if self.law_modes else (0.0, None)
+            f = (value + law_value) / length
             df = -f / length * dlength
             df[self.iu] += dvalue_du / length
             df[self.it] += dvalue_dt / length
+            if dlaw_value is not None:
+                df += dlaw_value / length
             if spec.objective == "weighted":
                 cot_w, torque_w = spec.objective_weights
                 f, df = cot_w * cot + torque_w * f, cot_w * dcot + torque_w * df
@@ -760,13 +780,14 @@ class MultipleShooting:
         """(sum over the torque intervals of |tau|^2 times the time each is active in its
         phase (N^2 m^2 s), its gradient in u, its gradient in the phase durations): interval
         i of a phase of duration T is active from i dt to min((i + 1) dt, T), the last one
-        until T (it holds), none past T (:func:`active_times`)."""
+        until T (it holds), none past T (:func:`active_times`). A mode with a law is left
+        out: its integral of the applied torques is the flow's (:attr:`law_squares`)."""
         value, dvalue_du = 0.0, np.zeros(self.nu)
         dvalue_dt = np.zeros(len(self.cycle))
         n_motors = len(self.system.motors)
         for k, mode in enumerate(self.cycle):
             phase, sl = self.system.phase(mode)
-            if phase is None:
+            if phase is None or mode in self.law_modes:   # a law's: law_squares
                 continue
             active, dactive = active_times(phase.intervals, phase.dt, durations[k])
             torques = u[sl].reshape(phase.intervals, n_motors)
@@ -776,14 +797,37 @@ class MultipleShooting:
             dvalue_dt[k] = float(squares @ dactive)
         return value, dvalue_du, dvalue_dt
 
-    def objective_value(self, result, u) -> float:
+    def objective_value(self, result, u, x=None) -> float:
         """The objective of a re-simulated step ``result`` (a PoincareResult of (x, u)): its
-        COT, durations and step length, outside the NLP (a confirmed gait's)."""
+        COT, durations and step length, outside the NLP (a confirmed gait's). Under a law
+        (x needed) its torque integral comes from each law phase's flow."""
         z = np.zeros(self.nz)
         z[self.iu] = u
         z[self.it] = [result.durations[m] for m in self.cycle]
         zero = np.zeros(self.nz)
+        if self.law_modes and self.spec.objective != "cot":
+            self.law_squares = (self._law_squares_of(result, x, u), zero)
         return float(self._objective(z, result.cot, zero, result.step_length, zero)[0])
+
+    def _law_squares_of(self, result, x, u) -> float:
+        """The integral of the squared applied torques over the law modes of a simulated
+        step (N^2 m^2 s)."""
+        q, v = self.pmap.section_map.to_full(x)
+        starts = [np.concatenate((q, v))] + [np.concatenate((t.q_after, t.v_after))
+                                             for t in result.transitions[:-1]]
+        total = 0.0
+        for mode, y in zip(self.cycle, starts):
+            if mode not in self.law_modes:
+                continue
+            dyn = self.sim.dynamics[mode]
+            if dyn.contact_frame is not None:
+                dyn.set_anchor(np.zeros(3))
+            self._set_law_parameters(dyn, mode, u, np.zeros((self.nu, 0)))
+            torques, dt = self.system.phase_torques(mode, u)
+            total += float(law_phase_flow(dyn, y, torques, dt, result.durations[mode],
+                                          rtol=self.sim.tolerances.rtol,
+                                          atol=self.sim.tolerances.atol).torque_squares.sum())
+        return total
 
     def redesigned(self, x: np.ndarray, u: np.ndarray):
         """(K, dK/d(x, u)) of ``redesigned_gain`` at (x, u), dK of shape (n_u, n, n + n_u) by
@@ -826,8 +870,11 @@ class MultipleShooting:
         durations z[it], later phase starts z[iy], with ``segments`` the starts of each
         phase's later segments, :attr:`isegment`); dx0 (n x nz) and du (n_u x nz) give x0's
         and u's derivatives. The nominal step also gets the work slacks, clearance margins and
-        friction cone; it returns the motor variations and the state after the last reset
-        with its derivative. Rows are labelled ``context`` + mode + what they hold."""
+        friction cone; it returns the work per control (|u| V, or a law's work W in its
+        phase's controls) and the state after the last reset with its derivative. Rows are
+        labelled ``context`` + mode + what they hold. In a mode with a law the torques at
+        each point are the law's plus u (:func:`law_torque_gradient`), and the law's integrals
+        go to :attr:`law_squares` (value, gradient)."""
         sim, system, spec = self.sim, self.system, self.spec
         eq, deq, ineq, dineq = rows.eq, rows.deq, rows.ineq, rows.dineq
         nz, ny, nq = self.nz, self.ny, sim.nq
@@ -840,7 +887,8 @@ class MultipleShooting:
         dy = np.zeros((ny, nz))
         dy[:] = self.pmap.section_map.tangent(x0) @ dx0
         n_motors = sim.n_motors
-        variations = np.zeros(self.nu)
+        works = np.zeros(self.nu)
+        self.law_squares = (0.0, np.zeros(nz))
         previous_contact = self.lifting_at_section
         for k, mode in enumerate(self.cycle):
             if k > 0:
@@ -858,6 +906,17 @@ class MultipleShooting:
             else:
                 torques, dt, du_phase = u[sl].reshape(phase.intervals, n_motors), phase.dt, du[sl]
             where = f"{context}{mode} (phase {k + 1} of the step)"
+            du_law = self._set_law_parameters(dyn, mode, u, du)
+            law = dyn.mode.law is not None
+
+            def applied(interval, ys, dys, t, dt_dz, du_phase=du_phase, du_law=du_law,
+                        torques=torques, dyn=dyn, law=law):
+                """The motor torques at state ys, t s into the mode, and their derivative."""
+                du_i = du_phase[interval * n_motors:(interval + 1) * n_motors]
+                if not law:
+                    return torques[interval], du_i
+                return law_torque_gradient(dyn, torques[interval], ys, dys, t, du_i, du_law,
+                                           dt_dz)
             nodes = [] if segments is None else segments[k]
             n_seg = len(nodes) + 1
             pieces = []       # (flow, chain, its phase fractions, its offset derivatives)
@@ -870,7 +929,10 @@ class MultipleShooting:
                     y_j, dy_j = y, dy
                 fractions = self._segment_fractions(self.fractions, j, n_seg)
                 try:
-                    flow = phase_flow(dyn, y_j, torques, dt, durations[k] / n_seg,
+                    flow = law_phase_flow(dyn, y_j, torques, dt, durations[k],
+                                          fractions=fractions, rtol=sim.tolerances.rtol,
+                                          atol=sim.tolerances.atol) if law else phase_flow(
+                                              dyn, y_j, torques, dt, durations[k] / n_seg,
                                       fractions=(fractions if n_seg == 1 else
                                                  tuple(s * n_seg - j for s in fractions)),
                                       rtol=sim.tolerances.rtol, atol=sim.tolerances.atol,
@@ -882,6 +944,8 @@ class MultipleShooting:
                     """d/dz of a segment's output from d/d(y_j, u_phase, T / S) and, past the
                     first segment, d/d(its start time j T / S)."""
                     out = d[:, :ny] @ dy + d[:, ny:ny + len(du_phase)] @ du_phase
+                    if du_law is not None:                # a law's parameters (law_phase_flow)
+                        out += d[:, ny + len(du_phase):-1] @ du_law
                     if n_seg == 1:
                         out[:, it[k]] += d[:, -1]
                     else:
@@ -895,9 +959,11 @@ class MultipleShooting:
 
             # work slacks: w >= +-u V per interval and motor (unless nothing uses the work:
             # the slacks are then fixed at zero, see bounds)
-            if nominal and phase is not None and not self.uses_work:
-                variations[sl] = (flow.variation.ravel() if n_seg == 1 else
-                                  sum(p[0].variation.ravel() for p in pieces))
+            if nominal and law:
+                self._law_work_rows(z, flow, chain, sl, where, rows, works)
+            elif nominal and phase is not None and not self.uses_work:
+                works[sl] = np.abs(u[sl]) * (flow.variation.ravel() if n_seg == 1 else
+                                             sum(p[0].variation.ravel() for p in pieces))
             elif nominal and phase is not None:
                 rows.family = f"{where}: work slack w >= |u V| (J)"
                 if n_seg == 1:
@@ -909,7 +975,7 @@ class MultipleShooting:
                                  None if f.dvariation_offset is None
                                  else f.dvariation_offset.ravel())
                                for f, c, _ in pieces)
-                variations[sl] = var
+                works[sl] = np.abs(u[sl]) * var
                 for j, (u_j, w_col) in enumerate(zip(u[sl], self.iw[sl])):
                     for sign in (1.0, -1.0):
                         row = -sign * (u_j * dvar[j] + var[j] * du_phase[j])
@@ -921,12 +987,13 @@ class MultipleShooting:
             if previous_contact is not None and spec.lift_acceleration is not None:
                 lift = (spec.lift_acceleration if nominal
                         else min(spec.lift_acceleration, system.gravity))
+                torque, dtorque = applied(0, y, dy, 0.0, None)
                 acc, dacc_dy, dacc_du = self.kinematics.normal_acceleration_gradient(
-                    dyn, previous_contact, y, torques[0])
+                    dyn, previous_contact, y, torque)
                 rows.family = (f"{where}: lift-off acceleration of {previous_contact} at its "
                                f"start (m/s^2 minus {lift:g}, in g)")
                 ineq.append((acc - lift) / system.gravity)
-                dineq.append((dacc_dy @ dy + dacc_du @ du_phase[:n_motors]) / system.gravity)
+                dineq.append((dacc_dy @ dy + dacc_du @ dtorque) / system.gravity)
             # path samples
             cone_samples = []
             path = ((s, sample, c, None if f.samples_offset is None else f.samples_offset[i])
@@ -951,9 +1018,9 @@ class MultipleShooting:
                 if nominal and self.joint_bounds[mode]:
                     self._joint_bound_rows(mode, ys, dys, rows, where, f"{s:.1%} of the phase")
                 if dyn.contact_frame is not None:
-                    lam, dlam = self.kinematics.reaction(
-                        dyn, ys, torques[interval], dys,
-                        du_phase[interval * n_motors:(interval + 1) * n_motors])
+                    torque, dtorque = applied(interval, ys, dys, s * durations[k],
+                                              s * np.eye(nz)[it[k]])
+                    lam, dlam = self.kinematics.reaction(dyn, ys, torque, dys, dtorque)
                     least = spec.min_normal_force if s > 0.0 or not nominal else max(
                         spec.min_normal_force, spec.entry_force * weight)
                     rows.family = (f"{where}: normal force of {dyn.contact_frame} at {s:.1%} "
@@ -983,8 +1050,9 @@ class MultipleShooting:
             last = len(torques) - 1 if dt is None else min(
                 int(np.floor(durations[k] / dt - 1e-12)) if durations[k] > dt else 0, len(torques) - 1)
             rows.family = f"{where} -> {transition.target}: "
-            self._guard_rows(dyn, transition, y_end, dy_end, torques[last],
-                             du_phase[last * n_motors:(last + 1) * n_motors], rows, nominal)
+            self._guard_rows(dyn, transition, y_end, dy_end,
+                             *applied(last, y_end, dy_end, durations[k], np.eye(nz)[it[k]]),
+                             rows, nominal)
             q_plus, v_plus, r_y = reset_jacobian(sim, transition, y_end[:nq], y_end[nq:])
             y_plus, dy_plus = np.concatenate((q_plus, v_plus)), r_y @ dy_end
             if k < len(self.cycle) - 1:                    # phases join through their resets
@@ -996,7 +1064,34 @@ class MultipleShooting:
                 block[:, iy[k]] += np.eye(ny)
                 deq.extend(block / y_unit[:, None])
             previous_contact = self._released(k)
-        return variations, y_plus, dy_plus
+        return works, y_plus, dy_plus
+
+    def _set_law_parameters(self, dyn, mode: str, u, du):
+        """Set ``mode``'s law parameters (u's entries, :meth:`HybridSystem.law_slice`) on its
+        dynamics; their derivative rows of du (None: the mode declares none)."""
+        law_sl = self.system.law_slice(mode)
+        if law_sl.stop == law_sl.start:
+            return None
+        dyn.set_law_parameters(u[law_sl])
+        return du[law_sl]
+
+    def _law_work_rows(self, z, flow, chain, sl, where: str, rows, works) -> None:
+        """Under a law: w >= W per interval and motor (J), W the work of
+        :func:`law_phase_flow`, and the torque integral added to :attr:`law_squares`."""
+        work = flow.work.ravel()
+        works[sl] = work
+        if self.uses_work:
+            rows.family = f"{where}: work slack w >= W, the work under the control law (J)"
+            dwork = chain(flow.dwork.reshape(len(work), -1))
+            for j, w_col in enumerate(self.iw[sl]):
+                row = -dwork[j]
+                row[w_col] += 1.0
+                rows.ineq.append(z[w_col] - work[j])
+                rows.dineq.append(row)
+        value, gradient = self.law_squares
+        squares = flow.torque_squares.ravel()
+        self.law_squares = (value + float(squares.sum()),
+                            gradient + chain(flow.dtorque_squares.reshape(len(squares), -1)).sum(0))
 
     def _friction_fractions(self, dyn, torques, dt, duration, grid, samples) -> set:
         """Fractions to sample the friction cone at, from a dense grid of one stance: where
@@ -1007,7 +1102,9 @@ class MultipleShooting:
         forces = []
         for s, (ys, _) in zip(grid, samples):
             interval = 0 if dt is None else min(int(s * duration / dt), len(torques) - 1)
-            forces.append(dyn.contact_force(ys[:nq], ys[nq:], dyn.motor_matrix @ torques[interval]))
+            torque = (torques[interval] if dyn.mode.law is None else
+                      dyn.law_torques(torques[interval], ys[:nq], ys[nq:], s * duration)[0])
+            forces.append(dyn.contact_force(ys[:nq], ys[nq:], dyn.motor_matrix @ torque))
         forces = np.array(forces)
         n_force, t_force = forces @ normal, forces @ tangent
         floor = FRICTION_FLOOR * n_force.max()
@@ -1177,6 +1274,7 @@ class MultipleShooting:
             if dyn.contact_frame is not None:
                 dyn.set_anchor(np.zeros(3))
             torques, dt = self.system.phase_torques(mode, u)
+            self._set_law_parameters(dyn, mode, u, np.zeros((self.nu, 0)))
             yield k, mode, y, dyn, torques, dt
 
     def _hold_passed_stops(self, z: np.ndarray) -> None:
@@ -1205,7 +1303,8 @@ class MultipleShooting:
         duration = z[self.it[k]]
         nodes = self.isegment[k]
         if not nodes:
-            flow = phase_flow(dyn, y, torques, dt, duration, fractions=fractions)
+            flow = (law_phase_flow if dyn.mode.law is not None else phase_flow)(
+                dyn, y, torques, dt, duration, fractions=fractions)
             return list(flow.samples), list(fractions), flow.y
         n_seg, samples, where = len(nodes) + 1, [], []
         for j in range(n_seg):

@@ -529,7 +529,7 @@ def _objective_of(shooting, fp: FixedPoint) -> float:
     objective of its re-simulated step (:meth:`MultipleShooting.objective_value`)."""
     if _minimises_cot(shooting):
         return fp.cot
-    return shooting.objective_value(fp.result, fp.u)
+    return shooting.objective_value(fp.result, fp.u, fp.x)
 
 
 def _refined_ipopt(pmap, shooting, problem, z0, constraints, max_iter, iterations, monitor,

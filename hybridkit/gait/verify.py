@@ -19,15 +19,15 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..errors import SimulationError
-from ..laws.nominal import laws_on_the_orbit, only_nominal_laws, without_laws
+from ..laws.nominal import only_nominal_laws, without_laws
 from ..map.poincare import PoincareMap
 from ..simulation.trajectory import simulate_steps
 from .joint_speeds import fastest_joints
 from .metrics import friction_ratios
 from .shooting import GaitConstraints, MultipleShooting
 
-__all__ = ["newton_reason", "Violation", "constraint_violations", "bound_violations",
-           "between_samples_violations", "ROW_TOLERANCE",
+__all__ = ["newton_reason", "solved_by_newton", "Violation", "constraint_violations",
+           "bound_violations", "between_samples_violations", "ROW_TOLERANCE",
            "PERIODIC_RESIDUAL"]
 
 ROW_TOLERANCE = 1e-6
@@ -51,24 +51,30 @@ class Violation:
         return f"{self.constraint}: beyond by {self.amount:.3g}"
 
 
-def newton_reason(system, period: int) -> str | None:
-    """Why ``gait solve`` finds this system's gait by Newton's method on the map, which holds
-    the periodicity and the speed only, rather than by the NLP: ``--period P`` > 1, or a
-    mode's law acting on the orbit (:func:`~hybridkit.laws.nominal.laws_on_the_orbit`, which
-    the NLP does not integrate); None when the NLP solves it."""
+def newton_reason(period: int, newton: bool = False) -> str | None:
+    """Why ``gait solve`` finds a gait by Newton's method on the map, which holds the
+    periodicity and the speed only, rather than by the NLP: ``--period P`` > 1, or
+    ``--newton`` asked (a law's own orbit); None when the NLP solves it (a law on the orbit
+    included: :class:`~hybridkit.gait.shooting.MultipleShooting` integrates it)."""
     if period > 1:
         return f"--period {period}"
-    with_law = laws_on_the_orbit(system)
-    return f"the control law of mode '{with_law[0]}'" if with_law else None
+    return "--newton" if newton else None
+
+
+def solved_by_newton(gait) -> bool:
+    """Whether a gait file was found by Newton's method on the map (its provenance's solver):
+    it records, and is checked for, its periodicity and speed only."""
+    return str(gait.data.get("provenance", {}).get("solver", "")).startswith("Newton's method")
 
 
 def constraint_violations(pmap: PoincareMap, x, u, constraints: GaitConstraints,
-                          period: int = 1) -> list[Violation]:
+                          period: int = 1, newton: bool = False) -> list[Violation]:
     """The constraints of ``constraints`` that the gait (x, u) does not meet, worst first
-    (an empty list: it meets them all). Newton's method's gaits (:func:`newton_reason`)
-    record and are checked for their periodicity and speed only."""
+    (an empty list: it meets them all). Newton's method's gaits (:func:`newton_reason`:
+    ``period`` > 1 or ``newton``) record and are checked for their periodicity and speed
+    only."""
     x, u = np.asarray(x, dtype=float), np.asarray(u, dtype=float)
-    if newton_reason(pmap.system, period):
+    if newton_reason(period, newton):
         return _periodic_violations(pmap, x, u, constraints.speed, period)
     result = pmap(x, u)
     if not result.ok:

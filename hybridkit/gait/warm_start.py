@@ -3,6 +3,8 @@ the system, its controls on the system's torque intervals, and the commands that
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 from ..errors import SpecError
@@ -37,8 +39,9 @@ def check_warm_start(gait: Gait, system: HybridSystem) -> None:
 def resample_controls(gait: Gait, system: HybridSystem) -> np.ndarray:
     """Controls of ``gait`` on the control phases of ``system`` (interval by interval, the
     torque active at each new interval's start; past a phase's last interval, the last
-    interval's torque holds); ``system``'s law parameters declared as controls start at zero
-    offset (the graph's own values)."""
+    interval's torque holds). ``system``'s law parameters declared as controls keep the
+    gait's offsets when the gait is one of the same graph file (the offsets are from its
+    values); otherwise they start at zero offset (the graph's own values)."""
     out = []
     n_m = len(system.motors)
     for phase in system.phases:
@@ -48,7 +51,11 @@ def resample_controls(gait: Gait, system: HybridSystem) -> np.ndarray:
             t = 0.0 if phase.dt is None else k * phase.dt
             j = 0 if old.dt is None else min(int(t / old.dt + 1e-9), old.intervals - 1)
             out.append(old_u[j])
-    return np.concatenate(out + [np.zeros(len(system.law_parameters))])
+    same_graph = (Path(gait.system.path).resolve() == Path(system.path).resolve()
+                  and gait.system.law_parameters == system.law_parameters)
+    offsets = (gait.u[gait.system.n_torque_controls:] if same_graph
+               else np.zeros(len(system.law_parameters)))
+    return np.concatenate(out + [offsets])
 
 
 def warm_start_chain(gait: Gait) -> list[str]:

@@ -1,0 +1,171 @@
+"""The gait NLP with a control law in the loop (issue 30 item 3): a law's phase flow
+(hybridkit.simulation.law_phase_flow) and the multiple-shooting rows through it, with the
+law's declared parameters (HZD: Bezier coefficients) among the unknowns, against central
+differences; the shipped HZD walker gait as a point of its own NLP."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import hybridkit
+from hybridkit.gait.shooting import GaitConstraints, MultipleShooting
+from hybridkit.map.poincare import PoincareMap
+from hybridkit.simulation.law_phase_flow import law_phase_flow
+
+from hybridkit import load_graph
+from hybridkit.laws import register_law, unregister_law
+
+from .differences import central_columns
+from .test_laws import RateDamping, graph_with_law
+
+ROOT = Path(__file__).resolve().parent.parent
+GAIT = ROOT / "gaits" / "five_link_walker_hzd.json"
+
+
+@pytest.fixture(scope="module")
+def gait():
+    return hybridkit.load_gait(GAIT)
+
+
+@pytest.fixture(scope="module")
+def pmap(gait):
+    return PoincareMap(gait.system)
+
+
+def _stance(gait, pmap):
+    """The stance's dynamics, start state, torques, interval and duration of the gait's step."""
+    system = gait.system
+    dyn = pmap.simulator.dynamics["stance"]
+    dyn.set_anchor(np.zeros(3))
+    q, v = pmap.section_map.to_full(gait.x)
+    torques, dt = system.phase_torques("stance", gait.u)
+    return dyn, np.concatenate((q, v)), torques, dt, pmap(gait.x, gait.u).durations["stance"]
+
+
+def test_the_law_flow_work_is_the_simulators(gait, pmap):
+    """Over the whole stance the flow ends where the event-driven simulator's step meets its
+    touchdown, and its work W = integral |tau theta_dot| is the step's work as the simulator
+    integrates it (Gauss-Legendre on its own steps, not split where the power changes
+    sign)."""
+    dyn, y0, torques, dt, duration = _stance(gait, pmap)
+    dyn.set_law_parameters(gait.u[gait.system.law_slice("stance")])
+    flow = law_phase_flow(dyn, y0, torques, dt, duration)
+    step = pmap(gait.x, gait.u)
+    touchdown = step.transitions[0]
+    assert np.abs(flow.y - np.concatenate((touchdown.q_before, touchdown.v_before))).max() < 1e-8
+    assert abs(flow.work.sum() - step.work) < 1e-4 * step.work and flow.work.min() > 0.0
+
+
+def test_the_law_flow_derivatives_agree_with_central_differences(gait, pmap):
+    """End state, a sample, the work and the torque integral of a third of the stance, in
+    z = (y0, u, p, T): exact against central differences. The work's differences carry the
+    quadrature's rounding over h (1e-10 / h), so its step is larger (1e-4: 1e-3 leaves h^2 truncation of 3e-3 in q)."""
+    dyn, y0, torques, dt, duration = _stance(gait, pmap)
+    law_sl = gait.system.law_slice("stance")
+    ny, nu, n_p = len(y0), torques.size, law_sl.stop - law_sl.start
+    z0 = np.concatenate((y0, torques.ravel(), gait.u[law_sl], [duration / 3]))
+
+    def flow_at(z):
+        dyn.set_law_parameters(z[ny + nu:ny + nu + n_p])
+        return law_phase_flow(dyn, z[:ny], z[ny:ny + nu].reshape(torques.shape), dt, z[-1],
+                              fractions=(0.5,))
+
+    def values(z):
+        f = flow_at(z)
+        return np.concatenate((f.y, f.samples[0][0], f.work.ravel(), f.torque_squares.ravel()))
+    flow = flow_at(z0)
+    exact = np.vstack((flow.dy, flow.samples[0][1], flow.dwork.reshape(-1, z0.size),
+                       flow.dtorque_squares.reshape(-1, z0.size)))
+    columns = [2, 4, ny + 5, ny, ny + nu, ny + nu + 3, z0.size - 1]   # q, v, u, p, T
+    states, work = slice(0, 2 * ny), slice(2 * ny, 2 * ny + 4)
+    for step, rows, tolerance in ((1e-6, states, 1e-6), (1e-4, work, 1e-5)):
+        differences = central_columns(values, z0, columns, step)[rows]
+        scale = np.abs(exact[rows][:, columns]).max()
+        assert np.abs(differences - exact[rows][:, columns]).max() < tolerance * scale
+    squares = central_columns(values, z0, columns, 1e-5)[2 * ny + 4:]
+    assert np.abs(squares - exact[2 * ny + 4:][:, columns]).max() < 1e-6 * np.abs(squares).max()
+
+
+@pytest.fixture(scope="module")
+def shooting(pmap):
+    """The NLP of the HZD walker's graph under the five-link walker's gait problem (the
+    torso within +-0.2 rad, a 0.3 m step, 0.05 rad from every stop) and a friction cone."""
+    return MultipleShooting(pmap, GaitConstraints(
+        speed=0.7, joint_bounds=(("stance", "torso", -0.2, 0.2),), min_step_length=0.3,
+        stop_margin=0.05, friction=0.8))
+
+
+def test_the_hzd_gait_is_a_point_of_its_nlp(gait, shooting):
+    """The shipped gait (found by Newton's method with the law in the loop) is periodic in the
+    NLP's own rows, meets the walker's gait problem, and its COT is the simulator's to 1e-4
+    (measured 2e-5: the NLP's quadrature splits the integrator's steps where a motor's power
+    changes sign, the simulator's does not)."""
+    z = shooting.initial_guess(gait.x, gait.u)
+    out = shooting.evaluate(z)
+    assert np.abs(out["g_eq"]).max() < 1e-9
+    assert out["g_in"].min() > -1e-9
+    assert abs(out["f"] - gait.data["metrics"]["cot"]) < 1e-4 * out["f"]
+    assert any("the work under the control law" in label for label in out["in_labels"])
+
+
+def test_the_nlp_rows_through_the_law_agree_with_central_differences(gait, shooting):
+    """The objective and every row (periodicity, the guard, heights, normal force and
+    friction at the samples, stops, the torso bound, work slacks) in a torque, a Bezier
+    coefficient, the stance's duration and section states: exact against central differences
+    at step 1e-5 (measured 1e-7 relative in the larger columns; the work slacks' differences
+    carry the quadrature's rounding, about 1e-10 / h, which dominates the smallest column;
+    at 1e-4 h^2 truncation reaches 6e-5)."""
+    z = shooting.initial_guess(gait.x, gait.u)
+    out = shooting.evaluate(z)
+    exact = np.vstack((out["df"], out["dg_eq"], out["dg_in"]))
+
+    def values(zz):
+        e = shooting._evaluate(zz)
+        return np.concatenate(([e["f"]], e["g_eq"], e["g_in"]))
+    columns = [shooting.iu[0], shooting.iu[5], shooting.it[0], shooting.ix[1], shooting.ix[7]]
+    differences = central_columns(values, z, columns, 1e-5)
+    scale = np.maximum(np.abs(exact[:, columns]).max(axis=0), 1.0)
+    assert (np.abs(differences - exact[:, columns]).max(axis=0) < 1e-5 * scale).all()
+
+
+# A weak servo of the biped's stance knee toward a Bezier in time: the law's torque moves the
+# take-off guard (zero normal force) and the normal force at every sample.
+BIPED_STANCE_LAW = {"type": "pd", "duration": 0.1,
+                    "motors": {"knee_1_motor": {"kp": 20, "kd": 1, "bezier": [-0.3, -0.5, -0.3]}}}
+
+
+@pytest.mark.parametrize("mode, law, nudged", [("stance", BIPED_STANCE_LAW, [0]),
+                                               ("flight", {"type": "rate_damping", "c": 2.0}, [])],
+                         ids=["stance-bezier-pd", "flight-user-law"])
+def test_the_biped_nlp_through_a_law_agrees_with_central_differences(tmp_path, mode, law,
+                                                                      nudged):
+    """The biped's NLP with a law in one mode, at the step simulated from the shipped default
+    gait's (x, u): its stance law in time (explicit rate d tau/dt, the take-off guard and the
+    normal force read the law's torque), or a user's law kind registered from outside the
+    library in flight. Objective and rows in both phases' torques and durations and two
+    section states, exact against central differences."""
+    register_law(RateDamping)
+    try:
+        system = load_graph(graph_with_law(tmp_path, "running.yaml", mode, law))
+        gait = hybridkit.load_gait(ROOT / "gaits" / "running_level.json")
+        shooting = MultipleShooting(PoincareMap(system), GaitConstraints(speed=10.0))
+        # inside the efforts; the stance hip, which the gait leaves at zero torque, at 1 N m:
+        # the work |u| integral |theta_dot| of a motor without a law term has its kink there
+        u = gait.u * 0.999
+        u[nudged] = 1.0
+        z = shooting.initial_guess(gait.x, u)
+        out = shooting.evaluate(z)
+        exact = np.vstack((out["df"], out["dg_eq"], out["dg_in"]))
+
+        def values(zz):
+            e = shooting._evaluate(zz)
+            return np.concatenate(([e["f"]], e["g_eq"], e["g_in"]))
+        columns = [*shooting.iu, *shooting.it, shooting.ix[0], shooting.ix[5]]
+        differences = central_columns(values, z, columns, 1e-6)
+    finally:
+        unregister_law("rate_damping")
+    scale = np.maximum(np.abs(exact[:, columns]).max(axis=0), 1.0)
+    assert (np.abs(differences - exact[:, columns]).max(axis=0) < 1e-5 * scale).all()
