@@ -169,3 +169,34 @@ def test_the_biped_nlp_through_a_law_agrees_with_central_differences(tmp_path, m
         unregister_law("rate_damping")
     scale = np.maximum(np.abs(exact[:, columns]).max(axis=0), 1.0)
     assert (np.abs(differences - exact[:, columns]).max(axis=0) < 1e-5 * scale).all()
+
+
+def test_a_warm_start_keeps_its_law_offsets_only_from_its_own_graph(tmp_path, gait):
+    """The offsets of a law's parameters are from its graph's values: a warm start from a gait
+    of the same graph file keeps them, one of another graph (a copy with other values could
+    sit there) starts them at zero."""
+    from hybridkit.gait.warm_start import resample_controls
+
+    system = gait.system
+    n_torques = system.n_torque_controls
+    assert np.abs(gait.u[n_torques:]).max() > 0.0
+    assert np.array_equal(resample_controls(gait, system), gait.u)
+    text = (ROOT / "gaits" / "five_link_walker_hzd.yaml").read_text()
+    copy = tmp_path / "copy.yaml"
+    copy.write_text(text.replace("../urdf", str(ROOT / "urdf")))
+    other = resample_controls(gait, load_graph(copy))
+    assert np.array_equal(other[:n_torques], gait.u[:n_torques])
+    assert np.array_equal(other[n_torques:], np.zeros(len(system.law_parameters)))
+
+
+def test_the_nlp_scales_and_bounds_a_laws_parameters_as_angles(shooting):
+    """A Bezier coefficient's offset is scaled as 0.1 rad (not as a 100 N m torque) and held
+    within LAW_PARAMETER_BOUND of the graph's value; the torques keep their efforts."""
+    from hybridkit.gait.shooting import LAW_PARAMETER_BOUND, LAW_PARAMETER_SCALE
+
+    law = shooting.iu[shooting.system.n_torque_controls:]
+    torques = shooting.iu[:shooting.system.n_torque_controls]
+    lb, ub = shooting.bounds()
+    assert len(law) == 4 and np.all(shooting.scales()[law] == LAW_PARAMETER_SCALE)
+    assert np.all(ub[law] == LAW_PARAMETER_BOUND) and np.all(lb[law] == -LAW_PARAMETER_BOUND)
+    assert np.all(ub[torques] == 150.0) and np.all(shooting.scales()[torques] == 100.0)

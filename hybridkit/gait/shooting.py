@@ -48,6 +48,11 @@ RELAX_WEIGHTS = 2.0
 """Body weights of tangential force the friction cone allows at N = 0 (see _friction_rows)."""
 RATE_UNIT = 10.0
 """Velocity-valued constraints are expressed in units of this many rad/s (or m/s)."""
+LAW_PARAMETER_SCALE = 0.1
+"""Typical magnitude of a law parameter's offset (rad: a Bezier coefficient of an output); as
+a torque's 100 N m it made IPOPT's steps in them 1000 times too long."""
+LAW_PARAMETER_BOUND = 0.3
+"""rad: how far the NLP moves a law's parameter (a Bezier coefficient) from the graph's value."""
 GAIN_STEP = 1e-6
 """Relative forward-difference step of a redesigned gain's derivative: `place`'s K on
 gaits/running_level_pp.json agrees to 0.1 % between steps of 1e-5 and 1e-6 (1e-7: 2-4 %)."""
@@ -579,11 +584,13 @@ class MultipleShooting:
         self._cache_key = None
 
     def scales(self) -> np.ndarray:
-        """Typical magnitudes of the unknowns (rad, rad/s, N m, s, J) for variable scaling."""
+        """Typical magnitudes of the unknowns (rad, rad/s, N m, s, J) for variable scaling;
+        a law's parameters (Bezier coefficients, rad) LAW_PARAMETER_SCALE."""
         scale = np.ones(self.nz)
         k = self.n // 2
         scale[self.ix[k:]] = 10.0
         scale[self.iu] = 100.0
+        scale[self.iu[self.system.n_torque_controls:]] = LAW_PARAMETER_SCALE
         for it, iy in [(self.it, self.iy)] + [leg for b in self.branches for leg in b[2]]:
             scale[it] = 0.1
             for idx in iy:
@@ -605,6 +612,8 @@ class MultipleShooting:
         lb[self.ix[:k]], ub[self.ix[:k]] = -np.pi, np.pi
         lb[self.ix[k:]], ub[self.ix[k:]] = -60.0, 60.0
         lb[self.iu], ub[self.iu] = -self.effort, self.effort
+        law = self.iu[self.system.n_torque_controls:]
+        lb[law], ub[law] = -LAW_PARAMETER_BOUND, LAW_PARAMETER_BOUND
         for it in [self.it] + [leg[0] for b in self.branches for leg in b[2]]:
             for j, mode in enumerate(self.cycle):
                 lb[it[j]], ub[it[j]] = self.spec.min_duration, self.system.modes[mode].max_duration
