@@ -5,7 +5,9 @@ Usage: python benchmarks/bench_walker_solve.py [--profile]
 Runs make_gaits.sh's ``five-link`` commands in this process (``hybridkit gait guess``, then
 ``hybridkit gait solve gaits/five_link_walker.yaml --warm-start GUESS --clearance-of
 stance:foot_2=0.02``) into a temporary folder, then the warm re-solve from the shipped gait
-(``--warm-start gaits/five_link_walker.json``), and prints each one's wall time. With
+(``--warm-start gaits/five_link_walker.json``), without and with ``--stop-when-flat 15`` (the
+COT stage from an optimum ends once its objective stops moving instead of on --max-iter),
+and prints each one's wall time. With
 ``--profile`` each runs under cProfile and the time splits into the NLP's evaluations
 (``MultipleShooting.evaluate``: the shooting flows with their sensitivities, of which
 ``phase_flow``), the confirmation by re-simulation and linearisation, and the rest (IPOPT
@@ -60,9 +62,11 @@ def main():
         print(f"gait guess            {t_guess:7.1f} s")
         t_cold = _timed(SOLVE + ["--warm-start", guess, "-o", cold], args.profile)
         print(f"cold solve from it    {t_cold:7.1f} s (guess + solve {t_guess + t_cold:.1f} s)")
-        t_warm = _timed(SOLVE + ["--warm-start", str(ROOT / "gaits" / "five_link_walker.json"),
-                                 "-o", warm], args.profile)
+        shipped = ["--warm-start", str(ROOT / "gaits" / "five_link_walker.json")]
+        t_warm = _timed(SOLVE + shipped + ["-o", warm], args.profile)
         print(f"warm re-solve         {t_warm:7.1f} s")
+        t_flat = _timed(SOLVE + shipped + ["--stop-when-flat", "15", "-o", warm], args.profile)
+        print(f"  --stop-when-flat 15 {t_flat:7.1f} s")
 
 
 if __name__ == "__main__":

@@ -257,6 +257,7 @@ def _gait_solve(args: argparse.Namespace) -> int:
                   robust_rounds=ROBUST_ROUNDS if args.robust_rounds is None else args.robust_rounds,
                   robust_from_warm_start=args.robust_from_warm_start,
                   warm_state_only=args.warm_start_state_only, newton_method=args.newton,
+                  flat_iterations=args.stop_when_flat,
                   command=" ".join(args.command_line))
     outcome = solve_job(job, _progress)
     fp = outcome.fixed_point
@@ -404,7 +405,8 @@ def _unheld_by_period(args) -> list[str]:
              ("--urdf-velocity", args.urdf_velocity), ("--segments", args.segments != 1),
              *((option, getattr(args, name) is not None and getattr(args, name) != [])
                for name, option in PROBLEM_OPTIONS.items()),
-             ("--time-limit", args.time_limit is not None), ("--verbose", args.verbose))
+             ("--time-limit", args.time_limit is not None), ("--verbose", args.verbose),
+             ("--stop-when-flat", args.stop_when_flat is not None))
     return [flag for flag, is_given in given if is_given]
 
 
@@ -728,6 +730,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="IPOPT iterations per stage and refinement (default 400)")
     p.add_argument("--time-limit", type=positive_float, metavar="S",
                    help="wall-clock seconds of IPOPT per start (default: no limit)")
+    p.add_argument("--stop-when-flat", type=positive_int, metavar="N", help="end an IPOPT "
+                   "stage once N consecutive iterates are feasible with objectives within "
+                   "1e-7 of each other (default: IPOPT's own convergence test only; e.g. 15 "
+                   "for a re-solve from a gait that is already optimal)")
     p.add_argument("--verbose", action="store_true", help="show IPOPT's own output (stdout)")
     p.add_argument("--jitter", type=non_negative_float, default=0.0, metavar="S", help="with --warm-start: "
                    "--starts - 1 more starts around it, entries scaled by 1 + S N(0, 1)")

@@ -126,3 +126,24 @@ def test_the_docs_script_runs():
                           text=True, timeout=600)
     assert done.returncode == 0, done.stderr[-2000:]
     assert done.stdout.split()[0] in ("True", "False")
+
+
+def test_stop_when_flat_ends_a_resolve_from_an_optimum(tmp_path, capsys):
+    """The walker re-solved from its own gait (make_gaits.sh five-link's constraints) with
+    --stop-when-flat 15: the COT stage stops once its objective stops moving rather than on
+    --max-iter, says so, and writes the same optimum, within every recorded constraint; the
+    provenance records the option."""
+    from hybridkit.cli import main
+
+    shipped = load_gait(ROOT / "gaits" / "five_link_walker.json")
+    out = tmp_path / "again.json"
+    assert main(["gait", "solve", str(ROOT / "gaits" / "five_link_walker.yaml"),
+                 "--warm-start", str(ROOT / "gaits" / "five_link_walker.json"),
+                 "--clearance-of", "stance:foot_2=0.02", "--stop-when-flat", "15",
+                 "-o", str(out)]) == 0
+    err = capsys.readouterr().err
+    assert "COT stage: stopped on a flat objective (15 iterations near the feasible set" in err
+    again = load_gait(out)
+    assert abs(again.data["metrics"]["cot"] - shipped.data["metrics"]["cot"]) < 1e-6
+    assert again.data["provenance"]["stop_when_flat"] == 15
+    assert again.data["provenance"]["constraints"] == shipped.data["provenance"]["constraints"]

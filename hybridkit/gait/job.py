@@ -59,6 +59,7 @@ class GaitJob:
     robust_from_warm_start: bool = False
     warm_state_only: bool = False
     newton_method: bool = False
+    flat_iterations: int | None = None
     command: str | None = None
 
     def __post_init__(self):
@@ -98,6 +99,8 @@ class GaitJob:
                    if self.warm_start is not None else {}),
                 "seed": self.seed, "starts": fp.starts, "seconds": round(fp.seconds, 2),
                 **({"warm_state_only": True} if self.warm_state_only else {}),
+                **({"stop_when_flat": self.flat_iterations}
+                   if self.flat_iterations is not None else {}),
                 "constraints": (self.constraints.to_record() if not self.newton
                                 else {"speed": self.constraints.speed}),
                 **({"objective": objective_label(self.constraints.objective,
@@ -192,7 +195,8 @@ def solve_job(job: GaitJob, progress=None) -> GaitOutcome:
                         max_iter=job.max_iter, robust_gain=gain,
                         robust_rounds=job.robust_rounds, verbose=job.verbose,
                         time_limit=job.time_limit,
-                        robust_from_start=job.robust_from_warm_start)
+                        robust_from_start=job.robust_from_warm_start,
+                        flat_iterations=job.flat_iterations)
     recorded = job.recorded_constraints
 
     def checked_map(gait):           # the map with the graph's laws toward this gait's step

@@ -46,6 +46,13 @@ SETTLE_STEPS = 40
 """Steps of the map that a cold start of a system without controls follows first."""
 FEASIBLE_VIOLATION = 1e-7
 """An IPOPT iterate this close to feasible (scaled units) counts as a gait candidate."""
+FLAT_OBJECTIVE = 1e-7
+"""With ``flat_iterations`` N (SolveMonitor, ``gait solve --stop-when-flat N``): a stage stops
+once N iterations near the feasible set (FLAT_VIOLATION) have not lowered the best feasible
+objective by this fraction."""
+FLAT_VIOLATION = 1e-4
+"""An iterate further than this from feasibility (scaled units) is IPOPT exploring: the count
+of flat iterations starts again after it."""
 PROGRESS_SECONDS = 10.0
 """Seconds between two progress lines inside one IPOPT run."""
 
@@ -152,10 +159,18 @@ class SolveMonitor:
     """What a solve tells its user: a progress line per IPOPT stage (and every
     PROGRESS_SECONDS within one: iteration, constraint violation, objective, elapsed), IPOPT's
     own output with ``verbose``, and a wall-time limit per start (``time_limit`` s, None:
-    none) that each stage's IPOPT run gets what is left of (``ipopt.max_wall_time``)."""
+    none) that each stage's IPOPT run gets what is left of (``ipopt.max_wall_time``). With
+    ``flat_iterations`` N a stage stops once N iterates in a row, each within FLAT_VIOLATION of
+    feasibility, have not lowered the objective of its best feasible point (within
+    FEASIBLE_VIOLATION: what the stage returns unless it converges) by FLAT_OBJECTIVE: the
+    objective has stopped moving while IPOPT's dual
+    infeasibility, not smooth where a motor's rate crosses zero, keeps it from declaring
+    convergence."""
 
-    def __init__(self, progress, *, verbose: bool = False, time_limit: float | None = None):
+    def __init__(self, progress, *, verbose: bool = False, time_limit: float | None = None,
+                 flat_iterations: int | None = None):
         self.progress, self.verbose, self.time_limit = progress, verbose, time_limit
+        self.flat_iterations = flat_iterations
         self.started = time.perf_counter()
 
     def start(self) -> None:
@@ -171,13 +186,17 @@ class SolveMonitor:
 
 
 class _Iterations(ca.Callback):
-    """IPOPT's iteration callback: a progress line every PROGRESS_SECONDS."""
+    """IPOPT's iteration callback: a progress line every PROGRESS_SECONDS; with the monitor's
+    ``flat_iterations`` it stops IPOPT on a flat objective (``stopped_flat``)."""
 
-    def __init__(self, name, nz, ng, n_eq, monitor: SolveMonitor, stage: str):
+    def __init__(self, name, nz, ng, n_eq, monitor: SolveMonitor, stage: str,
+                 problem: "_CasadiProblem"):
         ca.Callback.__init__(self)
         self.nz, self.ng, self.n_eq = nz, ng, n_eq
-        self.monitor, self.stage = monitor, stage
+        self.monitor, self.stage, self.problem = monitor, stage, problem
         self.iteration, self.last = 0, time.perf_counter()
+        self.improved = (0, np.inf)          # (iteration, best feasible objective) at the last
+        self.stopped_flat = False            # improvement by FLAT_OBJECTIVE or exploration
         self.construct(name, {})
 
     def get_n_in(self):
@@ -200,15 +219,24 @@ class _Iterations(ca.Callback):
     def eval(self, arg):
         self.iteration += 1
         now = time.perf_counter()
+        g = np.array(arg[2]).ravel()
+        violation = max(np.max(np.abs(g[:self.n_eq]), initial=0.0),
+                        -min(0.0, np.min(g[self.n_eq:], initial=0.0)))
+        f = float(np.array(arg[1]).ravel()[0])
         if now - self.last >= PROGRESS_SECONDS:
             self.last = now
-            g = np.array(arg[2]).ravel()
-            violation = max(np.max(np.abs(g[:self.n_eq]), initial=0.0),
-                            -min(0.0, np.min(g[self.n_eq:], initial=0.0)))
             self.monitor.progress(f"  {self.stage}: iteration {self.iteration}, constraint "
-                                  f"violation {violation:.2e}, objective "
-                                  f"{float(np.array(arg[1]).ravel()[0]):.4g}, "
+                                  f"violation {violation:.2e}, objective {f:.4g}, "
                                   f"{self.monitor.elapsed:.0f} s")
+        n, best = self.monitor.flat_iterations, self.problem.best_feasible
+        if n is None or best is None:
+            return [0]
+        if (best[0] < self.improved[1] - FLAT_OBJECTIVE * abs(best[0])
+                or violation > FLAT_VIOLATION):
+            self.improved = (self.iteration, min(best[0], self.improved[1]))
+        if self.iteration - self.improved[0] >= n:
+            self.stopped_flat = True
+            return [1]                                  # IPOPT: User_Requested_Stop
         return [0]
 
 
@@ -276,7 +304,8 @@ def solve_gait(system: HybridSystem, constraints: GaitConstraints = GaitConstrai
                max_iter: int = 400, tolerances: Tolerances = Tolerances(),
                progress=None, accept=None, jitter: float = 0.0,
                robust_gain=None, robust_rounds: int = 4, verbose: bool = False,
-               time_limit: float | None = None, robust_from_start: bool = False) -> FixedPoint:
+               time_limit: float | None = None, robust_from_start: bool = False,
+               flat_iterations: int | None = None) -> FixedPoint:
     """Minimum-COT fixed point of the active Poincare map of ``system``.
 
     With ``constraints.robust_perturb`` p > 0 each confirmed gait is re-solved with the
@@ -292,7 +321,8 @@ def solve_gait(system: HybridSystem, constraints: GaitConstraints = GaitConstrai
     confirmed gaits (e.g. those a controller cannot bring back from a perturbed start).
     With ``initial`` and ``jitter`` > 0, ``starts`` - 1 further starts are drawn around it
     (every entry scaled by 1 + jitter N(0, 1)): a local multi-start among nearby minima.
-    ``verbose`` shows IPOPT's own output; ``time_limit`` (s) bounds each start's IPOPT time.
+    ``verbose`` shows IPOPT's own output; ``time_limit`` (s) bounds each start's IPOPT time;
+    ``flat_iterations`` N stops a stage on a flat objective (:class:`SolveMonitor`).
     With ``robust_from_start`` a start that is already a confirmed gait within the nominal
     constraints goes to the robust rounds as it is, without its minimum-COT re-solve: a
     continuation in the robustness options keeps what the previous step reached (the nominal
@@ -301,7 +331,8 @@ def solve_gait(system: HybridSystem, constraints: GaitConstraints = GaitConstrai
     """
     progress = progress or (lambda msg: print(msg, file=sys.stderr, flush=True))
     system = _orbit_system(system, constraints)
-    monitor = SolveMonitor(progress, verbose=verbose, time_limit=time_limit)
+    monitor = SolveMonitor(progress, verbose=verbose, time_limit=time_limit,
+                           flat_iterations=flat_iterations)
     pmap = PoincareMap(system, tolerances)
     robust = constraints.robust_perturb > 0
     branches = robust and robust_rounds > 0
@@ -587,6 +618,8 @@ def _ipopt(shooting, problem, z0, max_iter, monitor: SolveMonitor, stage: str,
     z = ca.MX.sym("z", shooting.nz)
     f_cb = _Function("cot", problem, "f", 1)
     g_cb = _Function("constraints", problem, "g", n_eq + n_in)
+    iterations_cb = _Iterations("iterations", shooting.nz, n_eq + n_in, n_eq, monitor, stage,
+                                problem)
     opts = {"ipopt.hessian_approximation": "limited-memory", "ipopt.max_iter": max_iter,
             "ipopt.tol": 1e-9, "ipopt.constr_viol_tol": 1e-10, "ipopt.acceptable_tol": 1e-6,
             "ipopt.print_level": 5 if monitor.verbose else 0,
@@ -595,8 +628,7 @@ def _ipopt(shooting, problem, z0, max_iter, monitor: SolveMonitor, stage: str,
             # stage's progress line names it; CasADi's own warning per NaN only with verbose
             "show_eval_warnings": monitor.verbose,
             "ipopt.mu_strategy": "adaptive", "ipopt.nlp_scaling_method": "gradient-based",
-            "iteration_callback": _Iterations("iterations", shooting.nz, n_eq + n_in, n_eq,
-                                              monitor, stage)}
+            "iteration_callback": iterations_cb}
     if remaining is not None:
         opts["ipopt.max_wall_time"] = remaining
     solver = ca.nlpsol("gait", "ipopt", {"x": z, "f": f_cb(z), "g": g_cb(z)}, opts)
@@ -612,6 +644,9 @@ def _ipopt(shooting, problem, z0, max_iter, monitor: SolveMonitor, stage: str,
     status, z = stats.get("return_status", "?"), np.array(sol["x"]).ravel() * scale
     if status == "Maximum_WallTime_Exceeded":
         status = f"time limit of {monitor.time_limit:g} s reached in the {stage}"
+    if iterations_cb.stopped_flat:
+        status = (f"stopped on a flat objective ({monitor.flat_iterations} iterations near "
+                  f"the feasible set without a feasible point {FLAT_OBJECTIVE:g} lower)")
     iterations = stats.get("iter_count", 0)
     if status != "Solve_Succeeded" and problem.best_feasible is not None and not (
             _violation(shooting, z) <= FEASIBLE_VIOLATION
