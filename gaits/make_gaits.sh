@@ -1,14 +1,14 @@
 #!/usr/bin/env bash
 # Regenerates the shipped gait files with the project's own command (run from the repo root):
-#   bash gaits/make_gaits.sh [default|basin10|mincot|pp|pp-slope5|var|var-chain|friction|table3|table3-10pct|compass|hopper|walker|five-link|five-link-hzd|swing-pd|metrics|all]
+#   bash gaits/make_gaits.sh [default|basin10|mincot|pp|pp-slope5|var|var-chain|friction|table3|table3-10pct|compass|hopper|walker|five-link|five-link-hzd|five-link-hzd-mincot|swing-pd|metrics|all]
 # Each file's provenance repeats its command.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 case "${1:-all}" in
-  default|basin10|mincot|pp|pp-slope5|var|var-chain|friction|table3|table3-10pct|compass|hopper|walker|five-link|five-link-hzd|swing-pd|metrics|all) ;;
+  default|basin10|mincot|pp|pp-slope5|var|var-chain|friction|table3|table3-10pct|compass|hopper|walker|five-link|five-link-hzd|five-link-hzd-mincot|swing-pd|metrics|all) ;;
   *) echo "make_gaits.sh: unknown target '$1'; expected default, basin10, mincot, pp, pp-slope5," \
        "var, var-chain, friction, table3, table3-10pct, compass, hopper, walker, five-link, five-link-hzd," \
-       "swing-pd, metrics or all" >&2; exit 2 ;;
+       "five-link-hzd-mincot, swing-pd, metrics or all" >&2; exit 2 ;;
 esac
 # The constraints of the pole-placement gaits (pp, pp-slope5): one family, level and uphill.
 PP="--min-duration stance=0.052 --clearance 0.1 --lift-acceleration 150 --max-iter 1000"
@@ -212,6 +212,14 @@ case "${1:-all}" in
     hybridkit gait solve gaits/five_link_walker_hzd.yaml --newton \
       --warm-start gaits/five_link_walker.json --warm-start-state-only \
       -o gaits/five_link_walker_hzd.json ;;&
+  five-link-hzd-mincot|all)
+    # The same graph's gait designed by the NLP with the law in the loop (issue 30 item 3):
+    # its 8 controls (4 constant torques added to the law's, 4 offsets of the swing leg's last
+    # Bezier coefficients) minimise the COT under the open-loop walker's gait problem, from the
+    # law's own orbit above (about 100 s); run after five-link-hzd.
+    hybridkit gait solve gaits/five_link_walker_hzd.yaml --warm-start gaits/five_link_walker_hzd.json \
+      --joint-bound stance:torso=-0.2,0.2 --stop-margin 0.05 --min-step-length 0.3 \
+      --clearance-of stance:foot_2=0.02 -o gaits/five_link_walker_hzd_mincot.json ;;&
   swing-pd|all)
     # The Table 3 gait's orbit under gaits/running_swing_pd.yaml (a stance law toward the
     # gait's own step: the NLP is the law-free one, so this is the Table 3 gait, x* within

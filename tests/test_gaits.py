@@ -36,13 +36,16 @@ def test_shipped_gait_is_a_fixed_point(gait):
 # Relative steps in u of the differences: jacobian_fd's 1e-4, except where the torques move
 # the state so much that it truncates: on the five-link walker (|B| ~ 100 x the biped's) the
 # differences are 4e-5 from the exact B at 1e-4, 4e-7 at 1e-5 and 1e-8 at 1e-6.
-STEP_U = {"five_link_walker.json": 1e-6, "five_link_walker_hzd.json": 1e-5}
+STEP_U = {"five_link_walker.json": 1e-6, "five_link_walker_hzd.json": 1e-5,
+          "five_link_walker_hzd_mincot.json": 1e-5}
 # Relative steps in x: jacobian_fd's 1e-6, except under the HZD walker's law, whose map
 # carries more rounding (the law's torque solves a linear system per evaluation): its
 # differences are 4.8e-6 from the exact A at 1e-6, 9.8e-7 at 1e-5 and 2.5e-7 at 1e-4. Its B
 # is dominated by the Bezier coefficients' columns (|B| up to 53 per rad, truncating like
 # h^2 above 1e-5), beside which the torques' small columns carry 1e-6 of rounding at 1e-5.
-STEP_X = {"five_link_walker_hzd.json": 1e-4}
+# The NLP's gait of the same graph likewise: A 7.4e-6 from the differences at 1e-6, 6.5e-7 at
+# 1e-5, 5.6e-7 at 1e-4; B 1.2e-7 at 1e-5, 2.3e-7 at 1e-6, 1.2e-5 at 1e-4.
+STEP_X = {"five_link_walker_hzd.json": 1e-4, "five_link_walker_hzd_mincot.json": 1e-4}
 
 
 def test_exact_jacobian_at_shipped_gait(gait):

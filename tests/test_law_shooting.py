@@ -16,7 +16,12 @@ from hybridkit.map.poincare import PoincareMap
 from hybridkit.simulation.law_phase_flow import law_phase_flow
 
 from hybridkit import load_graph
+from hybridkit.cli import main
+from hybridkit.control.closed_loop import settled_for_good
+from hybridkit.controllers import load_controller
 from hybridkit.laws import register_law, unregister_law
+from hybridkit.map.linearize import linearize
+from hybridkit.results import RunStatus
 
 from .differences import central_columns
 from .test_laws import RateDamping, graph_with_law
@@ -200,3 +205,43 @@ def test_the_nlp_scales_and_bounds_a_laws_parameters_as_angles(shooting):
     assert len(law) == 4 and np.all(shooting.scales()[law] == LAW_PARAMETER_SCALE)
     assert np.all(ub[law] == LAW_PARAMETER_BOUND) and np.all(lb[law] == -LAW_PARAMETER_BOUND)
     assert np.all(ub[torques] == 150.0) and np.all(shooting.scales()[torques] == 100.0)
+
+
+MINCOT = ROOT / "gaits" / "five_link_walker_hzd_mincot.json"
+
+
+def test_the_nlps_hzd_gait_costs_less_and_the_law_still_holds_it(gait):
+    """gaits/five_link_walker_hzd_mincot.json: the HZD graph's gait found by the NLP with the
+    law in the loop under the open-loop walker's gait problem. Its COT is 11 % below the
+    law's own orbit (0.112 against 0.126), it records the problem it meets, and the full map
+    is still stable with no step-to-step controller (max |eig| 0.79, exact A); the law alone
+    brings it back from x* (1 - 10 %) on the full model."""
+    mincot = hybridkit.load_gait(MINCOT)
+    provenance = mincot.data["provenance"]
+    assert provenance["solver"].startswith("IPOPT") and "control laws in the loop" in \
+        provenance["solver"]
+    assert provenance["constraints"]["joint_bounds"] == {"stance:torso": [-0.2, 0.2]}
+    assert provenance["constraints"]["min_step_length"] == 0.3
+    assert mincot.data["metrics"]["cot"] < 0.9 * gait.data["metrics"]["cot"]
+    lin = linearize(PoincareMap(mincot.system), mincot.x, mincot.u)
+    assert np.abs(np.linalg.eigvals(lin.A)).max() < 0.8
+    controller = hybridkit.design_controller(
+        load_controller(ROOT / "controllers" / "open_loop.yaml")[0], mincot)
+    run = hybridkit.run_closed_loop(mincot, controller, -0.1, 20,
+                                    stop_within=settled_for_good(controller))
+    assert run.status is RunStatus.SETTLED and run.settled_at <= 11
+
+
+@pytest.mark.slow
+def test_the_make_gaits_command_reproduces_the_nlps_hzd_gait(tmp_path):
+    """make_gaits.sh five-link-hzd-mincot's command (about 100 s) finds the shipped gait
+    again."""
+    out = tmp_path / "mincot.json"
+    command = hybridkit.load_gait(MINCOT).data["provenance"]["command"].split()
+    assert command[:3] == ["hybridkit", "gait", "solve"]
+    argv = [str(ROOT / a) if a.startswith("gaits/") else a for a in command[3:]]
+    argv[argv.index("-o") + 1] = str(out)
+    assert main(["gait", "solve", *argv]) == 0
+    again, shipped = hybridkit.load_gait(out), hybridkit.load_gait(MINCOT)
+    assert np.abs(again.x - shipped.x).max() < 1e-6
+    assert abs(again.data["metrics"]["cot"] - shipped.data["metrics"]["cot"]) < 1e-6

@@ -130,7 +130,7 @@ def test_one_segment_is_the_default(biped):
     assert one.initial_guess(biped.x, biped.u).tobytes() == z.tobytes()
     z = _off_the_guess(z)
     a, b = default.evaluate(z), one.evaluate(z)
-    for key in ("df", "g_eq", "dg_eq", "g_in", "dg_in", "variation"):
+    for key in ("df", "g_eq", "dg_eq", "g_in", "dg_in", "work"):
         assert a[key].tobytes() == b[key].tobytes()
     assert a["f"] == b["f"] and a["eq_labels"] == b["eq_labels"]
     assert "segments" not in GaitConstraints(speed=10.0).to_record()

@@ -342,9 +342,9 @@ class ModeDynamics:
                     t_mode: float) -> tuple[np.ndarray, np.ndarray]:
         """(motor torques clip(u + tau_law(q, v, t_mode), -effort, effort), mask of the
         motors inside their efforts) under the mode's law, t_mode s into the mode."""
-        return self._clipped(u_motors + self.law.torque(q, v, t_mode))
+        return self.clipped(u_motors + self.law.torque(q, v, t_mode))
 
-    def _clipped(self, raw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def clipped(self, raw: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(raw clipped to the efforts, mask of the motors inside them)."""
         torques = np.clip(raw, -self.efforts, self.efforts)
         return torques, torques == raw
@@ -388,7 +388,7 @@ class ModeDynamics:
             q, v = z[:nq], z[nq:ny]
             p = z[ny:].reshape(shape)
             tau_law, (dq_law, dv_law, _), dtau_dp = law.linearization(q, v, t, parameters)
-            torques, inside = self._clipped(u_motors + tau_law)
+            torques, inside = self.clipped(u_motors + tau_law)
             a, da_dq, da_dv, da_dtau, _ = self.derivatives(q, v, motors @ torques)
             if parameters:
                 forcing[:, law_cols] = dtau_dp

@@ -68,7 +68,7 @@ def law_torque_gradient(dyn: ModeDynamics, u_motors: np.ndarray, y: np.ndarray,
     nq = dyn.nq
     q, v = y[:nq], y[nq:]
     tau_law, (dq_law, dv_law, dt_law), dtau_dp = dyn.law.linearization(q, v, t, dp is not None)
-    torques, inside = dyn._clipped(u_motors + tau_law)
+    torques, inside = dyn.clipped(u_motors + tau_law)
     dtorque = du + dq_law @ dy[:nq] + dv_law @ dy[nq:]
     if dp is not None:
         dtorque = dtorque + dtau_dp @ dp
