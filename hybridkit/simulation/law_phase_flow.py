@@ -117,12 +117,11 @@ def law_phase_flow(dyn: ModeDynamics, y0: np.ndarray, torques: np.ndarray, dt: f
         return (np.abs(power), sign * (dtau * rate[:, None] + tau[:, None] * drate),
                 tau * tau, 2.0 * tau[:, None] * dtau, power)
 
-    for piece in range(len(bounds) - 1):
-        i = piece
+    for i in range(len(bounds) - 1):                 # the torque intervals the phase reaches
         cols = slice(ny + i * n_m, ny + (i + 1) * n_m)
         select[:] = 0.0
         select[:, cols] = np.eye(n_m)
-        t0, t1 = bounds[piece], bounds[piece + 1]
+        t0, t1 = bounds[i], bounds[i + 1]
         if t1 <= t0:
             continue
         rhs = dyn.law_variational_flow(torques[i], phi.shape, cols, law_cols)
