@@ -24,6 +24,7 @@ from hybridkit.laws import ControlLaw, bezier, register_law, unregister_law
 from hybridkit.map.linearize import linearize
 from hybridkit.map.poincare import PoincareMap
 from hybridkit.simulation.simulate import StepRecord
+from hybridkit.simulation.trajectory import simulate_steps
 
 from .differences import central_columns
 
@@ -343,3 +344,46 @@ def test_the_nominal_law_needs_its_gait(tmp_path):
     with pytest.raises(SimulationError, match="--robust is not supported"):
         solve_gait(system, GaitConstraints(speed=10.0, robust_perturb=0.05),
                    initial=(gait.x, gait.u), progress=lambda m: None)
+
+
+@pytest.mark.parametrize("graph, mode, law, controls, gait_file", [
+    ("running.yaml", "flight", BIPED_LAW, {"hip_motor": [1, 2]}, "running_level.json"),
+    ("five_link_walker.yaml", "stance", WALKER_PHASE_LAW, {"knee_2_motor": [4, 7]},
+     "five_link_walker.json")], ids=["biped-flight-time", "walker-stance-phase"])
+def test_a_pd_laws_bezier_coefficients_as_controls(tmp_path, graph, mode, law, controls,
+                                                   gait_file):
+    """A pd law's coefficients declared as step-to-step controls (event-based updates): u
+    gains one entry per coefficient after the torques, named by the system; d tau/d alpha is
+    exact against differences of the torque, and B's columns for them against central
+    differences of the map."""
+    system = load_graph(graph_with_law(tmp_path, graph, mode, {**law, "controls": controls}))
+    motor = next(iter(controls))
+    assert system.law_parameters == tuple((mode, f"{motor}.bezier[{k}]")
+                                          for k in controls[motor])
+    gait = hybridkit.load_gait(ROOT / "gaits" / gait_file)
+    x, u = inside_efforts(gait)
+    u = np.concatenate((u, np.zeros(len(system.law_parameters))))
+    pmap = PoincareMap(system)
+    result = pmap(x, u)
+    assert result.ok
+    law = system.modes[mode].law
+    segment = next(s for s in simulate_steps(system, x, [u]).segments if s.mode == mode)
+    middle = len(segment.t) // 2                      # inside the phase: b_k(s) > 0
+    q, v, t = segment.q[middle], segment.v[middle], segment.t[middle] - segment.t[0]
+    exact = law.parameter_jacobian(q, v, t)
+    differences = central_columns(lambda p: law.with_parameters(p).torque(q, v, t),
+                                  np.zeros(2), range(2))
+    assert np.abs(exact - differences).max() <= 1e-8 * np.abs(exact).max()
+    assert np.abs(exact).max() > 0.0
+    lin = linearize(pmap, x, u)
+    columns = range(system.n_torque_controls, len(u))
+    b_diff = central_columns(lambda w: pmap(x, w).x_next, u, columns)
+    b_exact = lin.B[:, system.n_torque_controls:]
+    assert np.abs(b_exact - b_diff).max() <= 1e-6 * max(1.0, np.abs(b_diff).max())
+    assert np.abs(b_exact).max() > 0.0
+
+
+def test_a_nominal_pd_reference_has_no_coefficients_to_offset(tmp_path):
+    law = {**NOMINAL_SWING, "controls": {"knee_2_motor": [0]}}
+    with pytest.raises(SpecError, match="a nominal reference has no coefficients to offset"):
+        load_graph(graph_with_law(tmp_path, "running.yaml", "flight", law))

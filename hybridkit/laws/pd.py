@@ -31,6 +31,12 @@ YAML::
       phase: {coordinates: {hip_1: 1, knee_1: 0.5}, start: 0.19, end: -0.2}
       motors:
         knee_2_motor: {kp: 200, kd: 10, bezier: [-0.2, -1.0, -0.3]}
+      controls: {knee_2_motor: [2]}  # optional: coefficients the step-to-step controls offset
+
+A Bezier reference's coefficients may be declared as step-to-step controls (``controls:``,
+as for ``virtual_constraints``): u's entries after the torques offset them for the step
+(event-based updates), d tau_m/d alpha_k = kp b_k(s) + kd b_k'(s) s_dot, b_k the
+coefficient's Bernstein polynomial.
 """
 
 from __future__ import annotations
@@ -43,7 +49,8 @@ from ..errors import SimulationError
 from .base import ControlLaw
 from .bezier import BezierCurves, bezier
 from .phase import Phase, read_phase
-from .reading import bezier_coefficients, driven_row
+from .reading import (bezier_coefficients, coefficient_bases, controlled_coefficients, driven_row,
+                      offset_coefficients)
 
 __all__ = ["PDLaw", "REFERENCES"]
 
@@ -58,10 +65,11 @@ class PDLaw(ControlLaw):
     the ``reference`` kind, with Bezier coefficients ``alphas`` (one array per motor) and the
     phase span ``duration`` (s) or a ``phase`` variable (:mod:`hybridkit.laws.phase`), or the
     nominal ``track`` (t -> (h, dh/dt, d2h/dt2) of the driven motors; None until a
-    gait binds it, :meth:`bound`)."""
+    gait binds it, :meth:`bound`); the coefficients declared as step-to-step controls
+    (``controlled``, (output, coefficient)) and this step's ``offsets`` of them."""
 
     kind = "pd"
-    keys = frozenset({"duration", "phase", "motors", "reference"})
+    keys = frozenset({"duration", "phase", "motors", "reference", "controls"})
 
     names: tuple[str, ...]
     indices: tuple[int, ...]
@@ -73,6 +81,8 @@ class PDLaw(ControlLaw):
     reference: str = "bezier"
     track: object = None
     phase: Phase | None = None
+    controlled: tuple[tuple[int, int], ...] = ()
+    offsets: np.ndarray | None = None
 
     @classmethod
     def from_spec(cls, reader, doc, path, motors, coordinates):
@@ -112,13 +122,47 @@ class PDLaw(ControlLaw):
             kd.append(reader.number(entry["kd"], mpath + ("kd",), minimum=0.0))
             if not nominal:
                 alphas.append(bezier_coefficients(reader, entry["bezier"], mpath + ("bezier",)))
+        if nominal and "controls" in doc:
+            raise reader.src.error(path + ("controls",), "a nominal reference has no "
+                                   "coefficients to offset; expected no controls")
+        controlled = controlled_coefficients(reader, doc.get("controls", {}),
+                                             path + ("controls",), list(table), alphas)
         return cls(tuple(motors), tuple(indices), np.array(rows),
                    np.array(kp), np.array(kd), None if nominal else tuple(alphas), duration,
-                   reference, phase=phase)
+                   reference, phase=phase, controlled=controlled)
 
     def __post_init__(self):
+        if self.alphas is None:
+            return
+        moved = offset_coefficients(self.alphas, self.controlled, self.offsets)
+        object.__setattr__(self, "_alphas", moved)
         if self.phase is not None:
-            object.__setattr__(self, "_curves", BezierCurves(self.alphas))
+            object.__setattr__(self, "_curves", BezierCurves(moved))
+        if self.controlled:
+            object.__setattr__(self, "_bases", coefficient_bases(self.alphas, self.controlled))
+
+    @property
+    def parameters(self):
+        return tuple(f"{self.names[self.indices[j]]}.bezier[{k}]" for j, k in self.controlled)
+
+    def with_parameters(self, offsets):
+        if len(offsets) != len(self.controlled):
+            raise ValueError(f"offsets: expected {len(self.controlled)} (the law's controls), "
+                             f"got {len(offsets)}")
+        return replace(self, offsets=np.array(offsets, dtype=float))
+
+    def parameter_jacobian(self, q, v, t):
+        """d tau/d(offsets): kp b_k(s) + kd b_k'(s) s_dot on coefficient k's motor."""
+        if self.phase is not None:
+            s, s_dot = self.phase.value(q, t), self.phase.speed(v)
+        else:
+            s = min(max(t / self.duration, 0.0), 1.0)
+            s_dot = 1.0 / self.duration if 0.0 <= t <= self.duration else 0.0
+        out = np.zeros((len(self.names), len(self.controlled)))
+        for col, ((j, _), unit) in enumerate(zip(self.controlled, self._bases)):
+            b, db, _ = bezier(unit, s)
+            out[self.indices[j], col] = self.kp[j] * b[0] + self.kd[j] * db[0] * s_dot
+        return out
 
     def bound(self, track) -> "PDLaw":
         """This law toward the nominal ``track`` (t -> (h, dh/dt, d2h/dt2), one entry per
@@ -137,7 +181,7 @@ class PDLaw(ControlLaw):
         s = min(max(t / self.duration, 0.0), 1.0)
         rate = 1.0 / self.duration if inside else 0.0
         h, dh, d2h = (np.array(c) for c in zip(*(
-            (b[0][0], b[1][0], b[2][0]) for b in (bezier(a, s) for a in self.alphas))))
+            (b[0][0], b[1][0], b[2][0]) for b in (bezier(a, s) for a in self._alphas))))
         return h, dh * rate, d2h * rate ** 2
 
     def _phase_terms(self, q, v, t, derivatives):

@@ -5,7 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["bezier_coefficients", "driven_row"]
+__all__ = ["bezier_coefficients", "coefficient_bases", "controlled_coefficients", "driven_row",
+           "offset_coefficients"]
 
 
 def driven_row(reader, entry: dict, path: tuple, coordinates: np.ndarray,
@@ -27,3 +28,46 @@ def bezier_coefficients(reader, value, path: tuple) -> np.ndarray:
         raise reader.src.error(path, f"expected at least two Bezier coefficients (rad or m), "
                                f"got {len(coefficients)}")
     return np.array([reader.number(a, path + (k,)) for k, a in enumerate(coefficients)])
+
+
+def controlled_coefficients(reader, table, path: tuple, driven: list[str],
+                            alphas) -> tuple[tuple[int, int], ...]:
+    """A law's ``controls:`` mapping at YAML ``path`` (motor: [coefficient indices]): the
+    (output j among ``driven``, coefficient k of ``alphas[j]``) of each Bezier coefficient
+    declared as a step-to-step control, in the mapping's order."""
+    if not isinstance(table, dict):
+        raise reader.src.error(path, "expected a mapping of output motor: [coefficient indices]")
+    controlled = []
+    for motor, entry in table.items():
+        cpath = path + (motor,)
+        reader.name(motor, cpath, driven, "output of the law")
+        j = driven.index(motor)
+        for k in reader.sequence(entry, cpath):
+            if not isinstance(k, int) or isinstance(k, bool) or not 0 <= k < len(alphas[j]):
+                raise reader.src.error(cpath, f"expected coefficient indices from 0 to "
+                                       f"{len(alphas[j]) - 1}, got {k!r}")
+            if (j, k) in controlled:
+                raise reader.src.error(cpath, f"coefficient {k} given twice")
+            controlled.append((j, k))
+    return tuple(controlled)
+
+
+def offset_coefficients(alphas, controlled, offsets) -> list[np.ndarray]:
+    """``alphas`` with ``offsets`` added to the ``controlled`` (output, coefficient) entries
+    (none with offsets None)."""
+    moved = [np.array(a, dtype=float) for a in alphas]
+    if offsets is not None:
+        for (j, k), offset in zip(controlled, offsets):
+            moved[j][k] += offset
+    return moved
+
+
+def coefficient_bases(alphas, controlled) -> list[np.ndarray]:
+    """The Bernstein polynomial of each ``controlled`` coefficient, as coefficients (a unit
+    vector of its output's degree)."""
+    units = []
+    for j, k in controlled:
+        unit = np.zeros(len(alphas[j]))
+        unit[k] = 1.0
+        units.append(unit)
+    return units

@@ -43,7 +43,8 @@ from ..errors import LawFailure, SimulationError
 from .base import ControlLaw
 from .bezier import BezierCurves
 from .phase import Phase, read_phase
-from .reading import bezier_coefficients, driven_row
+from .reading import (bezier_coefficients, coefficient_bases, controlled_coefficients, driven_row,
+                      offset_coefficients)
 
 __all__ = ["VirtualConstraintsLaw"]
 
@@ -98,39 +99,18 @@ class VirtualConstraintsLaw(ControlLaw):
             raise reader.src.error(path + ("outputs",), "expected outputs on independent "
                                    "coordinates (two outputs drive the same combination of "
                                    "joints, so no torque holds both)")
-        controlled = []
-        driven = [motors[i] for i in indices]
-        table = doc.get("controls", {})
-        if not isinstance(table, dict):
-            raise reader.src.error(path + ("controls",), "expected a mapping of output motor: "
-                                   "[coefficient indices]")
-        for motor, entry in table.items():
-            cpath = path + ("controls", motor)
-            reader.name(motor, cpath, driven, "output of the law")
-            j = driven.index(motor)
-            for k in reader.sequence(entry, cpath):
-                if not isinstance(k, int) or isinstance(k, bool) or not 0 <= k < len(alphas[j]):
-                    raise reader.src.error(cpath, f"expected coefficient indices from 0 to "
-                                           f"{len(alphas[j]) - 1}, got {k!r}")
-                if (j, k) in controlled:
-                    raise reader.src.error(cpath, f"coefficient {k} given twice")
-                controlled.append((j, k))
+        controlled = controlled_coefficients(reader, doc.get("controls", {}),
+                                             path + ("controls",),
+                                             [motors[i] for i in indices], alphas)
         return cls(tuple(motors), tuple(indices), np.array(rows), tuple(alphas), phase, kp, kd,
-                   tuple(controlled))
+                   controlled)
 
     def __post_init__(self):
-        alphas = [a.copy() for a in self.alphas]
-        if self.offsets is not None:
-            for (j, k), offset in zip(self.controlled, self.offsets):
-                alphas[j][k] += offset
-        object.__setattr__(self, "_curves", BezierCurves(alphas))
+        object.__setattr__(self, "_curves", BezierCurves(
+            offset_coefficients(self.alphas, self.controlled, self.offsets)))
         if self.controlled:                    # each coefficient's Bernstein polynomial
-            units = []
-            for j, k in self.controlled:
-                unit = np.zeros(len(self.alphas[j]))
-                unit[k] = 1.0
-                units.append(unit)
-            object.__setattr__(self, "_bases", BezierCurves(units))
+            object.__setattr__(self, "_bases", BezierCurves(
+                coefficient_bases(self.alphas, self.controlled)))
 
     @property
     def parameters(self):
