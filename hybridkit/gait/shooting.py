@@ -11,6 +11,12 @@ returns to x (periodicity), and the speed at the section is fixed. Inequalities:
 heights of the mode's limited frames (with a clearance margin), positive normal force during
 stance (no early take-off), the friction cone if bounded.
 Every derivative is exact (phase sensitivities, guard and reset Jacobians).
+
+A mode with a control law on the orbit is integrated with the law in the loop
+(:func:`~hybridkit.simulation.law_phase_flow.law_phase_flow`): every row that reads a torque
+reads clip(u + tau_law) at its point, the law's declared parameters are unknowns among u
+(scaled as LAW_PARAMETER_SCALE, within LAW_PARAMETER_BOUND), and its phase's work slacks
+hold W = integral |tau theta_dot| dt (w >= W).
 """
 
 from __future__ import annotations
