@@ -292,7 +292,9 @@ def _gait_report(path: Path, folder: Path) -> dict:
     eig = metrics.eigenvalues
     out = {"metrics": metrics.file_block(), "tdfc": tdfc_verdict(eig),
            "real_eigenvalues_above_one": real_eigenvalues_above_one(eig),
-           "max_torque": float(np.max(np.abs(gait.u))), "n_controls": int(gait.u.size),
+           "max_torque": float(np.max(np.abs(gait.u[:gait.system.n_torque_controls]),
+                                      initial=0.0)),   # N m: not a law's parameters
+           "n_controls": int(gait.u.size),
            "slope_deg": gait.system.terrain.slope_deg,
            "control": {p.mode: {"intervals": p.intervals, "dt": p.dt} for p in gait.system.phases},
            "figures": {}}
@@ -408,11 +410,13 @@ def _closed_loop(params, files, folder, executor=None) -> dict:
                         "design": controller.describe()}, params["perturb"])
     write_json_atomic(folder / "run.json", data)
     done = sum(1 for s in data["steps"] if s["u"] is not None)
+    n_torques = gait.system.n_torque_controls         # u's torques (N m), then a law's parameters
     out = base | {"status": run.status.value, "settled_at": run.settled_at, "design": controller.describe(),
                   "errors": [s["error"] for s in data["steps"]], "steps_done": done,
                   "last_message": data["steps"][-1].get("message", ""), "figures": {},
-                  "max_torque": max((float(np.max(np.abs(s["u"]))) for s in data["steps"]
-                                     if s["u"] is not None), default=None)}
+                  "max_torque": max((float(np.max(np.abs(s["u"][:n_torques]), initial=0.0))
+                                     for s in data["steps"] if s["u"] is not None),
+                                    default=None)}
     if done:
         source = Source(folder / "run.json", gait, data)
         shown = min(done, max(params["plot_steps"], (run.settled_at or 0) + 2))
