@@ -78,7 +78,12 @@ names the file and the key.
   step's).
 - `u` (required): `period * n_controls` finite numbers: per step, per control phase in
   `controls.phases` order, per torque interval, one torque per motor in `controls.motors`
-  order (N m, or N for a prismatic joint's motor).
+  order (N m, or N for a prismatic joint's motor); then, under a law whose parameters are
+  declared as controls, one offset per parameter (rad or m) in `HybridSystem.law_parameters`
+  order.
+- `law_parameters` (optional; written with such controls): the names of those parameters
+  (`MODE:MOTOR.bezier[K]`); when present they must be the graph's, else the file is refused
+  (the graph's law controls changed since the gait was written).
 
 `metrics`, `provenance` and any other key are not read (they are kept in `Gait.data`;
 `gait check --update` rewrites `metrics`). `save_gait` writes every key above plus `metrics`

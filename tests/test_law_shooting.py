@@ -245,3 +245,20 @@ def test_the_make_gaits_command_reproduces_the_nlps_hzd_gait(tmp_path):
     again, shipped = hybridkit.load_gait(out), hybridkit.load_gait(MINCOT)
     assert np.abs(again.x - shipped.x).max() < 1e-6
     assert abs(again.data["metrics"]["cot"] - shipped.data["metrics"]["cot"]) < 1e-6
+
+
+def test_a_gait_file_names_its_law_parameters_and_is_refused_when_the_graph_changed(tmp_path,
+                                                                                    gait):
+    """The HZD gait file names u's entries after the torques; a file whose names are not the
+    graph's (its law controls edited since) is refused, naming the key."""
+    import json
+
+    assert gait.data["law_parameters"] == [
+        "stance:hip_2_motor.bezier[7]", "stance:hip_2_motor.bezier[8]",
+        "stance:knee_2_motor.bezier[7]", "stance:knee_2_motor.bezier[8]"]
+    data = dict(gait.data, graph=str(ROOT / "gaits" / "five_link_walker_hzd.yaml"))
+    data["law_parameters"] = data["law_parameters"][::-1]
+    (tmp_path / "edited.json").write_text(json.dumps(data))
+    with pytest.raises(hybridkit.SpecError, match="law_parameters: expected the graph's law "
+                                                  "parameters"):
+        hybridkit.load_gait(tmp_path / "edited.json")

@@ -84,11 +84,30 @@ def load_gait(path: str | Path) -> Gait:
         raise SpecError(path, "period", f"expected a positive integer, got {quoted(period)}")
     x = _vector(path, "x", data["x"], system.n_state * 1)
     u = _vector(path, "u", data["u"], system.n_controls * period)
+    _check_law_parameters(path, data, system)
     try:                                  # laws toward the nominal step follow this gait's
         system = bind_nominal(system, x, u)
     except SimulationError as exc:
         raise SpecError(path, "x", str(exc)) from None
     return Gait(path, system, x, u, period, data)
+
+
+def law_parameter_names(system: HybridSystem) -> list[str]:
+    """``MODE:PARAMETER`` of each law parameter among the controls, in the order of u after
+    the torques (a gait file's ``law_parameters``)."""
+    return [f"{mode}:{name}" for mode, name in system.law_parameters]
+
+
+def _check_law_parameters(path: Path, data: dict, system: HybridSystem) -> None:
+    """A gait file's ``law_parameters`` (written with them, optional on input) are the
+    graph's: u's entries after the torques are offsets of those coefficients."""
+    if "law_parameters" not in data:
+        return
+    names, theirs = law_parameter_names(system), data["law_parameters"]
+    if theirs != names:
+        raise SpecError(path, "law_parameters", f"expected the graph's law parameters "
+                        f"{names} (u's entries after the torques), got {quoted(theirs)}: the "
+                        f"graph's law controls differ from those this gait was solved with")
 
 
 def _read_control(path: Path, block, system: HybridSystem) -> tuple[ControlPhase, ...]:
@@ -142,6 +161,7 @@ def save_gait(path: str | Path, system: HybridSystem, x, u, metrics: dict, prove
         "control": control_block(system),
         "x": [float(v) for v in x],
         "u": [float(v) for v in u],
+        **({"law_parameters": law_parameter_names(system)} if system.law_parameters else {}),
         "metrics": metrics,
         "provenance": {"hybridkit": __version__,
                        "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
