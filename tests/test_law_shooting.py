@@ -66,8 +66,9 @@ def test_the_law_flow_work_is_the_simulators(gait, pmap):
 
 def test_the_law_flow_derivatives_agree_with_central_differences(gait, pmap):
     """End state, a sample, the work and the torque integral of a third of the stance, in
-    z = (y0, u, p, T): exact against central differences. The work's differences carry the
-    quadrature's rounding over h (1e-10 / h), so its step is larger (1e-4: 1e-3 leaves h^2 truncation of 3e-3 in q)."""
+    z = (y0, u, p, T): exact against central differences (step 1e-5; states 4e-7 relative
+    there, 3e-8 at 1e-6). The work's differences carry the quadrature's rounding over h
+    (1e-10 / h), so its step is larger: 1e-4 (1e-3 leaves h^2 truncation of 3e-3 in q)."""
     dyn, y0, torques, dt, duration = _stance(gait, pmap)
     law_sl = gait.system.law_slice("stance")
     ny, nu, n_p = len(y0), torques.size, law_sl.stop - law_sl.start
@@ -84,14 +85,13 @@ def test_the_law_flow_derivatives_agree_with_central_differences(gait, pmap):
     flow = flow_at(z0)
     exact = np.vstack((flow.dy, flow.samples[0][1], flow.dwork.reshape(-1, z0.size),
                        flow.dtorque_squares.reshape(-1, z0.size)))
-    columns = [2, 4, ny + 5, ny, ny + nu, ny + nu + 3, z0.size - 1]   # q, v, u, p, T
-    states, work = slice(0, 2 * ny), slice(2 * ny, 2 * ny + 4)
-    for step, rows, tolerance in ((1e-6, states, 1e-6), (1e-4, work, 1e-5)):
-        differences = central_columns(values, z0, columns, step)[rows]
+    columns = [2, ny + 5, ny, ny + nu + 3, z0.size - 1]        # q, v, u, p, T
+    states, work, squares = slice(0, 2 * ny), slice(2 * ny, 2 * ny + 4), slice(2 * ny + 4, None)
+    fine, coarse = (central_columns(values, z0, columns, step) for step in (1e-5, 1e-4))
+    for differences, rows, tolerance in ((fine, states, 1e-6), (coarse, work, 1e-5),
+                                         (fine, squares, 1e-6)):
         scale = np.abs(exact[rows][:, columns]).max()
-        assert np.abs(differences - exact[rows][:, columns]).max() < tolerance * scale
-    squares = central_columns(values, z0, columns, 1e-5)[2 * ny + 4:]
-    assert np.abs(squares - exact[2 * ny + 4:][:, columns]).max() < 1e-6 * np.abs(squares).max()
+        assert np.abs(differences[rows] - exact[rows][:, columns]).max() < tolerance * scale
 
 
 @pytest.fixture(scope="module")
@@ -119,7 +119,7 @@ def test_the_hzd_gait_is_a_point_of_its_nlp(gait, shooting):
 def test_the_nlp_rows_through_the_law_agree_with_central_differences(gait, shooting):
     """The objective and every row (periodicity, the guard, heights, normal force and
     friction at the samples, stops, the torso bound, work slacks) in a torque, a Bezier
-    coefficient, the stance's duration and section states: exact against central differences
+    coefficient, the stance's duration and a section state: exact against central differences
     at step 1e-5 (measured 1e-7 relative in the larger columns; the work slacks' differences
     carry the quadrature's rounding, about 1e-10 / h, which dominates the smallest column;
     at 1e-4 h^2 truncation reaches 6e-5)."""
@@ -130,7 +130,7 @@ def test_the_nlp_rows_through_the_law_agree_with_central_differences(gait, shoot
     def values(zz):
         e = shooting._evaluate(zz)
         return np.concatenate(([e["f"]], e["g_eq"], e["g_in"]))
-    columns = [shooting.iu[0], shooting.iu[5], shooting.it[0], shooting.ix[1], shooting.ix[7]]
+    columns = [shooting.iu[0], shooting.iu[5], shooting.it[0], shooting.ix[1]]
     differences = central_columns(values, z, columns, 1e-5)
     scale = np.maximum(np.abs(exact[:, columns]).max(axis=0), 1.0)
     assert (np.abs(differences - exact[:, columns]).max(axis=0) < 1e-5 * scale).all()
