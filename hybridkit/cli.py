@@ -391,7 +391,7 @@ def _spec_inputs(spec, n_state: int, n_controls: int) -> dict:
 
 def _unheld_by_period(args) -> list[str]:
     """The NLP's options given on the command line, which Newton's method on the map
-    (``--period p`` > 1, or a law on the orbit) does not hold: they are refused rather than
+    (``--period p`` > 1, or ``--newton``) does not hold: they are refused rather than
     recorded unmet."""
     given = (("--clearance", args.clearance is not None), ("--clearance-of", args.clearance_of),
              ("--friction", args.friction is not None), ("--entry-force", args.entry_force),
@@ -731,9 +731,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--time-limit", type=positive_float, metavar="S",
                    help="wall-clock seconds of IPOPT per start (default: no limit)")
     p.add_argument("--stop-when-flat", type=positive_int, metavar="N", help="end an IPOPT "
-                   "stage once N consecutive iterates are feasible with objectives within "
-                   "1e-7 of each other (default: IPOPT's own convergence test only; e.g. 15 "
-                   "for a re-solve from a gait that is already optimal)")
+                   "stage once N iterates in a row, each within 1e-4 of feasibility, have not "
+                   "lowered its best feasible objective by 1e-7 (relative), returning that "
+                   "point (default: IPOPT's own convergence test only; e.g. 15 for a re-solve "
+                   "from a gait that is already optimal)")
     p.add_argument("--verbose", action="store_true", help="show IPOPT's own output (stdout)")
     p.add_argument("--jitter", type=non_negative_float, default=0.0, metavar="S", help="with --warm-start: "
                    "--starts - 1 more starts around it, entries scaled by 1 + S N(0, 1)")

@@ -5,6 +5,7 @@ differences; the shipped HZD walker gait as a point of its own NLP."""
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -186,6 +187,8 @@ def test_a_warm_start_keeps_its_law_offsets_only_from_its_own_graph(tmp_path, ga
     n_torques = system.n_torque_controls
     assert np.abs(gait.u[n_torques:]).max() > 0.0
     assert np.array_equal(resample_controls(gait, system), gait.u)
+    two_steps = dataclasses.replace(gait, u=np.tile(gait.u, 2), period=2)   # a period-2 gait's
+    assert np.array_equal(resample_controls(two_steps, system), gait.u)     # first step
     text = (ROOT / "gaits" / "five_link_walker_hzd.yaml").read_text()
     copy = tmp_path / "copy.yaml"
     copy.write_text(text.replace("../urdf", str(ROOT / "urdf")))

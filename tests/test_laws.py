@@ -223,13 +223,19 @@ def test_bad_laws_are_refused_at_their_line(tmp_path):
 
 def test_the_gait_nlp_integrates_a_law_in_one_segment_without_branches(tmp_path):
     """The NLP takes a law's phase whole (law_phase_flow) and has no robustness branches
-    through it: other settings are refused, naming the mode."""
+    through it, nor a law toward the nominal step (whose reference moves with the unknowns;
+    gait solve sets such laws aside): other settings are refused, naming the mode."""
     pmap = PoincareMap(load_graph(graph_with_law(tmp_path, "running.yaml", "flight", BIPED_LAW)))
     for setting, message in (({"segments": 2}, "as one shooting segment (segments 2 asked)"),
                              ({"robust_perturb": 0.05}, "robustness branches integrate")):
         with pytest.raises(SimulationError,
                            match=f"mode 'flight' has a control law: .*{re.escape(message)}"):
             MultipleShooting(pmap, GaitConstraints(speed=10.0, **setting))
+    nominal = PoincareMap(load_graph(graph_with_law(tmp_path, "running.yaml", "flight",
+                                                    NOMINAL_SWING, "nominal.yaml")))
+    with pytest.raises(SimulationError, match="mode 'flight' has a law toward the nominal "
+                                              "step, which the NLP does not integrate"):
+        MultipleShooting(nominal, GaitConstraints(speed=10.0))
 
 
 @dataclass(frozen=True)

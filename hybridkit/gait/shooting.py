@@ -30,6 +30,7 @@ from ..errors import SimulationError
 from ..events.base import NlpRows
 from ..map.linearize import contact_continues, reset_jacobian
 from ..map.poincare import PoincareMap
+from ..laws.nominal import laws_on_the_orbit
 from ..map.section_surface import grounded_frames
 from ..model.terrain import PLANE_AXES, to_plane
 from ..results import Status
@@ -139,7 +140,8 @@ class GaitConstraints:
     distance, sum over the torque intervals of tau^2 times the time the interval is active in
     its phase (the last one holds until the phase ends) over the step length (N^2 m s),
     ``weighted`` COT_W * COT + TORQUE_W * that with ``objective_weights`` (COT_W, TORQUE_W);
-    with ``regularise`` W, W ||u||^2 / n_u (u in N m) is added to any of them. The
+    with ``regularise`` W, W ||u||^2 / n_u (u in N m, a law's parameters in rad) is added to
+    any of them. The
     feasibility stage has no objective.
 
     ``segments`` S splits each phase of the gait's own step (not the robust branches) into
@@ -386,13 +388,22 @@ by about this much (1 mrad/s did not do on a knee peaking at 30 rad/s)."""
 
 def check_law_modes(system, law_modes, constraints) -> None:
     """What the NLP needs of the modes whose law it integrates: a control phase (its work
-    goes to the phase's work slacks), one shooting segment and no robustness branches."""
+    goes to the phase's work slacks), one shooting segment, no robustness branches, and no
+    law toward the nominal step beside them."""
     for mode in law_modes:
         if system.phase(mode)[0] is None:
             raise SimulationError(f"mode '{mode}' has a control law but no control phase: "
                                   f"the gait NLP counts a law's work in its phase's torque "
                                   f"controls; declare `controls: phases: [{{mode: {mode}, "
                                   f"intervals: 1}}]`")
+    orbit = laws_on_the_orbit(system)
+    nominal = [m for m in law_modes if m not in orbit]
+    if nominal:                                  # its reference moves with the unknowns
+        raise SimulationError(
+            f"mode '{nominal[0]}' has a law toward the nominal step, which the NLP does not "
+            f"integrate: " + (f"with mode '{orbit[0]}''s law shaping the orbit it cannot be "
+                              f"set aside either" if orbit else
+                              "solve the system without its laws (gait solve does)"))
     if law_modes and constraints.segments != 1:
         raise SimulationError(f"mode '{law_modes[0]}' has a control law: the gait NLP "
                               f"integrates a law's phase as one shooting segment (segments "
@@ -679,6 +690,7 @@ class MultipleShooting:
         du[:, self.iu] = np.eye(self.nu)
         x_of_z = np.zeros((self.n, nz))
         x_of_z[:, self.ix] = np.eye(self.n)
+        self.law_squares = (0.0, np.zeros(nz))         # the nominal step's law phases add
         works, y_plus, dy_plus = self._step(z, rows, x, x_of_z, u, du, self.it,
                                                  self.iy, nominal=True, context="",
                                                  segments=self.isegment)
@@ -821,6 +833,9 @@ class MultipleShooting:
         z[self.it] = [result.durations[m] for m in self.cycle]
         zero = np.zeros(self.nz)
         if self.law_modes and self.spec.objective != "cot":
+            if x is None:
+                raise ValueError("objective_value: a law's torque integral needs the gait's "
+                                 "section state x")
             self.law_squares = (self._law_squares_of(result, x, u), zero)
         return float(self._objective(z, result.cot, zero, result.step_length, zero)[0])
 
@@ -903,7 +918,6 @@ class MultipleShooting:
         dy[:] = self.pmap.section_map.tangent(x0) @ dx0
         n_motors = sim.n_motors
         works = np.zeros(self.nu)
-        self.law_squares = (0.0, np.zeros(nz))
         previous_contact = self.lifting_at_section
         for k, mode in enumerate(self.cycle):
             if k > 0:
@@ -1103,7 +1117,7 @@ class MultipleShooting:
                 row[w_col] += 1.0
                 rows.ineq.append(z[w_col] - work[j])
                 rows.dineq.append(row)
-        value, gradient = self.law_squares
+        value, gradient = self.law_squares            # reset by _evaluate
         squares = flow.torque_squares.ravel()
         self.law_squares = (value + float(squares.sum()),
                             gradient + chain(flow.dtorque_squares.reshape(len(squares), -1)).sum(0))

@@ -408,8 +408,8 @@ def _orbit_system(system: HybridSystem, constraints: GaitConstraints) -> HybridS
     """The system whose fixed points the NLP finds: without its laws when each of them
     tracks the nominal step (they add nothing on the orbit, so the gait is a fixed point
     with them too, :mod:`hybridkit.laws.nominal`); the closed-loop branches of --robust
-    leave the orbit, where such a law acts, so they are refused with one. Other laws are
-    left for the NLP to refuse (MultipleShooting)."""
+    leave the orbit, where such a law acts, so they are refused with one. Laws on the orbit
+    stay: the NLP integrates them (MultipleShooting)."""
     if not only_nominal_laws(system):
         return system
     if constraints.robust_perturb > 0:
@@ -646,7 +646,8 @@ def _ipopt(shooting, problem, z0, max_iter, monitor: SolveMonitor, stage: str,
         status = f"time limit of {monitor.time_limit:g} s reached in the {stage}"
     if iterations_cb.stopped_flat:
         status = (f"stopped on a flat objective ({monitor.flat_iterations} iterations near "
-                  f"the feasible set without a feasible point {FLAT_OBJECTIVE:g} lower)")
+                  f"the feasible set without a feasible point {FLAT_OBJECTIVE:g} (relative) "
+                  f"lower)")
     iterations = stats.get("iter_count", 0)
     if status != "Solve_Succeeded" and problem.best_feasible is not None and not (
             _violation(shooting, z) <= FEASIBLE_VIOLATION

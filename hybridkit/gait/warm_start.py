@@ -53,7 +53,7 @@ def resample_controls(gait: Gait, system: HybridSystem) -> np.ndarray:
             out.append(old_u[j])
     same_graph = (Path(gait.system.path).resolve() == Path(system.path).resolve()
                   and gait.system.law_parameters == system.law_parameters)
-    offsets = (gait.u[gait.system.n_torque_controls:] if same_graph
+    offsets = (gait.u[gait.system.n_torque_controls:gait.system.n_controls] if same_graph
                else np.zeros(len(system.law_parameters)))
     return np.concatenate(out + [offsets])
 

@@ -74,8 +74,9 @@ def only_nominal_laws(system) -> bool:
 
 def laws_on_the_orbit(system) -> tuple[str, ...]:
     """The modes whose law acts on the orbit too (not toward the nominal step): the gait is
-    a fixed point of the map with those laws in the loop, which the gait NLP does not
-    integrate (``gait solve`` finds it by Newton's method on the map instead)."""
+    a fixed point of the map with those laws in the loop, which the gait NLP integrates
+    (:func:`~hybridkit.simulation.law_phase_flow.law_phase_flow`; ``gait solve --newton``
+    finds the law's own orbit by Newton's method on the map instead)."""
     nominal = _nominal_laws(system)
     return tuple(name for name, mode in system.modes.items()
                  if mode.law is not None and name not in nominal)

@@ -214,12 +214,16 @@ def _gait_solve(params, files, folder, executor=None) -> dict:
     from ..gait.metrics import gait_metrics
     from ..gait.shooting import GaitConstraints
     from ..gait.solve import solve_gait
+    from ..gait.verify import solved_by_newton
     from ..map.poincare import PoincareMap
 
     shipped = load_gait(files["gait"])
     if shipped.period != 1:
         raise ValueError(f"{files['gait']}: re-solving period-{shipped.period} gaits is not "
                          "supported here")
+    if solved_by_newton(shipped):
+        raise ValueError(f"{files['gait']}: found by Newton's method on the map (its "
+                         "provenance's solver), which the NLP's re-solve would not repeat")
     prov = shipped.data.get("provenance", {})
     system = shipped.system
     try:
@@ -292,8 +296,8 @@ def _gait_report(path: Path, folder: Path) -> dict:
     eig = metrics.eigenvalues
     out = {"metrics": metrics.file_block(), "tdfc": tdfc_verdict(eig),
            "real_eigenvalues_above_one": real_eigenvalues_above_one(eig),
-           "max_torque": float(np.max(np.abs(gait.u[:gait.system.n_torque_controls]),
-                                      initial=0.0)),   # N m: not a law's parameters
+           "max_torque": float(np.max(np.abs(   # N m, every step's: not a law's parameters
+               gait.u.reshape(gait.period, -1)[:, :gait.system.n_torque_controls]), initial=0.0)),
            "n_controls": int(gait.u.size),
            "slope_deg": gait.system.terrain.slope_deg,
            "control": {p.mode: {"intervals": p.intervals, "dt": p.dt} for p in gait.system.phases},

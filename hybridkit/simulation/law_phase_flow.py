@@ -10,7 +10,8 @@ besides the end state and the samples,
 
 - ``work`` per interval and motor, W = integral |tau_m theta_dot_m| dt (the work of eq. 14
   under a law: LAW_WORK_NODES-point Gauss-Legendre on each integrator step's dense output,
-  as the simulator integrates it, the step split where a motor's power changes sign), and
+  the simulator's rule, on this flow's own steps and split where a motor's power changes
+  sign, which the simulator's is not), and
 - ``torque_squares``, integral tau_m^2 dt over each interval,
 
 with their exact derivatives: those of the quadratures from the sensitivities at the nodes,
