@@ -225,6 +225,7 @@ def test_the_nlps_hzd_gait_costs_less_and_the_law_still_holds_it(gait):
         provenance["solver"]
     assert provenance["constraints"]["joint_bounds"] == {"stance:torso": [-0.2, 0.2]}
     assert provenance["constraints"]["min_step_length"] == 0.3
+    assert provenance["law_parameter_bound"] == 0.3           # the NLP's box on the offsets
     assert mincot.data["metrics"]["cot"] < 0.9 * gait.data["metrics"]["cot"]
     lin = linearize(PoincareMap(mincot.system), mincot.x, mincot.u)
     assert np.abs(np.linalg.eigvals(lin.A)).max() < 0.8

@@ -24,7 +24,7 @@ from .file import Gait, save_gait
 from .problem import objective_label
 from .robust import (DEFAULT_ROBUST_CONTROLLER, ROBUST_ROUNDS, check_gain_controller,
                      robustness_check)
-from .shooting import GaitConstraints
+from .shooting import LAW_PARAMETER_BOUND, GaitConstraints
 from .verify import Violation, constraint_violations, newton_reason
 from .warm_start import check_warm_start, resample_controls, warm_start_chain
 
@@ -101,6 +101,8 @@ class GaitJob:
                 **({"warm_state_only": True} if self.warm_state_only else {}),
                 **({"stop_when_flat": self.flat_iterations}
                    if self.flat_iterations is not None else {}),
+                **({"law_parameter_bound": LAW_PARAMETER_BOUND}     # the NLP's box on them
+                   if self.system.law_parameters and not self.newton else {}),
                 "constraints": (self.constraints.to_record() if not self.newton
                                 else {"speed": self.constraints.speed}),
                 **({"objective": objective_label(self.constraints.objective,
