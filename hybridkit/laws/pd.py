@@ -49,8 +49,8 @@ from ..errors import SimulationError
 from .base import ControlLaw
 from .bezier import BezierCurves, bezier
 from .phase import Phase, read_phase
-from .reading import (bezier_coefficients, coefficient_bases, controlled_coefficients, driven_row,
-                      offset_coefficients)
+from .coefficients import CoefficientControls, coefficient_bases, offset_coefficients
+from .reading import bezier_coefficients, controlled_coefficients, driven_row
 
 __all__ = ["PDLaw", "REFERENCES"]
 
@@ -59,7 +59,7 @@ REFERENCES = ("bezier", "nominal")
 
 
 @dataclass(frozen=True)
-class PDLaw(ControlLaw):
+class PDLaw(CoefficientControls, ControlLaw):
     """The graph's motor ``names``, ``indices`` of the driven ones among them, the rows
     ``rows`` c_m (driven, nv) of the coordinates they servo, gains ``kp``, ``kd`` (driven,),
     the ``reference`` kind, with Bezier coefficients ``alphas`` (one array per motor) and the
@@ -140,16 +140,6 @@ class PDLaw(ControlLaw):
             object.__setattr__(self, "_curves", BezierCurves(moved))
         if self.controlled:
             object.__setattr__(self, "_bases", coefficient_bases(self.alphas, self.controlled))
-
-    @property
-    def parameters(self):
-        return tuple(f"{self.names[self.indices[j]]}.bezier[{k}]" for j, k in self.controlled)
-
-    def with_parameters(self, offsets):
-        if len(offsets) != len(self.controlled):
-            raise ValueError(f"offsets: expected {len(self.controlled)} (the law's controls), "
-                             f"got {len(offsets)}")
-        return replace(self, offsets=np.array(offsets, dtype=float))
 
     def parameter_jacobian(self, q, v, t):
         """d tau/d(offsets): kp b_k(s) + kd b_k'(s) s_dot on coefficient k's motor."""

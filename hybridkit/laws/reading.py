@@ -5,8 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["bezier_coefficients", "coefficient_bases", "controlled_coefficients", "driven_row",
-           "offset_coefficients"]
+__all__ = ["bezier_coefficients", "controlled_coefficients", "driven_row"]
 
 
 def driven_row(reader, entry: dict, path: tuple, coordinates: np.ndarray,
@@ -51,23 +50,3 @@ def controlled_coefficients(reader, table, path: tuple, driven: list[str],
             controlled.append((j, k))
     return tuple(controlled)
 
-
-def offset_coefficients(alphas, controlled, offsets) -> list[np.ndarray]:
-    """``alphas`` with ``offsets`` added to the ``controlled`` (output, coefficient) entries
-    (none with offsets None)."""
-    moved = [np.array(a, dtype=float) for a in alphas]
-    if offsets is not None:
-        for (j, k), offset in zip(controlled, offsets):
-            moved[j][k] += offset
-    return moved
-
-
-def coefficient_bases(alphas, controlled) -> list[np.ndarray]:
-    """The Bernstein polynomial of each ``controlled`` coefficient, as coefficients (a unit
-    vector of its output's degree)."""
-    units = []
-    for j, k in controlled:
-        unit = np.zeros(len(alphas[j]))
-        unit[k] = 1.0
-        units.append(unit)
-    return units

@@ -43,14 +43,14 @@ from ..errors import LawFailure, SimulationError
 from .base import ControlLaw
 from .bezier import BezierCurves
 from .phase import Phase, read_phase
-from .reading import (bezier_coefficients, coefficient_bases, controlled_coefficients, driven_row,
-                      offset_coefficients)
+from .coefficients import CoefficientControls, coefficient_bases, offset_coefficients
+from .reading import bezier_coefficients, controlled_coefficients, driven_row
 
 __all__ = ["VirtualConstraintsLaw"]
 
 
 @dataclass(frozen=True)
-class VirtualConstraintsLaw(ControlLaw):
+class VirtualConstraintsLaw(CoefficientControls, ControlLaw):
     """The graph's motor ``names``, ``indices`` of the driven ones, their output rows S
     (driven, nv), Bezier coefficients ``alphas`` (one array per output), the ``phase``, gains
     ``kp`` (1/s^2) and ``kd`` (1/s), the coefficients declared as step-to-step controls
@@ -112,15 +112,8 @@ class VirtualConstraintsLaw(ControlLaw):
             object.__setattr__(self, "_bases", BezierCurves(
                 coefficient_bases(self.alphas, self.controlled)))
 
-    @property
-    def parameters(self):
-        return tuple(f"{self.names[self.indices[j]]}.bezier[{k}]" for j, k in self.controlled)
-
     def with_parameters(self, offsets):
-        if len(offsets) != len(self.controlled):
-            raise ValueError(f"offsets: expected {len(self.controlled)} (the law's controls), "
-                             f"got {len(offsets)}")
-        moved = replace(self, offsets=np.array(offsets, dtype=float))
+        moved = super().with_parameters(offsets)
         return moved if self.dynamics is None else moved.with_dynamics(self.dynamics)
 
     def with_dynamics(self, dynamics) -> "VirtualConstraintsLaw":
