@@ -852,7 +852,7 @@ class MultipleShooting:
             dyn = self.sim.dynamics[mode]
             if dyn.contact_frame is not None:
                 dyn.set_anchor(np.zeros(3))
-            self._set_law_parameters(dyn, mode, u, np.zeros((self.nu, 0)))
+            dyn.apply_law_controls(u)
             torques, dt = self.system.phase_torques(mode, u)
             total += float(law_phase_flow(dyn, y, torques, dt, result.durations[mode],
                                           rtol=self.sim.tolerances.rtol,
@@ -935,7 +935,7 @@ class MultipleShooting:
             else:
                 torques, dt, du_phase = u[sl].reshape(phase.intervals, n_motors), phase.dt, du[sl]
             where = f"{context}{mode} (phase {k + 1} of the step)"
-            du_law = self._set_law_parameters(dyn, mode, u, du)
+            du_law = du[dyn.law_slice] if dyn.apply_law_controls(u) else None
             law = dyn.mode.law is not None
 
             def applied(interval, ys, dys, t, dt_dz, du_phase=du_phase, du_law=du_law,
@@ -1094,15 +1094,6 @@ class MultipleShooting:
                 deq.extend(block / y_unit[:, None])
             previous_contact = self._released(k)
         return works, y_plus, dy_plus
-
-    def _set_law_parameters(self, dyn, mode: str, u, du):
-        """Set ``mode``'s law parameters (u's entries, :meth:`HybridSystem.law_slice`) on its
-        dynamics; their derivative rows of du (None: the mode declares none)."""
-        law_sl = self.system.law_slice(mode)
-        if law_sl.stop == law_sl.start:
-            return None
-        dyn.set_law_parameters(u[law_sl])
-        return du[law_sl]
 
     def _law_work_rows(self, z, flow, chain, sl, where: str, rows, works) -> None:
         """Under a law: w >= W per interval and motor (J), W the work of
@@ -1303,7 +1294,7 @@ class MultipleShooting:
             if dyn.contact_frame is not None:
                 dyn.set_anchor(np.zeros(3))
             torques, dt = self.system.phase_torques(mode, u)
-            self._set_law_parameters(dyn, mode, u, np.zeros((self.nu, 0)))
+            dyn.apply_law_controls(u)
             yield k, mode, y, dyn, torques, dt
 
     def _hold_passed_stops(self, z: np.ndarray) -> None:

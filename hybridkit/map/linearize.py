@@ -73,9 +73,8 @@ def linearize(pmap: PoincareMap, x: np.ndarray, u: np.ndarray) -> LinearMap:
             dyn.set_anchor(frame_position(sim.model, sim.data,
                                           system.robot.frame_id(dyn.contact_frame), q))
         phase, sl = system.phase(mode)
-        law_sl = system.law_slice(mode)
-        if law_sl.stop > law_sl.start:
-            dyn.set_law_parameters(u[law_sl])
+        law_sl = dyn.law_slice
+        dyn.apply_law_controls(u)
         law_cols = slice(n + law_sl.start, n + law_sl.stop)
         torques = (u[sl].reshape(phase.intervals, n_motors) if phase is not None
                    else np.zeros((1, n_motors)))

@@ -91,6 +91,9 @@ class ModeDynamics:
             self.prox = pin.ProximalSettings(1e-14, 1e-10, 20)
         self.normal = system.terrain.normal
         self.law = None if self.mode.law is None else self.mode.law.with_dynamics(self)
+        self.law_slice = system.law_slice(mode)
+        """The entries of a step's controls u that offset this mode's law parameters (empty
+        without: :meth:`HybridSystem.law_slice`)."""
         """The mode's control law bound to these dynamics (None: torques open loop)."""
 
     # -- contact ----------------------------------------------------------------------
@@ -365,6 +368,14 @@ class ModeDynamics:
     def set_law_parameters(self, offsets: np.ndarray) -> None:
         """Apply one step's offsets of the law's parameters declared as controls."""
         self.law = self.mode.law.with_parameters(offsets).with_dynamics(self)
+
+    def apply_law_controls(self, u: np.ndarray) -> bool:
+        """Set the law's parameters from a step's controls u (their entries
+        :attr:`law_slice`); whether the mode has any."""
+        if self.law_slice.stop == self.law_slice.start:
+            return False
+        self.set_law_parameters(u[self.law_slice])
+        return True
 
     def law_variational_flow(self, u_motors: np.ndarray, shape: tuple[int, int], cols: slice,
                              law_cols: slice = slice(0, 0)):

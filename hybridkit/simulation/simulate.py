@@ -208,8 +208,7 @@ class Simulator:
             dyn.set_anchor(frame_position(self.model, self.data,
                                           system.robot.frame_id(dyn.contact_frame), q))
         torques, dt = system.phase_torques(mode, u)
-        if spec.law is not None and spec.law.parameters:       # this step's event-based update
-            dyn.set_law_parameters(u[system.law_slice(mode)])
+        dyn.apply_law_controls(u)                               # this step's event-based update
         n_int = len(torques)
         events = self._mode_events.get(mode)
         if events is None:
