@@ -1,14 +1,14 @@
 #!/usr/bin/env bash
 # Regenerates the shipped gait files with the project's own command (run from the repo root):
-#   bash gaits/make_gaits.sh [default|basin10|mincot|pp|pp-slope5|var|var-chain|friction|table3|table3-10pct|compass|hopper|walker|five-link|five-link-hzd|five-link-hzd-mincot|swing-pd|metrics|all]
+#   bash gaits/make_gaits.sh [default|basin10|mincot|pp|pp-slope5|var|var-chain|friction|table3|table3-10pct|compass|hopper|walker|five-link|five-link-hzd|five-link-hzd-mincot|swing-pd|swing-bezier|metrics|all]
 # Each file's provenance repeats its command.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 case "${1:-all}" in
-  default|basin10|mincot|pp|pp-slope5|var|var-chain|friction|table3|table3-10pct|compass|hopper|walker|five-link|five-link-hzd|five-link-hzd-mincot|swing-pd|metrics|all) ;;
+  default|basin10|mincot|pp|pp-slope5|var|var-chain|friction|table3|table3-10pct|compass|hopper|walker|five-link|five-link-hzd|five-link-hzd-mincot|swing-pd|swing-bezier|metrics|all) ;;
   *) echo "make_gaits.sh: unknown target '$1'; expected default, basin10, mincot, pp, pp-slope5," \
        "var, var-chain, friction, table3, table3-10pct, compass, hopper, walker, five-link, five-link-hzd," \
-       "five-link-hzd-mincot, swing-pd, metrics or all" >&2; exit 2 ;;
+       "five-link-hzd-mincot, swing-pd, swing-bezier, metrics or all" >&2; exit 2 ;;
 esac
 # The constraints of the pole-placement gaits (pp, pp-slope5): one family, level and uphill.
 PP="--min-duration stance=0.052 --clearance 0.1 --lift-acceleration 150 --max-iter 1000"
@@ -226,5 +226,12 @@ case "${1:-all}" in
     # 3e-11), re-solved from it under its own constraints; run after table3.
     hybridkit gait solve gaits/running_swing_pd.yaml --warm-start gaits/running_level_table3.json \
       --max-torque 200 --clearance 0.04 --clearance-of stance:foot_2=0.05 \
-      -o gaits/running_level_swing_pd.json ;;
+      -o gaits/running_level_swing_pd.json ;;&
+  swing-bezier|all)
+    # The law's own orbit under gaits/running_swing_bezier.yaml (swing-leg servos toward
+    # Bezier references fitted to the Table 3 gait's stance, their last coefficients as
+    # controls): Newton's method on the map from the Table 3 gait, its torques kept and the
+    # references at the graph's values (about 10 s); run after table3.
+    hybridkit gait solve gaits/running_swing_bezier.yaml --newton \
+      --warm-start gaits/running_level_table3.json -o gaits/running_level_swing_bezier.json ;;
 esac

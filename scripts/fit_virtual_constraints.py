@@ -37,6 +37,13 @@ def _controls(text: str) -> tuple[str, list[int]]:
         raise argparse.ArgumentTypeError(f"expected MOTOR=K,K, got '{text}'") from None
 
 
+def _servo(text: str) -> tuple[str, str]:
+    motor, sep, joint = text.partition("=")
+    if not sep or not joint:
+        raise argparse.ArgumentTypeError(f"expected MOTOR=JOINT, got '{text}'")
+    return motor, joint
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("gait")
@@ -44,20 +51,29 @@ def main(argv=None) -> int:
     parser.add_argument("--phase", type=_weight, action="append", required=True,
                         metavar="JOINT=WEIGHT")
     parser.add_argument("--degree", type=int, required=True)
-    parser.add_argument("--kp", type=float, required=True, help="1/s^2")
-    parser.add_argument("--kd", type=float, required=True, help="1/s")
+    parser.add_argument("--kp", type=float, required=True,
+                        help="1/s^2 (N m/rad with --servo)")
+    parser.add_argument("--kd", type=float, required=True, help="1/s (N m s/rad with --servo)")
     parser.add_argument("--control", type=_controls, action="append", default=[],
                         metavar="MOTOR=K,K")
+    parser.add_argument("--servo", type=_servo, action="append", default=[],
+                        metavar="MOTOR=JOINT", help="a pd law: MOTOR servoes JOINT")
     args = parser.parse_args(argv)
     gait = load_gait(args.gait)
+    joints = dict(args.servo) or None
     try:
         law, gap = fit_virtual_constraints(gait.system, gait.x, gait.u, args.mode,
-                                           dict(args.phase), args.degree)
+                                           dict(args.phase), args.degree, joints=joints)
     except (ValueError, SimulationError) as exc:
         parser.error(str(exc))
-    block = {"law": {"type": "virtual_constraints", "phase": law["phase"], "kp": args.kp,
-                     "kd": args.kd, "outputs": law["outputs"],
-                     **({"controls": dict(args.control)} if args.control else {})}}
+    controls = {"controls": dict(args.control)} if args.control else {}
+    if joints:
+        motors = {m: {"kp": args.kp, "kd": args.kd, "joint": joints[m]} | fit
+                  for m, fit in law["outputs"].items()}
+        block = {"law": {"type": "pd", "phase": law["phase"], "motors": motors} | controls}
+    else:
+        block = {"law": {"type": "virtual_constraints", "phase": law["phase"], "kp": args.kp,
+                         "kd": args.kd, "outputs": law["outputs"]} | controls}
     print(f"# fitted to {args.gait}, mode {args.mode}: largest gap {gap:.4f} rad",
           file=sys.stderr)
     print(yaml.safe_dump(block, sort_keys=False, default_flow_style=None, width=80), end="")

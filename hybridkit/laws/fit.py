@@ -1,13 +1,16 @@
-"""Virtual constraints from a gait (issue 30): the Bezier references of a
-``virtual_constraints`` law fitted by least squares to a gait's own step in one mode, in a
-configuration phase variable, so that HZD control can start from any gait the NLP found.
+"""References from a gait (issue 30): the Bezier references of a ``virtual_constraints``
+or ``pd`` law fitted by least squares to a gait's own step in one mode, in a configuration
+phase variable, so that HZD control (or a servo toward a smooth reference) can start from any
+gait the NLP found.
 
     law = fit_virtual_constraints(system, x, u, "stance", {"hip_1": 1.0, "knee_1": 0.5}, 5)
 
 gives the ``law:`` mapping of that mode (``phase`` from the step's own start and end values of
 theta = c . q, one Bezier per motor coordinate), with ``kp`` and ``kd`` to be added, and the
-largest gap of the fit (rad) over the step's samples. The phase variable must be strictly
-monotone over the mode (a stance leg's absolute angle is, while the robot walks forward).
+largest gap of the fit (rad) over the step's samples. With ``joints={MOTOR: JOINT}`` only those
+motors get a reference, each of its joint's coordinate (a ``pd`` law's ``joint:``). The phase
+variable must be strictly monotone over the mode (a stance leg's absolute angle is, while the
+robot walks forward).
 """
 
 from __future__ import annotations
@@ -22,18 +25,26 @@ __all__ = ["fit_virtual_constraints"]
 
 def fit_virtual_constraints(system, x: np.ndarray, u: np.ndarray, mode: str,
                             phase_coordinates: dict[str, float], degree: int,
-                            decimals: int = 6) -> tuple[dict, float]:
+                            decimals: int = 6,
+                            joints: dict[str, str] | None = None) -> tuple[dict, float]:
     """(the law's ``phase`` and ``outputs`` mappings, the fit's largest gap in rad) for the
-    motors of ``system`` over the first visit of ``mode`` in the step from (x, u);
-    coefficients rounded to ``decimals`` (the gap is that of the rounded fit)."""
+    motors of ``system`` (or, with ``joints``, those motors toward those joints' coordinates)
+    over the first visit of ``mode`` in the step from (x, u); coefficients rounded to
+    ``decimals`` (the gap is that of the rounded fit)."""
     from ..simulation.simulate import simulate
 
     if degree < 1:
         raise ValueError(f"degree: expected at least 1, got {degree}")
-    unknown = [j for j in phase_coordinates if j not in system.robot.joint_names]
+    for what, names in (("phase coordinate", phase_coordinates),
+                        ("servoed joint", (joints or {}).values())):
+        unknown = [j for j in names if j not in system.robot.joint_names]
+        if unknown:
+            raise ValueError(f"{what} '{unknown[0]}': expected a joint of "
+                             f"{system.robot.name} ({', '.join(system.robot.joint_names)})")
+    unknown = [m for m in joints or {} if m not in system.motors]
     if unknown:
-        raise ValueError(f"phase coordinate '{unknown[0]}': expected a joint of "
-                         f"{system.robot.name} ({', '.join(system.robot.joint_names)})")
+        raise ValueError(f"servoing motor '{unknown[0]}': expected a motor of "
+                         f"{system.robot.name} ({', '.join(system.motors)})")
     run = simulate(system, x, u, steps=1)
     if not run.status.ok:
         raise SimulationError(f"the gait's step fails ({run.message}): nothing to fit")
@@ -58,11 +69,14 @@ def fit_virtual_constraints(system, x: np.ndarray, u: np.ndarray, mode: str,
                          f"1e-{decimals} over mode '{mode}'; expected one that sweeps the step")
     s = (theta - start) / (end - start)
     basis = np.array([bernstein(degree, si) for si in s])
-    targets = q @ system.motor_matrix()
+    if joints:
+        motors = list(joints)
+        targets = q[:, [system.robot.coordinate(joints[m]) for m in motors]]
+    else:
+        motors, targets = list(system.motors), q @ system.motor_matrix()
     alpha = np.round(np.linalg.lstsq(basis, targets, rcond=None)[0].T, decimals)
     gap = float(np.abs(basis @ alpha.T - targets).max())
     phase = {"coordinates": {j: float(w) for j, w in phase_coordinates.items()},
              "start": start, "end": end}
-    outputs = {motor: {"bezier": [float(a) for a in row]}
-               for motor, row in zip(system.motors, alpha)}
+    outputs = {motor: {"bezier": [float(a) for a in row]} for motor, row in zip(motors, alpha)}
     return {"phase": phase, "outputs": outputs}, gap
