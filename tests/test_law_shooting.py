@@ -177,6 +177,56 @@ def test_the_biped_nlp_through_a_law_agrees_with_central_differences(tmp_path, m
     assert (np.abs(differences - exact[:, columns]).max(axis=0) < 1e-5 * scale).all()
 
 
+def test_the_take_off_rate_row_under_a_law_is_the_flows_dn_dt(tmp_path):
+    """The take-off guard's margin row -dN/dt >= min_release_rate reads the rate of N along
+    the flow under the biped's stance law (its Bezier coefficient a control): dN/dt from
+    central differences in time of N(q, v, tau_law) along the law's own flow, where
+    dN/dtau tau_dot is 3 % of it; the row's derivative in a torque, the coefficient, the
+    duration and a section state agrees with central differences of the row."""
+    from hybridkit.simulation.dynamics import ModeDynamics
+
+    law = dict(BIPED_STANCE_LAW, controls={"knee_1_motor": [1]})
+    system = load_graph(graph_with_law(tmp_path, "running.yaml", "stance", law))
+    gait = hybridkit.load_gait(ROOT / "gaits" / "running_level.json")
+    u = np.concatenate((gait.u * 0.999, [0.05]))
+    shooting = MultipleShooting(PoincareMap(system), GaitConstraints(speed=10.0))
+    z = shooting.initial_guess(gait.x, u)
+    out = shooting._evaluate(z)
+    row = next(i for i, label in enumerate(out["in_labels"]) if "falling at take-off" in label)
+    weight = system.robot.total_mass * system.gravity
+    rate = -out["g_in"][row] * weight - shooting.spec.min_release_rate
+
+    run = hybridkit.simulate(system, gait.x, u, steps=1)
+    stance = next(seg for seg in run.segments if seg.mode == "stance")
+    dyn = ModeDynamics(system, "stance")
+    dyn.set_anchor(np.zeros(3))
+    dyn.apply_law_controls(u)
+    y0 = np.concatenate((stance.q[0], stance.v[0]))
+    torques = system.phase_torques("stance", u)[0]
+    nq, h = dyn.nq, 1e-5
+
+    def normal_force(t):
+        y = law_phase_flow(dyn, y0, torques, None, t).y
+        tau = dyn.law_torques(torques[0], y[:nq], y[nq:], t)[0]
+        return dyn.normal_force(y[:nq], y[nq:], dyn.motor_matrix @ tau)
+    duration = stance.t[-1] - stance.t[0]
+    assert abs(normal_force(duration)) < 1e-6 * weight          # the guess ends at take-off
+    flow_rate = (normal_force(duration + h) - normal_force(duration - h)) / (2 * h)
+    y_end = law_phase_flow(dyn, y0, torques, None, duration).y
+    tau_end = dyn.law_torques(torques[0], y_end[:nq], y_end[nq:], duration)[0]
+    held = shooting.kinematics.release_rate(dyn, y_end, tau_end)[0]   # tau_dot left out
+    assert rate == pytest.approx(flow_rate, rel=1e-5)
+    assert abs(held - flow_rate) > 0.01 * abs(flow_rate)
+
+    exact = shooting.evaluate(z)["dg_in"][row]
+
+    def row_value(zz):
+        return np.array([shooting._evaluate(zz)["g_in"][row]])
+    columns = [shooting.iu[0], shooting.iu[-1], shooting.it[0], shooting.ix[5]]
+    differences = central_columns(row_value, z, columns, 1e-6)[0]
+    assert np.abs(differences - exact[columns]).max() < 1e-5 * max(np.abs(exact).max(), 1.0)
+
+
 def test_a_warm_start_keeps_its_law_offsets_only_from_its_own_graph(tmp_path, gait):
     """The offsets of a law's parameters are from its graph's values: a warm start from a gait
     of the same graph file keeps them, one of another graph (a copy with other values could

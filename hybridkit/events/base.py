@@ -114,11 +114,16 @@ class Guard:
         (n_motors,), for the saltation update of the exact linearisation."""
         raise NotImplementedError
 
-    def nlp_rows(self, nlp, dyn, y_end, dy_end, torque, du, rows: NlpRows) -> None:
+    def nlp_rows(self, nlp, dyn, y_end, dy_end, torque, du, rows: NlpRows, *,
+                 torque_rate=None) -> None:
         """Rows of the gait NLP that end a phase on this guard, crossing it the right way:
         y_end and its derivative dy_end in the NLP's unknowns, the active torque and its
         derivative du; ``nlp`` is the :class:`~hybridkit.gait.shooting.MultipleShooting`
-        (its ``kinematics`` and ``spec``, the GaitConstraints)."""
+        (its ``kinematics`` and ``spec``, the GaitConstraints). A guard that
+        ``depends_on_torque``, in a mode with a control law, is also given ``torque_rate``
+        = (tau_dot, d tau_dot/dz), the motor torques' rate along the flow
+        (:func:`~hybridkit.simulation.law_phase_flow.law_torque_rate`); elsewhere the
+        torques hold between switches and it is not passed."""
         raise NotImplementedError(f"guard kind '{self.kind}' has no gait-NLP rows: gait solve "
                                   f"cannot use it (simulation and linearisation can)")
 

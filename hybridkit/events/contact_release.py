@@ -48,8 +48,10 @@ class ContactRelease(Guard):
         return (np.concatenate((normal @ dn_dq, normal @ dn_dv)),
                 normal @ dn_dtau @ dyn.motor_matrix)
 
-    def nlp_rows(self, nlp, dyn, y_end, dy_end, torque, du, rows: NlpRows) -> None:
-        """N = 0 at the phase's end, crossing zero from above: dN/dt <= -min_release_rate."""
+    def nlp_rows(self, nlp, dyn, y_end, dy_end, torque, du, rows: NlpRows, *,
+                 torque_rate=None) -> None:
+        """N = 0 at the phase's end, crossing zero from above: dN/dt <= -min_release_rate,
+        dN/dt including dN/dtau tau_dot under a law (``torque_rate``)."""
         kin, normal = nlp.kinematics, nlp.kinematics.normal
         weight = nlp.system.robot.total_mass * nlp.system.gravity
         lam, dlam = kin.reaction(dyn, y_end, torque, dy_end, du)
@@ -57,11 +59,17 @@ class ContactRelease(Guard):
         rows.family = f"{context}normal force of {self.frame} at take-off (body weights, = 0)"
         rows.eq.append(normal @ lam / weight)
         rows.deq.append(normal @ dlam / weight)
-        rate, drate_dy, drate_du = kin.release_rate(dyn, y_end, torque)
+        if torque_rate is None:
+            rate, drate_dy, drate_du = kin.release_rate(dyn, y_end, torque)
+            drate = drate_dy @ dy_end + drate_du @ du
+        else:
+            tau_dot, dtau_dot = torque_rate
+            rate, drate_dy, drate_du, dn_dtau = kin.release_rate(dyn, y_end, torque, tau_dot)
+            drate = drate_dy @ dy_end + drate_du @ du + dn_dtau @ dtau_dot
         rows.family = (f"{context}normal force of {self.frame} falling at take-off (-dN/dt - "
                        f"{nlp.spec.min_release_rate:g} N/s, body weights)")
         rows.ineq.append((-rate - nlp.spec.min_release_rate) / weight)
-        rows.dineq.append(-(drate_dy @ dy_end + drate_du @ du) / weight)
+        rows.dineq.append(-drate / weight)
 
     def margins(self, sim, record, u, out) -> None:
         """``lift_off[frame]``: the released frame's normal acceleration (m/s^2) just after

@@ -35,7 +35,7 @@ from ..map.section_surface import grounded_frames
 from ..model.terrain import PLANE_AXES, to_plane
 from ..results import Status
 from ..simulation.dynamics import FRICTION_FLOOR
-from ..simulation.law_phase_flow import law_phase_flow, law_torque_gradient
+from ..simulation.law_phase_flow import law_phase_flow, law_torque_gradient, law_torque_rate
 from ..simulation.phase_flow import phase_flow
 from .problem import (
     PROBLEM_SETTINGS,
@@ -1079,9 +1079,16 @@ class MultipleShooting:
             last = len(torques) - 1 if dt is None else min(
                 int(np.floor(durations[k] / dt - 1e-12)) if durations[k] > dt else 0, len(torques) - 1)
             rows.family = f"{where} -> {transition.target}: "
+            dt_end = np.eye(nz)[it[k]]
+            torque_rate = None
+            if law and transition.guard.depends_on_torque:
+                torque_rate = law_torque_rate(
+                    dyn, torques[last], y_end, durations[k], dy_end,
+                    du_phase[last * n_motors:(last + 1) * n_motors], u[dyn.law_slice],
+                    du_law, dt_end)
             self._guard_rows(dyn, transition, y_end, dy_end,
-                             *applied(last, y_end, dy_end, durations[k], np.eye(nz)[it[k]]),
-                             rows, nominal)
+                             *applied(last, y_end, dy_end, durations[k], dt_end),
+                             rows, nominal, torque_rate)
             q_plus, v_plus, r_y = reset_jacobian(sim, transition, y_end[:nq], y_end[nq:])
             y_plus, dy_plus = np.concatenate((q_plus, v_plus)), r_y @ dy_end
             if k < len(self.cycle) - 1:                    # phases join through their resets
@@ -1159,13 +1166,19 @@ class MultipleShooting:
                 ineq.append(cone @ lam / weight + RELAX_WEIGHTS * gap ** 2)
                 dineq.append(cone @ dlam / weight + 2.0 * RELAX_WEIGHTS * gap * dgap)
 
-    def _guard_rows(self, dyn, transition, y_end, dy_end, torque, du, rows, nominal) -> None:
-        """A phase ends on its guard, crossing it the right way (the guard's rows), its
-        ``require_height`` frames above their heights, then each reset's rows (an impact
-        only pushes and, on the nominal step, within ``impulse_friction``)."""
+    def _guard_rows(self, dyn, transition, y_end, dy_end, torque, du, rows, nominal,
+                    torque_rate=None) -> None:
+        """A phase ends on its guard, crossing it the right way (the guard's rows, given the
+        torques' rate under a law when it reads them), its ``require_height`` frames above
+        their heights, then each reset's rows (an impact only pushes and, on the nominal
+        step, within ``impulse_friction``)."""
         nq = self.sim.nq
         context = rows.family
-        transition.guard.nlp_rows(self, dyn, y_end, dy_end, torque, du, rows)
+        if torque_rate is None:
+            transition.guard.nlp_rows(self, dyn, y_end, dy_end, torque, du, rows)
+        else:
+            transition.guard.nlp_rows(self, dyn, y_end, dy_end, torque, du, rows,
+                                      torque_rate=torque_rate)
         for frame, minimum in transition.require_height:
             h, dh = self.kinematics.height_gradient(frame, y_end[:nq])
             rows.family = f"{context}height of {frame} when the guard fires (m above {minimum:g})"

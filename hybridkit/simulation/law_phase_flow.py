@@ -34,7 +34,7 @@ from .dynamics import ModeDynamics
 from .integrator import LeanDOP853
 from .simulate import LAW_WORK_NODES
 
-__all__ = ["LawPhaseFlow", "law_phase_flow", "law_torque_gradient"]
+__all__ = ["LawPhaseFlow", "law_phase_flow", "law_torque_gradient", "law_torque_rate"]
 
 _NODES, _WEIGHTS = np.polynomial.legendre.leggauss(LAW_WORK_NODES)
 
@@ -76,6 +76,52 @@ def law_torque_gradient(dyn: ModeDynamics, u_motors: np.ndarray, y: np.ndarray,
     if dt is not None:
         dtorque = dtorque + np.outer(dt_law, dt)
     return torques, inside[:, None] * dtorque
+
+
+def law_torque_rate(dyn: ModeDynamics, u_motors: np.ndarray, y: np.ndarray, t: float,
+                    dy: np.ndarray, du: np.ndarray, offsets: np.ndarray, dp: np.ndarray | None,
+                    dt: np.ndarray):
+    """(tau_dot, d tau_dot/dz): the rate of the motor torques under the law along the flow,
+
+        tau_dot = D (dtau_law/dq v + dtau_law/dv a + dtau_law/dt),
+
+    D the motors inside their efforts (a clipped motor's torque holds), a the mode's
+    acceleration under those torques, at state y, t s into the mode, the step-to-step
+    torques u_motors, the law's parameters at ``offsets``; with dy/dz, du/dz and dt/dz as
+    :func:`law_torque_gradient` and dp/dz (None without parameters). The derivative is by
+    central differences of tau_dot in (y, u, t, p) (relative step 1e-6), since it needs the
+    law's second derivatives, as :meth:`~hybridkit.simulation.kinematics.Kinematics.release_rate`
+    takes the dynamics' by differences."""
+    nq, ny, n_m = dyn.nq, len(y), len(u_motors)
+    motors = dyn.motor_matrix
+    base = dyn.mode.law
+
+    def rate(point, law):
+        q, v, uu, tt = point[:nq], point[nq:ny], point[ny:ny + n_m], point[ny + n_m]
+        tau_law, (dq_law, dv_law, dt_law), _ = law.linearization(q, v, tt)
+        torques, inside = dyn.clipped(uu + tau_law)
+        a = dyn.acceleration(q, v, motors @ torques)
+        return inside * (dq_law @ v + dv_law @ a + dt_law)
+
+    point = np.concatenate((y, u_motors, [t]))
+    value = rate(point, dyn.law)
+    columns = np.zeros((n_m, len(point) + len(offsets)))
+    for i in range(len(point)):
+        h = 1e-6 * max(1.0, abs(point[i]))
+        plus, minus = point.copy(), point.copy()
+        plus[i] += h
+        minus[i] -= h
+        columns[:, i] = (rate(plus, dyn.law) - rate(minus, dyn.law)) / (2 * h)
+    for j in range(len(offsets)):
+        h = 1e-6 * max(1.0, abs(offsets[j]))
+        shifted = [base.with_parameters(offsets + sign * h * np.eye(len(offsets))[j])
+                   .with_dynamics(dyn) for sign in (1.0, -1.0)]
+        columns[:, len(point) + j] = (rate(point, shifted[0]) - rate(point, shifted[1])) / (2 * h)
+    dvalue = (columns[:, :ny] @ dy + columns[:, ny:ny + n_m] @ du
+              + np.outer(columns[:, ny + n_m], dt))
+    if dp is not None:
+        dvalue = dvalue + columns[:, len(point):] @ dp
+    return value, dvalue
 
 
 def law_phase_flow(dyn: ModeDynamics, y0: np.ndarray, torques: np.ndarray, dt: float | None,
