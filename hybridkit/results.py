@@ -11,8 +11,8 @@ import numpy as np
 if TYPE_CHECKING:
     from .map.poincare import PoincareResult
 
-__all__ = ["Status", "RunStatus", "StepOutcome", "Segment", "TransitionRecord", "HybridTrajectory",
-           "FixedPoint", "RobustRound"]
+__all__ = ["Status", "RunStatus", "StepOutcome", "Segment", "LawReplay", "TransitionRecord",
+           "HybridTrajectory", "FixedPoint", "RobustRound"]
 
 
 class Status(str, Enum):
@@ -66,9 +66,11 @@ class StepOutcome:
 class Segment:
     """Samples of one mode visit at the integrator's accepted steps (and events).
 
-    ``t`` (n,), ``q`` (n, nq), ``v`` (n, nv), ``motor_torque`` (n, n_motors) in N m,
-    ``spring_torque`` (n, nv) generalised spring forces, ``contact_force`` (n, 2) ground
-    reaction in paper (X, Y) components (N), or None in a mode without contact.
+    ``t`` (n,), ``q`` (n, nq), ``v`` (n, nv), ``motor_torque`` (n, n_motors) in N m (the
+    applied torques: under a control law, the law's), ``spring_torque`` (n, nv) generalised
+    spring forces, ``contact_force`` (n, 2) ground reaction in paper (X, Y) components (N),
+    or None in a mode without contact. In a mode with a control law, ``law`` holds what its
+    flow between the samples needs (:class:`LawReplay`); None otherwise.
     """
 
     mode: str
@@ -78,6 +80,19 @@ class Segment:
     motor_torque: np.ndarray
     spring_torque: np.ndarray
     contact_force: np.ndarray | None
+    law: "LawReplay | None" = None
+
+
+@dataclass(frozen=True)
+class LawReplay:
+    """A mode visit's control law as the step applied it: ``step_torque`` (n, n_motors) the
+    active interval's step-to-step torques at each sample (N m, before the law's), the
+    step's ``offsets`` of the law's parameters declared as controls, and ``start`` the
+    mode's entry time (s), from which the law's time runs."""
+
+    step_torque: np.ndarray
+    offsets: np.ndarray
+    start: float
 
 
 @dataclass(frozen=True)

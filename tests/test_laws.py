@@ -393,3 +393,34 @@ def test_a_nominal_pd_reference_has_no_coefficients_to_offset(tmp_path):
     law = {**NOMINAL_SWING, "controls": {"knee_2_motor": [0]}}
     with pytest.raises(SpecError, match="a nominal reference has no coefficients to offset"):
         load_graph(graph_with_law(tmp_path, "running.yaml", "flight", law))
+
+
+def test_states_between_a_law_modes_samples_follow_the_laws_flow():
+    """states_at integrates a law mode's own flow between the recorded samples (the step's
+    torques and coefficient offsets, the law's clock from the mode's entry): on the HZD
+    walker's NLP gait (offsets up to 0.06 rad) it reaches each next sample to the
+    integrator's tolerance, where holding a sample's applied torque misses it by far more."""
+    from scipy.integrate import DOP853
+
+    from hybridkit.simulation.dynamics import ModeDynamics
+    from hybridkit.simulation.trajectory import gait_trajectory, states_at
+
+    gait = hybridkit.load_gait(ROOT / "gaits" / "five_link_walker_hzd_mincot.json")
+    stance = gait_trajectory(gait, 1).steps[0].segments[0]
+    assert stance.mode == "stance" and np.abs(stance.law.offsets).max() > 0.05
+    picks = np.linspace(5, len(stance.t) - 2, 4).astype(int)
+    q, v = states_at(gait.system, stance, stance.t[picks + 1] - 1e-12)
+    scale = np.abs(stance.v).max()
+    assert np.abs(q - stance.q[picks + 1]).max() < 1e-8
+    assert np.abs(v - stance.v[picks + 1]).max() < 1e-8 * scale
+    dyn = ModeDynamics(gait.system, "stance")
+    dyn.set_anchor(np.zeros(3))
+    held = []
+    for i in picks:
+        solver = DOP853(dyn.flow(dyn.motor_matrix @ stance.motor_torque[i]), stance.t[i],
+                        np.concatenate((stance.q[i], stance.v[i])), stance.t[i + 1],
+                        rtol=1e-11, atol=1e-11)
+        while solver.status == "running":
+            solver.step()
+        held.append(solver.y[dyn.nq:])
+    assert np.abs(np.array(held) - stance.v[picks + 1]).max() > 1e-5 * scale

@@ -91,6 +91,9 @@ class ModeDynamics:
             self.prox = pin.ProximalSettings(1e-14, 1e-10, 20)
         self.normal = system.terrain.normal
         self.law = None if self.mode.law is None else self.mode.law.with_dynamics(self)
+        self.law_offsets = np.zeros(0 if self.law is None else len(self.law.parameters))
+        """The offsets of the law's declared parameters it was last set to (the graph's
+        values: zeros)."""
         self.law_slice = system.law_slice(mode)
         """The entries of a step's controls u that offset this mode's law parameters (empty
         without: :meth:`HybridSystem.law_slice`)."""
@@ -368,6 +371,7 @@ class ModeDynamics:
     def set_law_parameters(self, offsets: np.ndarray) -> None:
         """Apply one step's offsets of the law's parameters declared as controls."""
         self.law = self.mode.law.with_parameters(offsets).with_dynamics(self)
+        self.law_offsets = np.array(offsets, dtype=float)
 
     def apply_law_controls(self, u: np.ndarray) -> bool:
         """Set the law's parameters from a step's controls u (their entries

@@ -26,7 +26,7 @@ from scipy.optimize import brentq
 from ..errors import LawFailure
 from ..model.graph import HybridSystem, Transition
 from ..model.section import SectionMap
-from ..results import HybridTrajectory, Segment, Status, StepOutcome, TransitionRecord
+from ..results import HybridTrajectory, LawReplay, Segment, Status, StepOutcome, TransitionRecord
 from .dynamics import ModeDynamics, frame_heights, frame_heights_and_rates, frame_position
 from .integrator import LeanDOP853
 from .kinematics import Kinematics
@@ -444,7 +444,9 @@ class Simulator:
         y = np.array(samples_y)
         q, v = y[:, :self.nq], y[:, self.nq:]
         u = torques[np.array(samples_i)]
+        law = None
         if dyn.mode.law is not None:                 # the torques the law applied
+            law = LawReplay(u, dyn.law_offsets.copy(), t0)
             u = np.array([dyn.law_torques(uu, qq, vv, tt - t0)[0]
                           for uu, qq, vv, tt in zip(u, q, v, t)])
         springs = np.array([dyn.spring_torque(qq) for qq in q])
@@ -452,7 +454,7 @@ class Simulator:
         if dyn.contact_frame is not None:
             force = np.array([dyn.contact_force(qq, vv, dyn.motor_matrix @ uu)
                               for qq, vv, uu in zip(q, v, u)])
-        segments.append(Segment(mode, t, q, v, u, springs, force))
+        segments.append(Segment(mode, t, q, v, u, springs, force, law))
 
     # -- transitions ------------------------------------------------------------------
     def apply_transition(self, mode: str, out: _Outcome, record: StepRecord):

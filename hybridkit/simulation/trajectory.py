@@ -294,11 +294,15 @@ def states_at(system: HybridSystem, segment: Segment, times) -> tuple[np.ndarray
     """(q, v) at ``times`` inside ``segment``, integrated from the preceding recorded sample.
 
     The recorded samples are the simulator's accepted steps; integrating the mode's flow from
-    the last sample at or before each time (with that sample's torque) gives the state to the
-    simulator's own tolerance, not an interpolation.
+    the last sample at or before each time (with that sample's torque, or under a control law
+    the law's flow with the step's torques and parameters, ``segment.law``) gives the state
+    to the simulator's own tolerance, not an interpolation.
     """
     times = np.asarray(times, dtype=float)
     dyn = ModeDynamics(system, segment.mode)
+    law = segment.law
+    if law is not None and len(law.offsets):
+        dyn.set_law_parameters(law.offsets)
     model = system.robot.model
     nq = model.nq
     if dyn.contact_frame is not None:
@@ -312,14 +316,26 @@ def states_at(system: HybridSystem, segment: Segment, times) -> tuple[np.ndarray
         i = min(max(i, 0), len(segment.t) - 1)
         y = np.concatenate((segment.q[i], segment.v[i]))
         if t > segment.t[i]:
-            tau = dyn.motor_matrix @ segment.motor_torque[i]
-            solver = DOP853(dyn.flow(tau), segment.t[i], y, t, rtol=TOLERANCES.rtol,
+            if law is None:
+                flow = dyn.flow(dyn.motor_matrix @ segment.motor_torque[i])
+            else:
+                flow = _returning(dyn.law_flow(law.step_torque[i], law.start))
+            solver = DOP853(flow, segment.t[i], y, t, rtol=TOLERANCES.rtol,
                             atol=TOLERANCES.atol)
             while solver.status == "running":
                 solver.step()
             y = solver.y
         qs[n], vs[n] = y[:nq], y[nq:]
     return qs, vs
+
+
+def _returning(f_in_place):
+    """f(t, y) returning the derivative, from an in-place f(t, y, out)."""
+    def f(t, y):
+        out = np.empty_like(y)
+        f_in_place(t, y, out)
+        return out
+    return f
 
 
 def dense_samples(system: HybridSystem, segment: Segment, spacing: float = 0.001):
