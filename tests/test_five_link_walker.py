@@ -599,30 +599,22 @@ def test_the_shipped_dlqr_brings_the_gait_back_on_the_full_model(perturb):
     assert not any("beyond_effort" in entry for entry in run.steps)
 
 
-@pytest.fixture(scope="module")
-def pole_placement_run():
-    """The walker's pole placement (controllers/five_link_walker_pole_placement.yaml) designed
-    once: its 9 s least-effort search is shared by the runs."""
+def test_the_shipped_pole_placement_brings_the_gait_back_on_the_full_model():
+    """controllers/five_link_walker_pole_placement.yaml (designed once, its least-effort
+    search takes 10-15 s): the unstable modes (209.5, 11.2, 4.6) placed at 0.5, 0.3, 0.2,
+    the stable ones kept, least-effort eigenvectors under a state weight of 1e4. From
+    x* (1 + 5 %) and x* (1 - 5 %) it settles in 4 steps on the full model, within the motors'
+    150 N m, and the closed loop has the placed poles and the uncontrollable impact-surface
+    mode left at 0."""
     from hybridkit.controllers import load_controller
+    from hybridkit.results import RunStatus
 
     gait = hybridkit.load_gait(ROOT / "gaits" / "five_link_walker.json")
     controller = hybridkit.design_controller(
         load_controller(ROOT / "controllers" / "five_link_walker_pole_placement.yaml")[0], gait)
-    return lambda perturb: hybridkit.run_closed_loop(gait, controller, perturb, 20), controller
-
-
-@pytest.mark.parametrize("perturb", [0.05, -0.05])
-def test_the_shipped_pole_placement_brings_the_gait_back_on_the_full_model(pole_placement_run,
-                                                                            perturb):
-    """Its unstable modes (209.5, 11.2, 4.6) placed at 0.5, 0.3, 0.2, the stable ones kept,
-    least-effort eigenvectors under a state weight of 1e4: from x* (1 +- 5 %) it settles in 4
-    steps on the full model, within the motors' 150 N m, and the closed loop has the placed
-    poles and the uncontrollable impact-surface mode left at 0."""
-    from hybridkit.results import RunStatus
-
-    run_from, controller = pole_placement_run
-    run = run_from(perturb)
-    assert run.status is RunStatus.SETTLED and run.settled_at <= 5
-    assert not any("beyond_effort" in entry for entry in run.steps)
     closed = np.sort(np.abs(np.linalg.eigvals(controller.A - controller.B @ controller.K)))
     assert closed.max() == pytest.approx(0.5, abs=1e-6) and closed.min() < 1e-6
+    for perturb in (0.05, -0.05):
+        run = hybridkit.run_closed_loop(gait, controller, perturb, 20)
+        assert run.status is RunStatus.SETTLED and run.settled_at <= 5, perturb
+        assert not any("beyond_effort" in entry for entry in run.steps)
