@@ -227,6 +227,44 @@ def test_the_take_off_rate_row_under_a_law_is_the_flows_dn_dt(tmp_path):
     assert np.abs(differences - exact[columns]).max() < 1e-5 * max(np.abs(exact).max(), 1.0)
 
 
+def test_a_torque_bound_holds_the_torques_a_law_applies():
+    """Under a law, max_torque bounds the torques the motors apply, clip(u + tau_law), not u
+    alone. The event-based biped gait (Newton's: it records no torque bound) keeps u within
+    200 N m, but its stance servo applies up to 241.7 N m on the hip motor and 202.5 on the
+    swing knee's: against max_torque = 200 the NLP's rows at its samples and the 1 ms check
+    between them say so, naming the motor, and the rows' derivatives agree with central
+    differences. Without a bound below the URDF's 500 N m (where the law's clip already
+    holds the torque) there are no such rows."""
+    from hybridkit.gait.verify import between_samples_violations, constraint_violations
+
+    gait = hybridkit.load_gait(ROOT / "gaits" / "running_level_swing_bezier.json")
+    pmap = PoincareMap(gait.system)
+    bounded = GaitConstraints(speed=10.0, max_torque=200.0)
+    assert np.abs(gait.u[:gait.system.n_torque_controls]).max() < 200.0 + 1e-3
+    between = {v.constraint: v.amount for v in between_samples_violations(pmap, gait.x, gait.u,
+                                                                          bounded)}
+    assert between == pytest.approx({
+        "torque of hip_motor under the law of stance within +-200 N m": 41.7,
+        "torque of knee_2_motor under the law of stance within +-200 N m": 2.48}, abs=0.05)
+    worst = constraint_violations(pmap, gait.x, gait.u, bounded)[0]
+    assert "hip_motor under the law" in worst.constraint and worst.amount > 41.0
+
+    assert MultipleShooting(pmap, GaitConstraints(speed=10.0)).law_torque_bounds == {}
+    shooting = MultipleShooting(pmap, bounded)
+    z = shooting.initial_guess(gait.x, gait.u)
+    out = shooting.evaluate(z)
+    rows = [i for i, label in enumerate(out["in_labels"]) if "under the law at" in label]
+    assert len(rows) == 2 * 3 * (len(shooting.fractions) + 1)     # +-, 3 motors, samples and end
+    assert -np.min(np.array(out["g_in"])[rows]) == pytest.approx(41.2, abs=0.1)
+
+    def values(zz):
+        return np.array(shooting._evaluate(zz)["g_in"])[rows]
+    columns = [shooting.iu[0], shooting.iu[-1], shooting.it[0], shooting.ix[5]]
+    differences = central_columns(values, z, columns, 1e-6)
+    exact = np.array(out["dg_in"])[rows][:, columns]
+    assert np.abs(differences - exact).max() < 1e-5 * max(np.abs(exact).max(), 1.0)
+
+
 def test_a_warm_start_keeps_its_law_offsets_only_from_its_own_graph(tmp_path, gait):
     """The offsets of a law's parameters are from its graph's values: a warm start from a gait
     of the same graph file keeps them, one of another graph (a copy with other values could

@@ -475,6 +475,7 @@ class MultipleShooting:
                 constraints.max_torque, motor_max_torques=constraints.motor_max_torques)
         except ValueError as exc:
             raise ValueError(f"GaitConstraints.motor_max_torques: {exc}") from None
+        self.law_torque_bounds = self._law_torque_bounds()
         self.n = self.system.n_state
         self.nu = self.system.n_controls
         self.ny = 2 * self.sim.nq
@@ -1046,9 +1047,14 @@ class MultipleShooting:
                                       nominal=nominal)
                 if nominal and self.joint_bounds[mode]:
                     self._joint_bound_rows(mode, ys, dys, rows, where, f"{s:.1%} of the phase")
-                if dyn.contact_frame is not None:
+                bounded = mode in self.law_torque_bounds
+                if dyn.contact_frame is not None or bounded:
                     torque, dtorque = applied(interval, ys, dys, s * durations[k],
                                               s * np.eye(nz)[it[k]])
+                if bounded:
+                    self._law_torque_rows(mode, interval, torque, dtorque, rows, where,
+                                          f"{s:.1%} of the phase")
+                if dyn.contact_frame is not None:
                     lam, dlam = self.kinematics.reaction(dyn, ys, torque, dys, dtorque)
                     least = spec.min_normal_force if s > 0.0 or not nominal else max(
                         spec.min_normal_force, spec.entry_force * weight)
@@ -1078,7 +1084,6 @@ class MultipleShooting:
                 self._joint_bound_rows(mode, y_end, dy_end, rows, where, "the phase's end")
             last = len(torques) - 1 if dt is None else min(
                 int(np.floor(durations[k] / dt - 1e-12)) if durations[k] > dt else 0, len(torques) - 1)
-            rows.family = f"{where} -> {transition.target}: "
             dt_end = np.eye(nz)[it[k]]
             torque_rate = None
             if law and transition.guard.depends_on_torque:
@@ -1086,9 +1091,12 @@ class MultipleShooting:
                     dyn, torques[last], y_end, durations[k], dy_end,
                     du_phase[last * n_motors:(last + 1) * n_motors], u[dyn.law_slice],
                     du_law, dt_end)
-            self._guard_rows(dyn, transition, y_end, dy_end,
-                             *applied(last, y_end, dy_end, durations[k], dt_end),
-                             rows, nominal, torque_rate)
+            torque, dtorque = applied(last, y_end, dy_end, durations[k], dt_end)
+            if mode in self.law_torque_bounds:
+                self._law_torque_rows(mode, last, torque, dtorque, rows, where, "the phase's end")
+            rows.family = f"{where} -> {transition.target}: "
+            self._guard_rows(dyn, transition, y_end, dy_end, torque, dtorque, rows, nominal,
+                             torque_rate)
             q_plus, v_plus, r_y = reset_jacobian(sim, transition, y_end[:nq], y_end[nq:])
             y_plus, dy_plus = np.concatenate((q_plus, v_plus)), r_y @ dy_end
             if k < len(self.cycle) - 1:                    # phases join through their resets
@@ -1166,6 +1174,34 @@ class MultipleShooting:
                 ineq.append(cone @ lam / weight + RELAX_WEIGHTS * gap ** 2)
                 dineq.append(cone @ dlam / weight + 2.0 * RELAX_WEIGHTS * gap * dgap)
 
+    def _law_torque_bounds(self) -> dict:
+        """Per law mode with a control phase, (intervals, motors) bounds on the torques the
+        motors apply, clip(u + tau_law): the NLP's bound on that interval's control where it
+        is below the URDF effort (which the law's clip already holds), inf elsewhere. Under a
+        law ``max_torque`` bounds the applied torque, not u alone."""
+        bounds = {}
+        urdf = np.array([self.system.robot.motor(m).effort or np.inf for m in self.system.motors])
+        for mode in self.cycle:
+            phase, sl = self.system.phase(mode)
+            if self.system.modes[mode].law is None or phase is None:
+                continue
+            tight = self.effort[sl].reshape(phase.intervals, len(urdf))
+            tight = np.where(tight < urdf, tight, np.inf)
+            if np.isfinite(tight).any():
+                bounds[mode] = tight
+        return bounds
+
+    def _law_torque_rows(self, mode, interval, torque, dtorque, rows, where, at) -> None:
+        """|tau_m| <= bound under the law (:meth:`_law_torque_bounds`) at one point of the
+        phase: the applied torques ``torque`` and their derivative ``dtorque``."""
+        bound = self.law_torque_bounds[mode][interval]
+        for m in np.flatnonzero(np.isfinite(bound)):
+            rows.family = (f"{where}: torque of {self.system.motors[m]} under the law at {at} "
+                           f"(N m, within +-{bound[m]:g})")
+            for sign in (1.0, -1.0):
+                rows.ineq.append(bound[m] - sign * torque[m])
+                rows.dineq.append(-sign * dtorque[m])
+
     def _guard_rows(self, dyn, transition, y_end, dy_end, torque, du, rows, nominal,
                     torque_rate=None) -> None:
         """A phase ends on its guard, crossing it the right way (the guard's rows, given the
@@ -1221,6 +1257,9 @@ class MultipleShooting:
                         worst = (slack, s)
                 if worst is not None:
                     added.add(round(worst[1], 6))
+            if mode in self.law_torque_bounds:
+                added |= self._law_torque_fractions(mode, dyn, torques, dt, durations[k], grid,
+                                                    samples)
             deepest, new = self._passed_stops(mode, samples, grid, y_end)
             added |= set(deepest)
             stops += new
@@ -1229,6 +1268,19 @@ class MultipleShooting:
         self.fractions = tuple(sorted(set(self.fractions) | new))
         self._cache_key = None
         return len(new) + stops
+
+    def _law_torque_fractions(self, mode, dyn, torques, dt, duration, grid, samples) -> set:
+        """The fraction of the phase's ``samples`` (at ``grid``) where the law's applied
+        torque is furthest beyond its bound (:meth:`_law_torque_bounds`), if it is anywhere."""
+        nq, bound = self.sim.nq, self.law_torque_bounds[mode]
+        worst = None
+        for s, (ys, _) in zip(grid, samples):
+            interval = 0 if dt is None else min(int(s * duration / dt), len(torques) - 1)
+            applied = dyn.law_torques(torques[interval], ys[:nq], ys[nq:], s * duration)[0]
+            excess = float(np.max(np.abs(applied) - bound[interval]))
+            if excess > 0.0 and (worst is None or excess > worst[0]):
+                worst = (excess, s)
+        return set() if worst is None else {round(worst[1], 6)}
 
     def _held_limit_rows(self, mode: str, y, dy, rows, where: str, at: str, *,
                          margins: bool = True, nominal: bool = True) -> None:

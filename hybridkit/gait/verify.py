@@ -21,7 +21,7 @@ import numpy as np
 from ..errors import SimulationError
 from ..laws.nominal import only_nominal_laws, without_laws
 from ..map.poincare import PoincareMap
-from ..simulation.trajectory import simulate_steps
+from ..simulation.trajectory import law_torques_along, simulate_steps
 from .joint_speeds import fastest_joints
 from .metrics import friction_ratios
 from .shooting import GaitConstraints, MultipleShooting
@@ -38,6 +38,9 @@ PERIODIC_RESIDUAL = 1e-8
 FRICTION_TOLERANCE = 1e-3
 """The friction ratio between path samples may exceed the bound by this much (the NLP holds
 the cone at its samples; hybridkit.gait.solve uses the same)."""
+TORQUE_TOLERANCE = 1e-3
+"""N m: a torque the motors apply under a law may exceed its bound by this much between the
+NLP's samples (it holds the bound there and at the deepest point of a 512-point grid)."""
 
 
 @dataclass(frozen=True)
@@ -112,9 +115,11 @@ def _orbit_map(pmap: PoincareMap) -> PoincareMap:
 def between_samples_violations(pmap: PoincareMap, x, u,
                                constraints: GaitConstraints) -> list[Violation]:
     """What the NLP holds at its samples only, checked on the re-simulated step between
-    them: the friction ratio (to FRICTION_TOLERANCE) and, with ``urdf_velocity``, each
-    joint's largest speed against its URDF limit."""
-    found = []
+    them: the friction ratio (to FRICTION_TOLERANCE), under a control law the torques the
+    motors apply against a ``max_torque`` (or ``motor_max_torques``) below the URDF effort
+    (to TORQUE_TOLERANCE, on a 1 ms grid), and, with ``urdf_velocity``, each joint's largest
+    speed against its URDF limit."""
+    found = _law_torque_violations(pmap, x, u, constraints)
     if constraints.friction is not None:
         ratio = friction_ratios(pmap, x, u)[0]
         if ratio > constraints.friction + FRICTION_TOLERANCE:
@@ -125,6 +130,36 @@ def between_samples_violations(pmap: PoincareMap, x, u,
             if s.beyond:
                 found.append(Violation(f"speed of {s.joint} within its URDF velocity limit "
                                        f"{s.limit:g} (rad/s or m/s)", s.speed - s.limit))
+    return found
+
+
+def _law_torque_violations(pmap: PoincareMap, x, u, constraints: GaitConstraints):
+    """Each law mode's largest applied torque beyond its NLP bound, per motor, on the
+    re-simulated step (:func:`~hybridkit.simulation.trajectory.law_torques_along`)."""
+    system = pmap.system
+    efforts = system.control_efforts(constraints.max_torque,
+                                     motor_max_torques=constraints.motor_max_torques)
+    urdf = np.array([system.robot.motor(m).effort or np.inf for m in system.motors])
+    bounds = {}                       # law mode -> per motor bound, where below the URDF's
+    for name, mode in system.modes.items():
+        phase, sl = system.phase(name)
+        if mode.law is not None and phase is not None:
+            bound = efforts[sl].reshape(phase.intervals, len(urdf)).min(axis=0)
+            if np.any(bound < urdf):
+                bounds[name] = bound
+    if not bounds:
+        return []
+    found = []
+    for step in simulate_steps(system, x, [u]).steps:
+        for segment in step.segments:
+            bound = bounds.get(segment.mode)
+            if bound is None:
+                continue
+            excess = np.abs(law_torques_along(system, segment)[1]).max(axis=0) - bound
+            for m in np.flatnonzero((bound < urdf) & (excess > TORQUE_TOLERANCE)):
+                found.append(Violation(f"torque of {system.motors[m]} under the law of "
+                                       f"{segment.mode} within +-{bound[m]:g} N m",
+                                       float(excess[m])))
     return found
 
 

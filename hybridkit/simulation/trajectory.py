@@ -43,6 +43,7 @@ __all__ = [
     "as_source",
     "dense_samples",
     "gait_trajectory",
+    "law_torques_along",
     "load_source",
     "replay_warnings_to",
     "run_gait_path",
@@ -299,15 +300,9 @@ def states_at(system: HybridSystem, segment: Segment, times) -> tuple[np.ndarray
     to the simulator's own tolerance, not an interpolation.
     """
     times = np.asarray(times, dtype=float)
-    dyn = ModeDynamics(system, segment.mode)
-    law = segment.law
-    if law is not None and len(law.offsets):
-        dyn.set_law_parameters(law.offsets)
+    dyn, law = _segment_dynamics(system, segment), segment.law
     model = system.robot.model
     nq = model.nq
-    if dyn.contact_frame is not None:
-        dyn.set_anchor(frame_position(model, model.createData(),
-                                      system.robot.frame_id(dyn.contact_frame), segment.q[0]))
     qs, vs = np.empty((len(times), nq)), np.empty((len(times), model.nv))
     for n, t in enumerate(times):
         if not segment.t[0] - 1e-12 <= t <= segment.t[-1] + 1e-12:
@@ -327,6 +322,30 @@ def states_at(system: HybridSystem, segment: Segment, times) -> tuple[np.ndarray
             y = solver.y
         qs[n], vs[n] = y[:nq], y[nq:]
     return qs, vs
+
+
+def law_torques_along(system: HybridSystem, segment: Segment, spacing: float = 0.001):
+    """(t, torques (n, n_motors) N m) the motors apply under a law mode's visit ``segment``
+    (``segment.law`` set), clip(u + tau_law), at its recorded samples and a grid ``spacing``
+    s apart, the states between the samples from :func:`states_at`."""
+    t, q, v = dense_samples(system, segment, spacing)
+    dyn, law = _segment_dynamics(system, segment), segment.law
+    preceding = np.clip(np.searchsorted(segment.t, t, side="right") - 1, 0, len(segment.t) - 1)
+    return t, np.array([dyn.law_torques(law.step_torque[i], qq, vv, tt - law.start)[0]
+                        for i, qq, vv, tt in zip(preceding, q, v, t)])
+
+
+def _segment_dynamics(system: HybridSystem, segment: Segment) -> ModeDynamics:
+    """The mode dynamics of ``segment`` as the simulator ran them: the contact anchored where
+    the visit began, a law's parameters at the step's offsets."""
+    dyn = ModeDynamics(system, segment.mode)
+    if segment.law is not None and len(segment.law.offsets):
+        dyn.set_law_parameters(segment.law.offsets)
+    if dyn.contact_frame is not None:
+        model = system.robot.model
+        dyn.set_anchor(frame_position(model, model.createData(),
+                                      system.robot.frame_id(dyn.contact_frame), segment.q[0]))
+    return dyn
 
 
 def _returning(f_in_place):
