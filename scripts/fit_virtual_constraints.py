@@ -59,16 +59,20 @@ def main(argv=None) -> int:
     parser.add_argument("--servo", type=_servo, action="append", default=[],
                         metavar="MOTOR=JOINT", help="a pd law: MOTOR servoes JOINT")
     args = parser.parse_args(argv)
+    servo = dict(args.servo) or None
+    loose = [motor for motor, _ in args.control if servo and motor not in servo]
+    if loose:
+        parser.error(f"--control {loose[0]}: expected a motor given by --servo "
+                     f"({', '.join(servo)}); a pd law references only those")
     gait = load_gait(args.gait)
-    joints = dict(args.servo) or None
     try:
         law, gap = fit_virtual_constraints(gait.system, gait.x, gait.u, args.mode,
-                                           dict(args.phase), args.degree, joints=joints)
+                                           dict(args.phase), args.degree, servo=servo)
     except (ValueError, SimulationError) as exc:
         parser.error(str(exc))
     controls = {"controls": dict(args.control)} if args.control else {}
-    if joints:
-        motors = {m: {"kp": args.kp, "kd": args.kd, "joint": joints[m]} | fit
+    if servo:
+        motors = {m: {"kp": args.kp, "kd": args.kd, "joint": servo[m]} | fit
                   for m, fit in law["outputs"].items()}
         block = {"law": {"type": "pd", "phase": law["phase"], "motors": motors} | controls}
     else:

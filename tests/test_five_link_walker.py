@@ -606,15 +606,21 @@ def test_the_shipped_pole_placement_brings_the_gait_back_on_the_full_model():
     x* (1 + 5 %) and x* (1 - 5 %) it settles in 4 steps on the full model, within the motors'
     150 N m, and the closed loop has the placed poles and the uncontrollable impact-surface
     mode left at 0."""
+    import yaml
+
+    from hybridkit.control.closed_loop import settled_for_good
     from hybridkit.controllers import load_controller
     from hybridkit.results import RunStatus
 
+    spec = ROOT / "controllers" / "five_link_walker_pole_placement.yaml"
     gait = hybridkit.load_gait(ROOT / "gaits" / "five_link_walker.json")
-    controller = hybridkit.design_controller(
-        load_controller(ROOT / "controllers" / "five_link_walker_pole_placement.yaml")[0], gait)
-    closed = np.sort(np.abs(np.linalg.eigvals(controller.A - controller.B @ controller.K)))
-    assert closed.max() == pytest.approx(0.5, abs=1e-6) and closed.min() < 1e-6
+    controller = hybridkit.design_controller(load_controller(spec)[0], gait)
+    closed = np.linalg.eigvals(controller.A - controller.B @ controller.K)
+    poles = np.sort(yaml.safe_load(spec.read_text())["params"]["poles"])
+    assert np.abs(closed.imag).max() < 1e-6
+    assert np.abs(np.sort(closed.real) - poles).max() < 1e-6
     for perturb in (0.05, -0.05):
-        run = hybridkit.run_closed_loop(gait, controller, perturb, 20)
-        assert run.status is RunStatus.SETTLED and run.settled_at <= 5, perturb
+        run = hybridkit.run_closed_loop(gait, controller, perturb, 20,
+                                        stop_within=settled_for_good(controller))
+        assert run.status is RunStatus.SETTLED and run.settled_at <= 4, perturb
         assert not any("beyond_effort" in entry for entry in run.steps)

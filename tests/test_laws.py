@@ -424,3 +424,46 @@ def test_states_between_a_law_modes_samples_follow_the_laws_flow():
             solver.step()
         held.append(solver.y[dyn.nq:])
     assert np.abs(np.array(held) - stance.v[picks + 1]).max() > 1e-5 * scale
+
+
+def test_a_law_modes_clock_runs_from_the_modes_entry_between_samples():
+    """A time-indexed law (the swing-thigh servo toward the Table 3 gait's own step) in the
+    second step's stance, entered 0.249 s into the run: states_at reaches each next sample
+    to the integrator's tolerance, which it misses by over 1 rad/s with the law's clock
+    started at the run's t = 0."""
+    from dataclasses import replace
+
+    from hybridkit.simulation.trajectory import gait_trajectory, states_at
+
+    gait = hybridkit.load_gait(ROOT / "gaits" / "running_level_swing_pd.json")
+    stance = gait_trajectory(gait, 2).steps[1].segments[0]
+    assert stance.mode == "stance" and stance.law.start > 0.2
+    picks = np.arange(2, len(stance.t) - 1, 8)
+    times = stance.t[picks + 1] - 1e-12
+    _, v = states_at(gait.system, stance, times)
+    assert np.abs(v - stance.v[picks + 1]).max() < 1e-7
+    wrong = replace(stance, law=replace(stance.law, start=0.0))
+    _, v_wrong = states_at(gait.system, wrong, times)
+    assert np.abs(v_wrong - stance.v[picks + 1]).max() > 1.0
+
+
+def test_the_friction_ratios_contact_forces_are_the_laws():
+    """The friction ratio's dense contact forces in a law mode (the HZD walker's NLP gait)
+    are the law's: at 1 ms points of the stance they equal the ground reaction at
+    states_at's states under the law's torques."""
+    from hybridkit.gait.metrics import contact_force_pieces
+    from hybridkit.simulation.dynamics import ModeDynamics
+    from hybridkit.simulation.trajectory import gait_trajectory, states_at
+
+    gait = hybridkit.load_gait(ROOT / "gaits" / "five_link_walker_hzd_mincot.json")
+    stance = gait_trajectory(gait, 1).steps[0].segments[0]
+    dyn = ModeDynamics(gait.system, "stance")
+    dyn.set_anchor(np.zeros(3))                        # the section's stance foot
+    pieces = contact_force_pieces(dyn, stance, 400)
+    for force, times in pieces[3:6]:
+        t = times[len(times) // 2]
+        q, v = states_at(gait.system, stance, [t])
+        i = int(np.searchsorted(stance.t, t, side="right")) - 1
+        tau = dyn.law_torques(stance.law.step_torque[i], q[0], v[0], t - stance.law.start)[0]
+        expected = dyn.contact_force(q[0], v[0], dyn.motor_matrix @ tau)
+        assert np.abs(force(t) - expected).max() < 1e-6 * np.abs(expected).max()

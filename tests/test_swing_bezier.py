@@ -63,4 +63,4 @@ def test_event_based_state_feedback_settles_from_10_percent(gaits, perturb):
     controller = design_controller(PolePlacement(radius=0.2, eigenvectors="least_effort"),
                                    gait, pmap)
     run = run_closed_loop(gait, controller, perturb, 20, pmap=pmap)
-    assert run.status is RunStatus.SETTLED and run.settled_at <= 15
+    assert run.status is RunStatus.SETTLED and run.settled_at <= 14

@@ -59,13 +59,11 @@ class ContactRelease(Guard):
         rows.family = f"{context}normal force of {self.frame} at take-off (body weights, = 0)"
         rows.eq.append(normal @ lam / weight)
         rows.deq.append(normal @ dlam / weight)
-        if torque_rate is None:
-            rate, drate_dy, drate_du = kin.release_rate(dyn, y_end, torque)
-            drate = drate_dy @ dy_end + drate_du @ du
-        else:
-            tau_dot, dtau_dot = torque_rate
-            rate, drate_dy, drate_du, dn_dtau = kin.release_rate(dyn, y_end, torque, tau_dot)
-            drate = drate_dy @ dy_end + drate_du @ du + dn_dtau @ dtau_dot
+        tau_dot, dtau_dot = (None, None) if torque_rate is None else torque_rate
+        rate, drate_dy, drate_du, dn_dtau = kin.release_rate(dyn, y_end, torque, tau_dot)
+        drate = drate_dy @ dy_end + drate_du @ du
+        if dtau_dot is not None:
+            drate = drate + dn_dtau @ dtau_dot
         rows.family = (f"{context}normal force of {self.frame} falling at take-off (-dN/dt - "
                        f"{nlp.spec.min_release_rate:g} N/s, body weights)")
         rows.ineq.append((-rate - nlp.spec.min_release_rate) / weight)

@@ -39,17 +39,29 @@ def tdfc_verdict(eigenvalues: np.ndarray) -> dict:
 def contact_force_pieces(dyn, seg, samples: int):
     """A recorded contact segment re-integrated between its steps with dense output:
     [(force(t) -> ground reaction (paper X, Y), uniform sample times)] per step, about
-    ``samples`` times in all (the mode's anchor must still be the segment's)."""
+    ``samples`` times in all (the mode's anchor must still be the segment's). Under a control
+    law (``seg.law``) the flow and the force are the law's, at the step's torques and
+    parameter offsets."""
+    law = seg.law
+    if law is not None and len(law.offsets):
+        dyn.set_law_parameters(law.offsets)
     pieces = []
     for k in range(len(seg.t) - 1):
-        tau = dyn.motor_matrix @ seg.motor_torque[k]
-        sol = solve_ivp(lambda t, y, tau=tau: dyn.rhs(y, tau), (seg.t[k], seg.t[k + 1]),
-                        np.concatenate((seg.q[k], seg.v[k])), method="DOP853",
-                        rtol=1e-10, atol=1e-10, dense_output=True)
+        if law is None:
+            tau = dyn.motor_matrix @ seg.motor_torque[k]
+            rhs = (lambda t, y, tau=tau: dyn.rhs(y, tau))
+            torque = (lambda t, q, v, tau=tau: tau)
+        else:
+            rhs = dyn.law_flow(law.step_torque[k], law.start, in_place=False)
+            torque = (lambda t, q, v, u=law.step_torque[k]: dyn.motor_matrix
+                      @ dyn.law_torques(u, q, v, t - law.start)[0])
+        sol = solve_ivp(rhs, (seg.t[k], seg.t[k + 1]), np.concatenate((seg.q[k], seg.v[k])),
+                        method="DOP853", rtol=1e-10, atol=1e-10, dense_output=True)
 
-        def force(t, sol=sol, tau=tau):
+        def force(t, sol=sol, torque=torque):
             y = sol.sol(t)
-            return dyn.contact_force(y[:dyn.nq], y[dyn.nq:], tau)
+            q, v = y[:dyn.nq], y[dyn.nq:]
+            return dyn.contact_force(q, v, torque(t, q, v))
         pieces.append((force, np.linspace(seg.t[k], seg.t[k + 1], max(2, samples // len(seg.t)))))
     return pieces
 

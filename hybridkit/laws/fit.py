@@ -7,7 +7,7 @@ gait the NLP found.
 
 gives the ``law:`` mapping of that mode (``phase`` from the step's own start and end values of
 theta = c . q, one Bezier per motor coordinate), with ``kp`` and ``kd`` to be added, and the
-largest gap of the fit (rad) over the step's samples. With ``joints={MOTOR: JOINT}`` only those
+largest gap of the fit (rad) over the step's samples. With ``servo={MOTOR: JOINT}`` only those
 motors get a reference, each of its joint's coordinate (a ``pd`` law's ``joint:``). The phase
 variable must be strictly monotone over the mode (a stance leg's absolute angle is, while the
 robot walks forward).
@@ -26,9 +26,9 @@ __all__ = ["fit_virtual_constraints"]
 def fit_virtual_constraints(system, x: np.ndarray, u: np.ndarray, mode: str,
                             phase_coordinates: dict[str, float], degree: int,
                             decimals: int = 6,
-                            joints: dict[str, str] | None = None) -> tuple[dict, float]:
+                            servo: dict[str, str] | None = None) -> tuple[dict, float]:
     """(the law's ``phase`` and ``outputs`` mappings, the fit's largest gap in rad) for the
-    motors of ``system`` (or, with ``joints``, those motors toward those joints' coordinates)
+    motors of ``system`` (or, with ``servo``, those motors toward those joints' coordinates)
     over the first visit of ``mode`` in the step from (x, u); coefficients rounded to
     ``decimals`` (the gap is that of the rounded fit)."""
     from ..simulation.simulate import simulate
@@ -36,12 +36,12 @@ def fit_virtual_constraints(system, x: np.ndarray, u: np.ndarray, mode: str,
     if degree < 1:
         raise ValueError(f"degree: expected at least 1, got {degree}")
     for what, names in (("phase coordinate", phase_coordinates),
-                        ("servoed joint", (joints or {}).values())):
+                        ("servoed joint", (servo or {}).values())):
         unknown = [j for j in names if j not in system.robot.joint_names]
         if unknown:
             raise ValueError(f"{what} '{unknown[0]}': expected a joint of "
                              f"{system.robot.name} ({', '.join(system.robot.joint_names)})")
-    unknown = [m for m in joints or {} if m not in system.motors]
+    unknown = [m for m in servo or {} if m not in system.motors]
     if unknown:
         raise ValueError(f"servoing motor '{unknown[0]}': expected a motor of "
                          f"{system.robot.name} ({', '.join(system.motors)})")
@@ -69,9 +69,9 @@ def fit_virtual_constraints(system, x: np.ndarray, u: np.ndarray, mode: str,
                          f"1e-{decimals} over mode '{mode}'; expected one that sweeps the step")
     s = (theta - start) / (end - start)
     basis = np.array([bernstein(degree, si) for si in s])
-    if joints:
-        motors = list(joints)
-        targets = q[:, [system.robot.coordinate(joints[m]) for m in motors]]
+    if servo:
+        motors = list(servo)
+        targets = q[:, [system.robot.coordinate(servo[m]) for m in motors]]
     else:
         motors, targets = list(system.motors), q @ system.motor_matrix()
     alpha = np.round(np.linalg.lstsq(basis, targets, rcond=None)[0].T, decimals)

@@ -91,13 +91,13 @@ class ModeDynamics:
             self.prox = pin.ProximalSettings(1e-14, 1e-10, 20)
         self.normal = system.terrain.normal
         self.law = None if self.mode.law is None else self.mode.law.with_dynamics(self)
+        """The mode's control law bound to these dynamics (None: torques open loop)."""
         self.law_offsets = np.zeros(0 if self.law is None else len(self.law.parameters))
         """The offsets of the law's declared parameters it was last set to (the graph's
         values: zeros)."""
         self.law_slice = system.law_slice(mode)
         """The entries of a step's controls u that offset this mode's law parameters (empty
         without: :meth:`HybridSystem.law_slice`)."""
-        """The mode's control law bound to these dynamics (None: torques open loop)."""
 
     # -- contact ----------------------------------------------------------------------
     def set_anchor(self, p_world: np.ndarray) -> None:
@@ -355,10 +355,10 @@ class ModeDynamics:
         torques = np.clip(raw, -self.efforts, self.efforts)
         return torques, torques == raw
 
-    def law_flow(self, u_motors: np.ndarray, t0: float):
-        """``f(t, y, out)`` (in place) under the mode's law, the mode entered at time t0 and
-        ``u_motors`` the active interval's step-to-step torques (the law's analogue of
-        :meth:`flow`)."""
+    def law_flow(self, u_motors: np.ndarray, t0: float, *, in_place: bool = True):
+        """``f(t, y, out)`` (in place; with ``in_place`` False ``f(t, y)`` returning it)
+        under the mode's law, the mode entered at time t0 and ``u_motors`` the active
+        interval's step-to-step torques (the law's analogue of :meth:`flow`)."""
         nq, law_torques, acceleration, motors = self.nq, self.law_torques, self.acceleration, \
             self.motor_matrix
 
@@ -366,7 +366,14 @@ class ModeDynamics:
             q, v = y[:nq], y[nq:]
             out[:nq] = v
             out[nq:] = acceleration(q, v, motors @ law_torques(u_motors, q, v, t - t0)[0])
-        return f_in_place
+        if in_place:
+            return f_in_place
+
+        def f(t, y):
+            out = np.empty_like(y)
+            f_in_place(t, y, out)
+            return out
+        return f
 
     def set_law_parameters(self, offsets: np.ndarray) -> None:
         """Apply one step's offsets of the law's parameters declared as controls."""

@@ -138,25 +138,23 @@ class Kinematics:
 
     def release_rate(self, dyn, y: np.ndarray, torque: np.ndarray,
                      torque_rate: np.ndarray | None = None):
-        """dN/dt = dN/dq v + dN/dv a (+ dN/dtau tau_dot, the motor torques' rate
-        ``torque_rate`` under a law) along the flow (analytic), and its gradients in y and
-        the torques, tau_dot held: central differences of the analytic dN/dt, since they
-        need second derivatives of the constrained dynamics that Pinocchio's Python API does
-        not expose (error ~1e-9 relative). With ``torque_rate`` a fourth entry gives dN/dtau
-        (motors,), the coefficient of tau_dot."""
+        """(dN/dt, its gradients in y and in the torques, dN/dtau): dN/dt = dN/dq v + dN/dv a
+        (+ dN/dtau tau_dot, with the motor torques' rate ``torque_rate`` under a law) along
+        the flow (analytic), its gradients with tau_dot held by central differences of the
+        analytic dN/dt, since they need second derivatives of the constrained dynamics that
+        Pinocchio's Python API does not expose (error ~1e-9 relative); dN/dtau (motors,) is
+        the coefficient of tau_dot."""
         nq = dyn.nq
         normal = self.normal
-        rate_term = np.zeros(0) if torque_rate is None else dyn.motor_matrix @ torque_rate
+        rate_term = None if torque_rate is None else dyn.motor_matrix @ torque_rate
 
         def rate(p):
             yy, tau = p[:len(y)], dyn.motor_matrix @ p[len(y):]
             a, _, _, _, (dl_dq, dl_dv, dl_dtau) = dyn.derivatives(yy[:nq], yy[nq:], tau)
             value = normal @ (dl_dq @ yy[nq:] + dl_dv @ a)
-            return float(value if torque_rate is None else value + normal @ dl_dtau @ rate_term)
+            return float(value if rate_term is None else value + normal @ dl_dtau @ rate_term)
 
         value, grad = central_gradient(rate, np.concatenate((y, torque)))
-        if torque_rate is None:
-            return value, grad[:len(y)], grad[len(y):]
         *_, (_, _, dl_dtau) = dyn.derivatives(y[:nq], y[nq:], dyn.motor_matrix @ torque)
         return value, grad[:len(y)], grad[len(y):], normal @ dl_dtau @ dyn.motor_matrix
 

@@ -314,7 +314,7 @@ def states_at(system: HybridSystem, segment: Segment, times) -> tuple[np.ndarray
             if law is None:
                 flow = dyn.flow(dyn.motor_matrix @ segment.motor_torque[i])
             else:
-                flow = _returning(dyn.law_flow(law.step_torque[i], law.start))
+                flow = dyn.law_flow(law.step_torque[i], law.start, in_place=False)
             solver = DOP853(flow, segment.t[i], y, t, rtol=TOLERANCES.rtol,
                             atol=TOLERANCES.atol)
             while solver.status == "running":
@@ -346,15 +346,6 @@ def _segment_dynamics(system: HybridSystem, segment: Segment) -> ModeDynamics:
         dyn.set_anchor(frame_position(model, model.createData(),
                                       system.robot.frame_id(dyn.contact_frame), segment.q[0]))
     return dyn
-
-
-def _returning(f_in_place):
-    """f(t, y) returning the derivative, from an in-place f(t, y, out)."""
-    def f(t, y):
-        out = np.empty_like(y)
-        f_in_place(t, y, out)
-        return out
-    return f
 
 
 def dense_samples(system: HybridSystem, segment: Segment, spacing: float = 0.001):
