@@ -7,8 +7,8 @@
 # first correction from +-5 % at most 0.68 N m off u* (DLQR 0.76; max |u| 34 N m, every step
 # within the 150 N m motors). On the full model it settles from x* (1 + 5 %) and x* (1 - 5 %)
 # in 4 steps each, from +-2 % in 2, from +7 % in 5; it falls from -7 % and from +-10 % (DLQR,
-# controllers/five_link_walker_dlqr.yaml, settles from +-10 %). state_weight 3e3 and 3e4
-# settle from +-5 % too (4 / 4, 5 / 6), 1e5 does not.
+# controllers/five_link_walker_dlqr.yaml, settles from +-10 %). state_weight 1e3, 3e3 and
+# 3e4 settle from +-5 % too (4 / 5, 4 / 4, 5 / 6), 1e5 does not.
 # What failed, all from +-5 %: least effort with no state weight (radius 0.2, and 0.2-0.9
 # in earlier sessions; these poles; 1 / lambda for the unstable ones; DLQR's closed-loop
 # poles; |K| 121-123, the first correction only 0.6 N m) diverges or falls: its nearly
