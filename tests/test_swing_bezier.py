@@ -53,14 +53,15 @@ def test_the_gait_is_the_laws_orbit_next_to_the_table3_gait(gaits):
     assert np.abs(with_law.u[:6] - table3.u).max() < 1e-3
 
 
-@pytest.mark.parametrize("perturb", [0.1, -0.1])
-def test_event_based_state_feedback_settles_from_10_percent(gaits, perturb):
+def test_event_based_state_feedback_settles_from_10_percent(gaits):
     """Pole placement at r = 0.2 (least-effort eigenvectors, the full-model screen's choice)
-    on the torques and the coefficients: it settles from x* (1 + 10 %) in 13 steps and from
-    x* (1 - 10 %) in 14 (the swing-thigh servo toward the gait's own step takes 6 and 9)."""
+    on the torques and the coefficients, designed once: it settles from x* (1 + 10 %) in 13
+    steps and from x* (1 - 10 %) in 14 (the swing-thigh servo toward the gait's own step
+    takes 6 and 9)."""
     gait = gaits[0]
     pmap = hybridkit.PoincareMap(gait.system)
     controller = design_controller(PolePlacement(radius=0.2, eigenvectors="least_effort"),
                                    gait, pmap)
-    run = run_closed_loop(gait, controller, perturb, 20, pmap=pmap)
-    assert run.status is RunStatus.SETTLED and run.settled_at <= 14
+    for perturb in (0.1, -0.1):
+        run = run_closed_loop(gait, controller, perturb, 20, pmap=pmap)
+        assert run.status is RunStatus.SETTLED and run.settled_at <= 14, perturb

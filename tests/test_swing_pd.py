@@ -34,13 +34,16 @@ def test_the_swing_pd_gait_is_the_table3_orbit(gaits):
 
 @pytest.mark.parametrize("perturb", [0.1, -0.1])
 def test_state_feedback_settles_from_10_percent_only_with_the_law(gaits, perturb):
-    """Pole placement at r = 0.3 on each gait's own (A, B): with the law it settles from
-    x* (1 +- 10 %); without it the first stance's swing foot goes below the terrain."""
+    """Pole placement at r = 0.3 on each gait's own (A, B), python-control's `place`
+    eigenvectors (what the full-model screen keeps on both, the 'P' of their Table 3 rows):
+    with the law it settles from x* (1 +- 10 %); without it the first stance's swing foot
+    goes below the terrain."""
     with_law, table3 = gaits
     runs = {}
     for name, gait in (("law", with_law), ("open loop", table3)):
         pmap = hybridkit.PoincareMap(gait.system)
-        controller = design_controller(PolePlacement(radius=0.3), gait, pmap)
+        controller = design_controller(PolePlacement(radius=0.3, eigenvectors="robust"),
+                                       gait, pmap)
         runs[name] = run_closed_loop(gait, controller, perturb, 15, pmap=pmap)
     assert runs["law"].status is RunStatus.SETTLED and runs["law"].settled_at <= 10
     assert runs["open loop"].status is RunStatus.FELL
