@@ -282,6 +282,21 @@ def test_effort_switches_at_the_interval_boundaries(gait):
     np.testing.assert_array_equal(d.torque[:3], [u_s, u_s + [0.0, 5.0, 0.0], u_f])
 
 
+def test_effort_under_a_law_follows_its_torque_between_the_samples():
+    """Under the HZD walker's stance law the effort is drawn at the simulator's samples (the
+    torques the step applied there) and on a 0.5 ms grid between them, where the torque is
+    the law's at states_at's states: not a staircase at the integrator's steps."""
+    from hybridkit.figures.effort import LAW_SPACING
+
+    gait = load_gait(ROOT / "gaits" / "five_link_walker_hzd.json")
+    stance = trajectory_of(gait).steps[0].segments[0]
+    d = effort_data(gait)
+    inside = d.t <= stance.t[-1]
+    assert inside.sum() > len(stance.t) and np.diff(d.t[inside]).max() <= LAW_SPACING + 1e-12
+    at_samples = np.searchsorted(d.t, stance.t)
+    np.testing.assert_allclose(d.torque[at_samples], stance.motor_torque, atol=1e-6)
+
+
 def test_effort_legend_is_the_urdf_motor_labels(gait, hopper, tmp_path):
     ax = effort_plot(gait)
     assert [t.get_text() for t in ax.get_legend().get_texts()][1:] == [

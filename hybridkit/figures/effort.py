@@ -3,6 +3,8 @@
 Torques are piecewise constant (DESIGN.md section 2): each control interval's value holds
 from its start (counted from the phase's start) to the next interval or the phase's end.
 The step function is read from the simulator's samples, which start every interval anew.
+Under a mode's control law the torque moves with the state: it is drawn at the recorded
+samples and on a LAW_SPACING grid between them (the law's own flow, docs/control_laws.md).
 """
 
 from __future__ import annotations
@@ -12,10 +14,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import SimulationError, SpecError
-from ..simulation.trajectory import Trajectory, as_source, trajectory_of
+from ..simulation.trajectory import Trajectory, as_source, law_torques_along, trajectory_of
 from .output import new_axes
 
-__all__ = ["EffortData", "effort_data", "effort_plot"]
+__all__ = ["EffortData", "effort_data", "effort_plot", "LAW_SPACING"]
+
+LAW_SPACING = 5e-4
+"""s, the grid on which a law mode's torques are drawn between the simulator's samples."""
 
 
 @dataclass(frozen=True)
@@ -50,10 +55,16 @@ def effort_data(source, *, steps: int | None = None) -> EffortData:
     t, torque, contact = [], [], []
     for st in traj.steps:
         for seg in st.segments:
-            change = np.flatnonzero(np.any(np.diff(seg.motor_torque, axis=0) != 0.0, axis=1)) + 1
-            starts = np.concatenate(([0], change))
-            t += list(seg.t[starts])
-            torque += list(seg.motor_torque[starts])
+            if seg.law is not None:
+                times, torques = law_torques_along(system, seg, LAW_SPACING)
+                t += list(times)
+                torque += list(torques)
+            else:
+                change = np.flatnonzero(np.any(np.diff(seg.motor_torque, axis=0) != 0.0,
+                                               axis=1)) + 1
+                starts = np.concatenate(([0], change))
+                t += list(seg.t[starts])
+                torque += list(seg.motor_torque[starts])
             if system.modes[seg.mode].contact is not None:
                 contact.append((float(seg.t[0]), float(seg.t[-1])))
     if not t:
