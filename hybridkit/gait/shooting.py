@@ -47,7 +47,7 @@ from .problem import (
     check_stop_margin,
 )
 
-__all__ = ["GaitConstraints", "MultipleShooting", "check_law_modes"]
+__all__ = ["GaitConstraints", "MultipleShooting", "check_law_modes", "law_torque_bounds"]
 
 RAMP = 0.125
 """Fraction of a phase over which the clearance margin of a lifting/landing foot ramps."""
@@ -386,6 +386,24 @@ SPEED_MARGIN = 1e-3
 its path samples (with ``urdf_velocity``): a rate's peak between two samples bulges past them
 by about this much (1 mrad/s did not do on a knee peaking at 30 rad/s)."""
 
+def law_torque_bounds(system, efforts: np.ndarray) -> dict:
+    """Per law mode with a control phase, (intervals, motors) bounds on the torques the
+    motors apply, clip(u + tau_law): ``efforts`` (each control's bound, in u's order:
+    :meth:`HybridSystem.control_efforts`) where it is below the URDF effort (which the
+    law's clip already holds), inf elsewhere; modes with no such bound are left out. Under a
+    law ``max_torque`` bounds the applied torque, not u alone."""
+    urdf = system.control_efforts()
+    bounds = {}
+    for mode, spec in system.modes.items():
+        phase, sl = system.phase(mode)
+        if spec.law is None or phase is None:
+            continue
+        tight = np.where(efforts[sl] < urdf[sl], efforts[sl], np.inf)
+        if np.isfinite(tight).any():
+            bounds[mode] = tight.reshape(phase.intervals, len(system.motors))
+    return bounds
+
+
 def check_law_modes(system, law_modes, constraints) -> None:
     """What the NLP needs of the modes whose law it integrates: a control phase (its work
     goes to the phase's work slacks), one shooting segment, no robustness branches, and no
@@ -475,7 +493,7 @@ class MultipleShooting:
                 constraints.max_torque, motor_max_torques=constraints.motor_max_torques)
         except ValueError as exc:
             raise ValueError(f"GaitConstraints.motor_max_torques: {exc}") from None
-        self.law_torque_bounds = self._law_torque_bounds()
+        self.law_torque_bounds = law_torque_bounds(self.system, self.effort)
         self.n = self.system.n_state
         self.nu = self.system.n_controls
         self.ny = 2 * self.sim.nq
@@ -1174,25 +1192,8 @@ class MultipleShooting:
                 ineq.append(cone @ lam / weight + RELAX_WEIGHTS * gap ** 2)
                 dineq.append(cone @ dlam / weight + 2.0 * RELAX_WEIGHTS * gap * dgap)
 
-    def _law_torque_bounds(self) -> dict:
-        """Per law mode with a control phase, (intervals, motors) bounds on the torques the
-        motors apply, clip(u + tau_law): the NLP's bound on that interval's control where it
-        is below the URDF effort (which the law's clip already holds), inf elsewhere. Under a
-        law ``max_torque`` bounds the applied torque, not u alone."""
-        bounds = {}
-        urdf = np.array([self.system.robot.motor(m).effort or np.inf for m in self.system.motors])
-        for mode in self.cycle:
-            phase, sl = self.system.phase(mode)
-            if self.system.modes[mode].law is None or phase is None:
-                continue
-            tight = self.effort[sl].reshape(phase.intervals, len(urdf))
-            tight = np.where(tight < urdf, tight, np.inf)
-            if np.isfinite(tight).any():
-                bounds[mode] = tight
-        return bounds
-
     def _law_torque_rows(self, mode, interval, torque, dtorque, rows, where, at) -> None:
-        """|tau_m| <= bound under the law (:meth:`_law_torque_bounds`) at one point of the
+        """|tau_m| <= bound under the law (:func:`law_torque_bounds`) at one point of the
         phase: the applied torques ``torque`` and their derivative ``dtorque``."""
         bound = self.law_torque_bounds[mode][interval]
         for m in np.flatnonzero(np.isfinite(bound)):
@@ -1271,7 +1272,7 @@ class MultipleShooting:
 
     def _law_torque_fractions(self, mode, dyn, torques, dt, duration, grid, samples) -> set:
         """The fraction of the phase's ``samples`` (at ``grid``) where the law's applied
-        torque is furthest beyond its bound (:meth:`_law_torque_bounds`), if it is anywhere."""
+        torque is furthest beyond its bound (:func:`law_torque_bounds`), if it is anywhere."""
         nq, bound = self.sim.nq, self.law_torque_bounds[mode]
         worst = None
         for s, (ys, _) in zip(grid, samples):

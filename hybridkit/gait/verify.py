@@ -24,7 +24,7 @@ from ..map.poincare import PoincareMap
 from ..simulation.trajectory import law_torques_along, simulate_steps
 from .joint_speeds import fastest_joints
 from .metrics import friction_ratios
-from .shooting import GaitConstraints, MultipleShooting
+from .shooting import GaitConstraints, MultipleShooting, law_torque_bounds
 
 __all__ = ["newton_reason", "solved_by_newton", "Violation", "constraint_violations",
            "bound_violations", "between_samples_violations", "ROW_TOLERANCE",
@@ -119,44 +119,37 @@ def between_samples_violations(pmap: PoincareMap, x, u,
     motors apply against a ``max_torque`` (or ``motor_max_torques``) below the URDF effort
     (to TORQUE_TOLERANCE, on a 1 ms grid), and, with ``urdf_velocity``, each joint's largest
     speed against its URDF limit."""
-    found = _law_torque_violations(pmap, x, u, constraints)
+    system = pmap.system
+    bounds = law_torque_bounds(system, system.control_efforts(
+        constraints.max_torque, motor_max_torques=constraints.motor_max_torques))
+    steps = (simulate_steps(system, x, [u]) if bounds or constraints.urdf_velocity
+             else None)                                 # one re-simulation for both checks
+    found = _law_torque_violations(system, steps, bounds) if bounds else []
     if constraints.friction is not None:
         ratio = friction_ratios(pmap, x, u)[0]
         if ratio > constraints.friction + FRICTION_TOLERANCE:
             found.append(Violation(f"friction ratio |T|/N at most {constraints.friction:g}",
                                    ratio - constraints.friction))
     if constraints.urdf_velocity:
-        for s in fastest_joints(simulate_steps(pmap.system, x, [u])):
+        for s in fastest_joints(steps):
             if s.beyond:
                 found.append(Violation(f"speed of {s.joint} within its URDF velocity limit "
                                        f"{s.limit:g} (rad/s or m/s)", s.speed - s.limit))
     return found
 
 
-def _law_torque_violations(pmap: PoincareMap, x, u, constraints: GaitConstraints):
-    """Each law mode's largest applied torque beyond its NLP bound, per motor, on the
-    re-simulated step (:func:`~hybridkit.simulation.trajectory.law_torques_along`)."""
-    system = pmap.system
-    efforts = system.control_efforts(constraints.max_torque,
-                                     motor_max_torques=constraints.motor_max_torques)
-    urdf = np.array([system.robot.motor(m).effort or np.inf for m in system.motors])
-    bounds = {}                       # law mode -> per motor bound, where below the URDF's
-    for name, mode in system.modes.items():
-        phase, sl = system.phase(name)
-        if mode.law is not None and phase is not None:
-            bound = efforts[sl].reshape(phase.intervals, len(urdf)).min(axis=0)
-            if np.any(bound < urdf):
-                bounds[name] = bound
-    if not bounds:
-        return []
+def _law_torque_violations(system, steps, bounds) -> list[Violation]:
+    """Each law mode's largest applied torque beyond its bound (:func:`law_torque_bounds`),
+    per motor, on the re-simulated ``steps``
+    (:func:`~hybridkit.simulation.trajectory.law_torques_along`)."""
     found = []
-    for step in simulate_steps(system, x, [u]).steps:
+    for step in steps.steps:
         for segment in step.segments:
-            bound = bounds.get(segment.mode)
-            if bound is None:
+            if segment.mode not in bounds:
                 continue
+            bound = bounds[segment.mode].min(axis=0)
             excess = np.abs(law_torques_along(system, segment)[1]).max(axis=0) - bound
-            for m in np.flatnonzero((bound < urdf) & (excess > TORQUE_TOLERANCE)):
+            for m in np.flatnonzero(np.isfinite(bound) & (excess > TORQUE_TOLERANCE)):
                 found.append(Violation(f"torque of {system.motors[m]} under the law of "
                                        f"{segment.mode} within +-{bound[m]:g} N m",
                                        float(excess[m])))
